@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The whole test suite on a fresh machine: installs what it needs, lints, runs pytest.
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/_env.sh"
+cd "$ROOT"
+ruff check src tests benchmarks
+ruff format --check src tests benchmarks
+pytest "$@"

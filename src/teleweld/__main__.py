@@ -1,0 +1,5 @@
+"""Allow ``python -m teleweld``."""
+
+from teleweld.cli import main
+
+main()

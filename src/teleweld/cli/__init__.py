@@ -1,0 +1,14 @@
+"""Command-line interface: ``teleweld COMMAND``.
+
+Each command lives in its own module and registers itself with :data:`app`.
+"""
+
+from teleweld.cli import _extrapolate  # noqa: F401  (registers the command)
+from teleweld.cli._app import app
+
+__all__ = ["app", "main"]
+
+
+def main() -> None:
+    """Run the ``teleweld`` command line."""
+    app()

@@ -1,0 +1,34 @@
+"""The typer application that every command module registers with."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from typing import NoReturn
+
+import typer
+
+__all__ = ["app", "fail"]
+
+app = typer.Typer(
+    name="teleweld",
+    help="Manual remote robot welding with trajectory extrapolation.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@app.callback()
+def _root(verbose: bool = typer.Option(False, "--verbose", "-v", help="Log at DEBUG level.")):
+    logging.basicConfig(
+        level=logging.DEBUG if verbose else logging.INFO,
+        format="%(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+
+
+def fail(message: str) -> NoReturn:
+    """Print one clear line on stderr and exit with code 2 (bad input, never a traceback)."""
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code=2)
