@@ -1,0 +1,1 @@
+"""``teleweld extrapolate``: placeholder until the extrapolation core lands."""
