@@ -25,6 +25,7 @@ __all__ = [
     "RecordingError",
     "read_recording",
     "resample",
+    "uniform_window",
     "write_recording",
 ]
 
@@ -285,3 +286,51 @@ def resample(
         raise ValueError("at least 4 samples are needed to interpolate")
     spline = CubicSpline(t, values, axis=0)
     return spline(np.clip(grid, t[0], t[-1])), True
+
+
+def uniform_window(
+    recording: Recording, end: float, sample_time: float, samples: int
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The last ``samples`` poses up to ``end`` on a uniform grid of ``sample_time``.
+
+    Parameters
+    ----------
+    recording : Recording
+        The recording.
+    end : float
+        Time of the last grid point (s), within the recording.
+    sample_time : float
+        Grid spacing (s).
+    samples : int
+        Number of grid points.
+
+    Returns
+    -------
+    t : ndarray, shape (samples,)
+        The grid, ending at ``end``.
+    poses : ndarray, shape (samples, 6)
+        The poses on it.
+    resampled : bool
+        True if the recording was not on this grid and had to be interpolated.
+
+    Raises
+    ------
+    RecordingError
+        If ``end`` lies outside the recording or there is not enough data before it.
+    """
+    t = recording.t
+    tolerance = 1e-6
+    if end > t[-1] + tolerance or end < t[0] - tolerance:
+        raise RecordingError(
+            f"time {end:g} s is outside the recording ({t[0]:g} to {t[-1]:g} s)",
+            path=recording.path,
+        )
+    grid = end - (samples - 1 - np.arange(samples)) * sample_time
+    if grid[0] < t[0] - tolerance:
+        raise RecordingError(
+            f"recording has {end - t[0]:.2f} s of data before t={end:g} s; "
+            f"the fit window needs {(samples - 1) * sample_time:g} s",
+            path=recording.path,
+        )
+    poses, resampled = resample(t, recording.poses, grid, tolerance=tolerance)
+    return grid, poses, resampled

@@ -1,0 +1,94 @@
+"""Parameters of the extrapolation, with the paper's Table 1 as defaults."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+__all__ = ["ExtrapolationParams"]
+
+
+def _check_range(
+    name: str, value: float, low: float, high: float, *, low_open: bool = False
+) -> None:
+    ok = math.isfinite(value) and (value > low if low_open else value >= low) and value <= high
+    if not ok:
+        bracket = "(" if low_open else "["
+        raise ValueError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value!r}")
+
+
+@dataclass(frozen=True)
+class ExtrapolationParams:
+    """Parameters of the trajectory extrapolation.
+
+    The defaults are the paper's Table 1, plus the fit window (15 s) and the tremor threshold
+    (3.0 mm) from its Section 3.1, and the ACF probe spacing that the paper leaves open.
+
+    Parameters
+    ----------
+    sample_time : float
+        Sample time T in seconds (Table 1: 0.004 s, the robot's 4 ms cycle).
+    support_points : int
+        Number n of spline supporting points per period (Table 1: 10), Eq. (6)-(16).
+    acf_horizon : int
+        Largest ACF lag m in samples (Table 1: 2000, i.e. 8 s at 4 ms), Eq. (4).
+    tremor_threshold_mm : float
+        Residual RMS at or below which an axis is continued as a straight line (3.0 mm).
+    fit_window_s : float
+        Length of measured data before activation that the fit uses (15 s).
+    blend_decay : float
+        Decay τ per sample of the translational blending term, Eq. (20) (Table 1: 0.02).
+    rotation_blend : float
+        Rotational blending coefficient δ of the resumption, Eq. (21) (Table 1: 6.623e-3).
+    orientation_error_max : float
+        Orientation error threshold e_max in deg² that ends the resumption, Eq. (22) (0.2).
+    probe_spacing : int
+        Spacing of the ACF probe lags in samples (not in the paper). The default, 25 samples
+        (0.1 s at 4 ms), puts at least five probes into any weave period of 0.5 s or more, so
+        the probe nearest the ACF peak always stands above both its neighbours, while the
+        probe pass costs only m/25 = 80 dot products.
+    amplitude_periods : int
+        Number of most recent periods whose per-period extremes set the amplitude, Eq. (17)-(18)
+        (the paper: 3).
+    """
+
+    sample_time: float = 0.004
+    support_points: int = 10
+    acf_horizon: int = 2000
+    tremor_threshold_mm: float = 3.0
+    fit_window_s: float = 15.0
+    blend_decay: float = 0.02
+    rotation_blend: float = 6.623e-3
+    orientation_error_max: float = 0.2
+    probe_spacing: int = 25
+    amplitude_periods: int = 3
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type in ("int", int) and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ValueError(f"{f.name} must be an integer, got {value!r}")
+            if f.type in ("float", float) and (
+                isinstance(value, bool) or not isinstance(value, int | float)
+            ):
+                raise ValueError(f"{f.name} must be a number, got {value!r}")
+        _check_range("sample_time", self.sample_time, 0.0, 1.0, low_open=True)
+        _check_range("support_points", self.support_points, 3, 1000)
+        _check_range("acf_horizon", self.acf_horizon, 4, 10_000_000)
+        _check_range("tremor_threshold_mm", self.tremor_threshold_mm, 0.0, 1000.0)
+        _check_range("fit_window_s", self.fit_window_s, 0.0, 3600.0, low_open=True)
+        _check_range("blend_decay", self.blend_decay, 0.0, 10.0, low_open=True)
+        _check_range("rotation_blend", self.rotation_blend, 0.0, 1.0, low_open=True)
+        _check_range("orientation_error_max", self.orientation_error_max, 0.0, 1e6, low_open=True)
+        _check_range("probe_spacing", self.probe_spacing, 1, max(1, self.acf_horizon // 2))
+        _check_range("amplitude_periods", self.amplitude_periods, 1, 100)
+
+    @property
+    def fit_window_samples(self) -> int:
+        """Number of samples in the fit window (the activation sample included)."""
+        return round(self.fit_window_s / self.sample_time) + 1
+
+    @property
+    def acf_horizon_s(self) -> float:
+        """The ACF horizon in seconds."""
+        return self.acf_horizon * self.sample_time
