@@ -3,7 +3,10 @@
 Each command lives in its own module and registers itself with :data:`app`.
 """
 
-from teleweld.cli import _extrapolate  # noqa: F401  (registers the command)
+from teleweld.cli import (
+    _extrapolate,  # noqa: F401  (registers the command)
+    _simulate,  # noqa: F401
+)
 from teleweld.cli._app import app
 
 __all__ = ["app", "main"]
