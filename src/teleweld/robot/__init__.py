@@ -1,0 +1,78 @@
+"""The robot interface: KUKA RSI protocol, correction limits and a controller simulator.
+
+* :mod:`~teleweld.robot._rsi` -- parse ``<Rob>`` packets safely, format ``<Sen>`` replies
+  from the robot's own ``RSI_EthernetConfig.xml`` (pure, no sockets).
+* :mod:`~teleweld.robot._config` -- read that configuration file.
+* :mod:`~teleweld.robot._limits` -- keep every correction inside total and per-cycle limits.
+* :mod:`~teleweld.robot._sim` -- a controller stand-in (``teleweld robot-sim``) and a
+  reference sensor peer, both on UDP.
+"""
+
+from teleweld.robot._config import (
+    DEFAULT_CONFIG_NAME,
+    RSI_TYPES,
+    RsiConfig,
+    RsiConfigError,
+    RsiElement,
+    WireElement,
+    default_rsi_config,
+    parse_rsi_config,
+    read_rsi_config,
+)
+from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
+from teleweld.robot._rsi import (
+    CORRECTION_TAGS,
+    DEFAULT_MAX_PACKET,
+    REASONS,
+    CorrectionMode,
+    RobotPacket,
+    RsiPacketError,
+    RsiResponder,
+    SenReply,
+    SenReplyBuilder,
+    parse_robot_packet,
+    parse_sen_reply,
+)
+from teleweld.robot._sim import (
+    DEFAULT_JOINTS,
+    DEFAULT_RSI_PORT,
+    DEFAULT_START_POSE,
+    IPOC_STEP,
+    RobotSimulator,
+    RsiReferencePeer,
+    SimulationResult,
+)
+
+__all__ = [
+    "AXES",
+    "CORRECTION_TAGS",
+    "DEFAULT_CONFIG_NAME",
+    "DEFAULT_JOINTS",
+    "DEFAULT_MAX_PACKET",
+    "DEFAULT_RSI_PORT",
+    "DEFAULT_START_POSE",
+    "IPOC_STEP",
+    "REASONS",
+    "RSI_TYPES",
+    "CorrectionLimiter",
+    "CorrectionLimits",
+    "CorrectionMode",
+    "LimitedCorrection",
+    "RobotPacket",
+    "RobotSimulator",
+    "RsiConfig",
+    "RsiConfigError",
+    "RsiElement",
+    "RsiPacketError",
+    "RsiReferencePeer",
+    "RsiResponder",
+    "SenReply",
+    "SenReplyBuilder",
+    "SimulationResult",
+    "WireElement",
+    "default_rsi_config",
+    "parse_robot_packet",
+    "parse_rsi_config",
+    "parse_sen_reply",
+    "read_rsi_config",
+]

@@ -1,0 +1,623 @@
+"""A KUKA controller stand-in that speaks RSI, and a tiny reference sensor peer.
+
+:class:`RobotSimulator` behaves like the controller: it is the UDP client and the clock. On
+its own free-running cycle (4 ms by default, deadlines ``start + k * cycle`` from
+``time.perf_counter_ns``, never waiting for a reply) it sends a ``<Rob>`` packet laid out by
+the SEND list of its ``RSI_EthernetConfig.xml``, with the IPOC advancing by 4 per cycle. A
+reply that has not arrived when the next packet is due is *late*; the late count goes out in
+``<Delay D>`` and after ``max_late`` late replies the simulator stops, as the robot does.
+Replies are parsed as the robot parses them; an unusable reply is counted and not applied.
+Corrections are capped silently at the robot's correction limit (and counted), and the
+commanded pose (start pose + correction) is recorded every cycle.
+
+:class:`RsiReferencePeer` is the other side at its simplest: a blocking UDP socket that
+answers every ``<Rob>`` packet through an :class:`~teleweld.robot.RsiResponder`, for tests,
+benchmarks and examples.
+
+Both only ever talk to the address they are given; the defaults are loopback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import select
+import socket
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from teleweld.recording import write_recording
+from teleweld.robot._config import RsiConfig, default_rsi_config
+from teleweld.robot._limits import AXES, CorrectionLimits
+from teleweld.robot._rsi import (
+    DEFAULT_MAX_PACKET,
+    CorrectionMode,
+    RobotPacket,
+    RsiPacketError,
+    RsiResponder,
+    parse_robot_packet,
+    parse_sen_reply,
+)
+
+__all__ = [
+    "DEFAULT_JOINTS",
+    "DEFAULT_RSI_PORT",
+    "DEFAULT_START_POSE",
+    "IPOC_STEP",
+    "RobotSimulator",
+    "RsiReferencePeer",
+    "SimulationResult",
+]
+
+_log = logging.getLogger(__name__)
+
+DEFAULT_RSI_PORT = 49152
+"""The UDP port of KUKA's RSI examples."""
+
+DEFAULT_START_POSE: tuple[float, ...] = (445.0, 0.0, 890.0, 180.0, 0.0, 180.0)
+"""A KR-series home pose, X Y Z (mm) A B C (deg)."""
+
+DEFAULT_JOINTS: tuple[float, ...] = (0.0, -90.0, 90.0, 0.0, 90.0, 0.0)
+"""Axis angles A1..A6 (deg) reported in AIPos/ASPos (the simulator has no kinematics)."""
+
+IPOC_STEP = 4
+"""IPOC advance per 4 ms cycle (the counter runs in milliseconds)."""
+
+_CARTESIAN = {"RIst", "RSol"}
+_JOINTS = {"AIPos", "ASPos"}
+
+
+def _resolve(host: str, port: int) -> tuple[int, tuple]:
+    infos = socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
+    family, _, _, _, address = infos[0]
+    return family, address
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """What a :meth:`RobotSimulator.run` did.
+
+    Attributes
+    ----------
+    stop_reason : str
+        ``"duration"`` (ran its time) or ``"late"`` (reached ``max_late`` late replies).
+    message : str
+        One line saying why it stopped.
+    cycles : int
+        Packets sent.
+    on_time : int
+        Cycles answered by a usable reply before the next packet was due.
+    late : int
+        Cycles without such a reply (the ``<Delay D>`` count).
+    late_ipocs : tuple of int
+        The IPOCs whose reply was late, in order.
+    stale : int
+        Replies that came after their cycle was already counted late (not applied).
+    malformed : int
+        Replies refused by the parser or with a bad correction value (not applied).
+    malformed_reasons : dict of str to int
+        Refused replies by reason code.
+    mismatched : int
+        Replies whose IPOC was never sent or whose ``Type`` is not the configured SENTYPE.
+    duplicates : int
+        Second and further replies to the same cycle (not applied).
+    capped : int
+        Cycles in which the correction was cut to the robot's correction limit.
+    overruns : int
+        Cycles the simulator itself sent more than one cycle behind its clock.
+    latencies_ns : ndarray of int64
+        Time from sending a packet to receiving its on-time reply, per on-time cycle.
+    t : ndarray, shape (N,)
+        Cycle times from the first packet, in seconds (k times the cycle time).
+    poses : ndarray, shape (N, 6)
+        Commanded pose (start pose + correction) at each packet.
+    ipocs : ndarray of int64, shape (N,)
+        The IPOC of each packet.
+    delays : ndarray of int64, shape (N,)
+        The ``<Delay D>`` value of each packet.
+    """
+
+    stop_reason: str
+    message: str
+    cycles: int
+    on_time: int
+    late: int
+    late_ipocs: tuple[int, ...]
+    stale: int
+    malformed: int
+    malformed_reasons: dict[str, int]
+    mismatched: int
+    duplicates: int
+    capped: int
+    overruns: int
+    latencies_ns: np.ndarray
+    t: np.ndarray
+    poses: np.ndarray
+    ipocs: np.ndarray
+    delays: np.ndarray
+
+
+class RobotSimulator:
+    """A controller stand-in: sends ``<Rob>`` packets on its own clock and applies replies.
+
+    Parameters
+    ----------
+    config : RsiConfig, optional
+        The robot's ``RSI_EthernetConfig.xml`` (default :func:`default_rsi_config`); SEND
+        says what goes into each packet, RECEIVE how replies are read.
+    host : str
+        Where the external system listens (default loopback).
+    port : int
+        Its UDP port (default 49152).
+    duration : float
+        How long to run, in seconds (> 0); the simulator stops by itself.
+    start_pose : sequence of 6 floats
+        X Y Z (mm) A B C (deg) before any correction.
+    cycle_time : float
+        Seconds per cycle (default 0.004, IPO_FAST); the IPOC still advances by 4.
+    max_late : int
+        Stop after this many late replies (>= 1, default 100 like the robot's default).
+    correction_limit : float or sequence of 6 floats
+        The robot's own cap on the total correction per axis (mm, deg), applied silently.
+    mode : {"absolute", "relative"}
+        How the robot reads RKorr (see :data:`~teleweld.robot.CorrectionMode`).
+    first_ipoc : int
+        IPOC of the first packet.
+    type_attribute : str
+        Spelling of the root attribute, ``"Type"`` or ``"TYPE"`` (controllers differ).
+    max_size : int
+        Largest reply accepted, in bytes.
+    """
+
+    def __init__(
+        self,
+        config: RsiConfig | None = None,
+        *,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_RSI_PORT,
+        duration: float = 10.0,
+        start_pose: Sequence[float] = DEFAULT_START_POSE,
+        cycle_time: float = 0.004,
+        max_late: int = 100,
+        correction_limit: float | Sequence[float] = 5.0,
+        mode: CorrectionMode = "absolute",
+        first_ipoc: int = 0,
+        type_attribute: str = "Type",
+        max_size: int = DEFAULT_MAX_PACKET,
+    ) -> None:
+        if not (isinstance(port, int) and 1 <= port <= 65535):
+            raise ValueError(f"port must be 1..65535, got {port!r}")
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration must be finite and > 0 seconds, got {duration}")
+        if not (math.isfinite(cycle_time) and 0.0005 <= cycle_time <= 1.0):
+            raise ValueError(f"cycle_time must be 0.0005..1 s, got {cycle_time}")
+        if not (isinstance(max_late, int) and max_late >= 1):
+            raise ValueError(f"max_late must be an integer >= 1, got {max_late!r}")
+        if mode not in ("absolute", "relative"):
+            raise ValueError(f"mode must be 'absolute' or 'relative', got {mode!r}")
+        if type_attribute not in ("Type", "TYPE"):
+            raise ValueError(f"type_attribute must be 'Type' or 'TYPE', got {type_attribute!r}")
+        if not (isinstance(first_ipoc, int) and first_ipoc >= 0):
+            raise ValueError(f"first_ipoc must be an integer >= 0, got {first_ipoc!r}")
+        pose = tuple(float(v) for v in start_pose)
+        if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
+            raise ValueError(f"start_pose must be 6 finite values X Y Z A B C, got {start_pose}")
+        self.config = config if config is not None else default_rsi_config()
+        self.limit = CorrectionLimits(total=correction_limit).total
+        self.host, self.port = host, port
+        self.duration, self.cycle_time = float(duration), float(cycle_time)
+        self.start_pose = pose
+        self.max_late, self.mode = max_late, mode
+        self.first_ipoc, self.max_size = first_ipoc, max_size
+        self._template = self._rob_template(type_attribute)
+        self._correction_keys = self._correction_layout()
+
+    def _rob_template(self, type_attribute: str) -> str:
+        """A %-format string for ``<Rob>``: slots pose(6), joints(6), delay, ipoc."""
+        pieces = [f'<Rob {type_attribute}="KUKA">']
+        for wire in self.config.send_layout():
+            if wire.attributes is None:
+                zero = "0.0" if wire.types[0] == "DOUBLE" else "0"
+                pieces.append(f"<{wire.name}>{zero}</{wire.name}>")
+            elif wire.name in _CARTESIAN and wire.attributes == AXES:
+                pieces.append(
+                    f"<{wire.name} "
+                    + " ".join(f'{a}="%(p{i}).4f"' for i, a in enumerate(AXES))
+                    + " />"
+                )
+            elif wire.name in _JOINTS:
+                pieces.append(
+                    f"<{wire.name} "
+                    + " ".join(f'{a}="%(j{i}).4f"' for i, a in enumerate(wire.attributes))
+                    + " />"
+                )
+            elif wire.name == "Delay":
+                pieces.append('<Delay D="%(delay)d" />')
+            else:
+                values = " ".join(
+                    f'{a}="{"0.0" if k == "DOUBLE" else "0"}"'
+                    for a, k in zip(wire.attributes, wire.types, strict=True)
+                )
+                pieces.append(f"<{wire.name} {values} />")
+        pieces.append("<IPOC>%(ipoc)d</IPOC></Rob>")
+        return "".join(pieces)
+
+    def _correction_layout(self) -> list[tuple[str, bool]]:
+        """Per axis: the reply key (``RKorr.X``) and whether HOLDON is set."""
+        keys = []
+        for axis in AXES:
+            element = self.config.receive_element(f"RKorr.{axis}")
+            keys.append((f"RKorr.{axis}", bool(element and element.holdon)))
+        return keys
+
+    def rob_packet(self, ipoc: int, pose: Sequence[float], delay: int) -> bytes:
+        """Format one ``<Rob>`` packet (RIst = RSol = ``pose``).
+
+        Parameters
+        ----------
+        ipoc : int
+            The cycle counter.
+        pose : sequence of 6 floats
+            X Y Z (mm) A B C (deg).
+        delay : int
+            Late replies so far.
+
+        Returns
+        -------
+        bytes
+            The packet.
+        """
+        values: dict[str, float | int] = {f"p{i}": v for i, v in enumerate(pose)}
+        values.update({f"j{i}": v for i, v in enumerate(DEFAULT_JOINTS)})
+        values["delay"], values["ipoc"] = delay, ipoc
+        return (self._template % values).encode()
+
+    def run(self, output: str | Path | None = None) -> SimulationResult:
+        """Run until the duration is over or too many replies were late.
+
+        Parameters
+        ----------
+        output : str or Path, optional
+            CSV file for the executed trajectory (``t,x,y,z,a,b,c,ipoc,delay``).
+
+        Returns
+        -------
+        SimulationResult
+            Counts, latencies and the trajectory.
+        """
+        family, address = _resolve(self.host, self.port)
+        sock = socket.socket(family, socket.SOCK_DGRAM)
+        try:
+            sock.connect(address)  # replies only from the target; ICMP errors surface
+            sock.setblocking(False)
+            return self._run(sock, output)
+        finally:
+            sock.close()
+
+    def _run(self, sock: socket.socket, output: str | Path | None) -> SimulationResult:
+        cycle_ns = round(self.cycle_time * 1e9)
+        n_cycles = max(1, round(self.duration / self.cycle_time))
+        start_pose = self.start_pose
+        limit = self.limit
+        keys = self._correction_keys
+        sentype = self.config.sentype
+        first_ipoc = self.first_ipoc
+
+        total = [0.0] * 6  # correction in effect, after the robot's cap
+        wire = [0.0] * 6  # last RKorr values read (what HOLDON holds)
+        outstanding = -1  # IPOC awaiting its reply
+        answered = True
+        sent_ns = 0
+        counts: Counter[str] = Counter()
+        reasons: Counter[str] = Counter()
+        late_ipocs: list[int] = []
+        latencies: list[int] = []
+        ts = np.empty(n_cycles)
+        poses = np.empty((n_cycles, 6))
+        ipocs = np.empty(n_cycles, dtype=np.int64)
+        delays = np.empty(n_cycles, dtype=np.int64)
+
+        def on_reply(data: bytes, now: int) -> None:
+            nonlocal answered, total, wire
+            try:
+                reply = parse_sen_reply(data, max_size=self.max_size)
+            except RsiPacketError as exc:
+                counts["malformed"] += 1
+                reasons[exc.reason] += 1
+                return
+            if reply.type != sentype:
+                counts["mismatched"] += 1
+                return
+            if reply.ipoc != outstanding:
+                behind = outstanding - reply.ipoc
+                sent_before = behind > 0 and behind % 4 == 0 and reply.ipoc >= first_ipoc
+                counts["stale" if sent_before else "mismatched"] += 1
+                return
+            if answered:
+                counts["duplicates"] += 1
+                return
+            new_wire = list(wire)
+            for i, (key, holdon) in enumerate(keys):
+                text = reply.values.get(key)
+                if text is None:
+                    new_wire[i] = wire[i] if holdon else 0.0
+                    continue
+                try:
+                    value = float(text)
+                except ValueError:
+                    value = math.nan
+                if not math.isfinite(value):
+                    counts["malformed"] += 1
+                    reasons["bad-value"] += 1
+                    return
+                new_wire[i] = value
+            answered = True
+            latencies.append(now - sent_ns)
+            wire = new_wire
+            if self.mode == "absolute":
+                wanted = new_wire
+            else:
+                wanted = [a + b for a, b in zip(total, new_wire, strict=True)]
+            capped = [min(max(v, -b), b) for v, b in zip(wanted, limit, strict=True)]
+            if capped != wanted:
+                counts["capped"] += 1
+            total = capped
+
+        def receive_until(deadline: int) -> None:
+            while True:
+                remaining = deadline - time.perf_counter_ns()
+                if remaining > 0:
+                    ready, _, _ = select.select([sock], [], [], remaining / 1e9)
+                    if not ready:
+                        return
+                while True:
+                    try:
+                        data = sock.recv(65536)
+                    except (BlockingIOError, InterruptedError):
+                        break
+                    except ConnectionRefusedError:  # nobody listening yet: no reply
+                        break
+                    on_reply(data, time.perf_counter_ns())
+                if remaining <= 0:
+                    return
+
+        stop_reason = "duration"
+        cycles = 0
+        start = time.perf_counter_ns()
+        for k in range(n_cycles + 1):
+            deadline = start + k * cycle_ns
+            receive_until(deadline)
+            if not answered:
+                late_ipocs.append(outstanding)
+                if len(late_ipocs) >= self.max_late:
+                    stop_reason = "late"
+                    break
+            if k == n_cycles:
+                break
+            if time.perf_counter_ns() - deadline > cycle_ns:
+                counts["overruns"] += 1
+            ipoc = first_ipoc + IPOC_STEP * k
+            pose = [p + c for p, c in zip(start_pose, total, strict=True)]
+            packet = self.rob_packet(ipoc, pose, len(late_ipocs))
+            ts[k] = k * self.cycle_time
+            poses[k] = pose
+            ipocs[k] = ipoc
+            delays[k] = len(late_ipocs)
+            outstanding, answered = ipoc, False
+            sent_ns = time.perf_counter_ns()
+            with contextlib.suppress(ConnectionRefusedError):
+                sock.send(packet)
+            cycles += 1
+
+        if stop_reason == "late":
+            message = (
+                f"stopped after {len(late_ipocs)} late replies (the limit is {self.max_late}); "
+                f"{cycles} packets sent"
+            )
+            _log.error("robot simulator %s", message)
+        else:
+            message = f"ran {self.duration:g} s: {cycles} packets sent"
+        result = SimulationResult(
+            stop_reason=stop_reason,
+            message=message,
+            cycles=cycles,
+            on_time=len(latencies),
+            late=len(late_ipocs),
+            late_ipocs=tuple(late_ipocs),
+            stale=counts["stale"],
+            malformed=counts["malformed"],
+            malformed_reasons=dict(reasons),
+            mismatched=counts["mismatched"],
+            duplicates=counts["duplicates"],
+            capped=counts["capped"],
+            overruns=counts["overruns"],
+            latencies_ns=np.asarray(latencies, dtype=np.int64),
+            t=ts[:cycles].copy(),
+            poses=poses[:cycles].copy(),
+            ipocs=ipocs[:cycles].copy(),
+            delays=delays[:cycles].copy(),
+        )
+        if output is not None and cycles:
+            write_recording(
+                output,
+                result.t,
+                result.poses,
+                extra={"ipoc": result.ipocs, "delay": result.delays},
+                comments=[
+                    "teleweld robot-sim: commanded pose = start pose + RSI correction "
+                    f"({self.mode})",
+                    f"target {self.host}:{self.port}, cycle {self.cycle_time * 1e3:g} ms, "
+                    f"config {self.config.source}",
+                    message,
+                ],
+            )
+        return result
+
+
+@dataclass
+class _PeerLog:
+    packets: list[RobotPacket] = field(default_factory=list)
+    sent: dict[int, tuple[float, ...]] = field(default_factory=dict)
+    refused: Counter[str] = field(default_factory=Counter)
+
+
+class RsiReferencePeer:
+    """The simplest external system: answer each ``<Rob>`` packet with a correction.
+
+    It binds a UDP socket (default an ephemeral port on loopback), and :meth:`serve`
+    answers every packet with ``responder.respond(packet, command(packet))`` until no
+    packet came for ``idle_timeout`` seconds or :meth:`stop` was called.
+
+    Parameters
+    ----------
+    command : callable, optional
+        ``command(packet)`` returns the wanted total offset X Y Z A B C; default zeros.
+    config : RsiConfig, optional
+        The robot's configuration (default :func:`default_rsi_config`).
+    host : str
+        Address to bind (default loopback).
+    port : int
+        Port to bind (0: an ephemeral port, see :attr:`address`).
+    limits : CorrectionLimits, optional
+        The peer's own correction limits (default ±5 total, 1 per cycle).
+    mode : {"absolute", "relative"}
+        Correction mode; must match the robot's.
+    hold : callable, optional
+        ``hold(packet)``: if True, this packet's reply is held back until the next packet
+        arrives -- a reply that is late by construction.
+    mangle : callable, optional
+        ``mangle(packet, reply)`` returns the bytes to send instead, or None to send nothing.
+
+    Attributes
+    ----------
+    packets : list of RobotPacket
+        Every packet received, in order.
+    sent : dict of int to tuple
+        The RKorr values sent on the wire, by IPOC (mangled replies included as built).
+    refused : Counter
+        Packets refused by the parser, by reason code.
+    """
+
+    def __init__(
+        self,
+        command: Callable[[RobotPacket], Sequence[float]] | None = None,
+        *,
+        config: RsiConfig | None = None,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        limits: CorrectionLimits | None = None,
+        mode: CorrectionMode = "absolute",
+        hold: Callable[[RobotPacket], bool] | None = None,
+        mangle: Callable[[RobotPacket, bytes], bytes | None] | None = None,
+    ) -> None:
+        self.command = command if command is not None else (lambda packet: (0.0,) * 6)
+        self.responder = RsiResponder(config, limits=limits, mode=mode)
+        self.hold, self.mangle = hold, mangle
+        family, address = _resolve(host, port)
+        self._sock = socket.socket(family, socket.SOCK_DGRAM)
+        self._sock.bind(address)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._log = _PeerLog()
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The (host, port) the peer listens on."""
+        host, port = self._sock.getsockname()[:2]
+        return host, port
+
+    @property
+    def packets(self) -> list[RobotPacket]:
+        return self._log.packets
+
+    @property
+    def sent(self) -> dict[int, tuple[float, ...]]:
+        return self._log.sent
+
+    @property
+    def refused(self) -> Counter[str]:
+        return self._log.refused
+
+    def serve(self, *, idle_timeout: float = 1.0, max_packets: int | None = None) -> None:
+        """Answer packets until idle for ``idle_timeout`` s, ``max_packets``, or :meth:`stop`.
+
+        Parameters
+        ----------
+        idle_timeout : float
+            Seconds without a packet after which to return (> 0).
+        max_packets : int, optional
+            Return after this many packets.
+        """
+        if not (idle_timeout > 0):
+            raise ValueError(f"idle_timeout must be > 0 seconds, got {idle_timeout}")
+        sock = self._sock
+        sock.settimeout(min(idle_timeout, 0.05))
+        held: tuple[bytes, tuple] | None = None
+        last = time.monotonic()
+        count = 0
+        while not self._stop.is_set():
+            try:
+                data, source = sock.recvfrom(65536)
+            except TimeoutError:
+                if time.monotonic() - last >= idle_timeout:
+                    break
+                continue
+            except OSError:
+                break
+            last = time.monotonic()
+            count += 1
+            try:
+                packet = parse_robot_packet(data)
+            except RsiPacketError as exc:
+                self._log.refused[exc.reason] += 1
+                continue
+            self._log.packets.append(packet)
+            reply: bytes | None = self.responder.respond(packet, self.command(packet))
+            self._log.sent[packet.ipoc] = self.responder.last_wire
+            if self.mangle is not None:
+                reply = self.mangle(packet, reply)
+            if held is not None:
+                sock.sendto(*held)
+                held = None
+            if reply is not None:
+                if self.hold is not None and self.hold(packet):
+                    held = (reply, source)
+                else:
+                    sock.sendto(reply, source)
+            if max_packets is not None and count >= max_packets:
+                break
+        if held is not None:
+            with contextlib.suppress(OSError):
+                sock.sendto(*held)
+
+    def start(self, **serve_options: object) -> threading.Thread:
+        """Run :meth:`serve` in a daemon thread and return it."""
+        self._thread = threading.Thread(
+            target=self.serve, kwargs=serve_options, name="rsi-reference-peer", daemon=True
+        )
+        self._thread.start()
+        return self._thread
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop serving and wait for the thread."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    def close(self) -> None:
+        """Stop and release the socket."""
+        self.stop()
+        self._sock.close()
+
+    def __enter__(self) -> RsiReferencePeer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
