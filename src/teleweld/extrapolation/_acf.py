@@ -210,10 +210,12 @@ def sampled_acf_period(
 
 
 def highest_acf_peak(psi: np.ndarray) -> int:
-    """The lag of the highest local maximum of a full ACF, the zero lag excluded.
+    """The lag of the highest ACF peak past the first zero crossing: the exhaustive search.
 
-    A local maximum is a lag j ≥ 1 with Ψ(j−1) < Ψ(j) ≥ Ψ(j+1). This is the exhaustive
-    counterpart of :func:`sampled_acf_period`.
+    The peak at lag 0 and its shoulder are excluded by looking only beyond the first lag where
+    Ψ falls to zero or below (a zero-mean periodic residual always crosses zero before its
+    period); there, a local maximum is a lag j with Ψ(j−1) < Ψ(j) ≥ Ψ(j+1). This is the
+    exhaustive counterpart of :func:`sampled_acf_period`.
 
     Parameters
     ----------
@@ -228,11 +230,16 @@ def highest_acf_peak(psi: np.ndarray) -> int:
     Raises
     ------
     NoPatternError
-        If Ψ has no local maximum within 1 ≤ j < m.
+        If Ψ does not cross zero, or has no local maximum after it, within the horizon.
     """
     psi = np.asarray(psi, dtype=float)
+    below = np.flatnonzero(psi <= 0.0)
+    if below.size == 0:
+        raise NoPatternError("no periodic pattern: the ACF does not cross zero within its horizon")
+    start = max(int(below[0]), 1)
     inner = psi[1:-1]
     peaks = np.flatnonzero((inner > psi[:-2]) & (inner >= psi[2:])) + 1
+    peaks = peaks[peaks > start]
     if peaks.size == 0:
         raise NoPatternError("no periodic pattern: the ACF has no peak within its horizon")
     return int(peaks[np.argmax(psi[peaks])])

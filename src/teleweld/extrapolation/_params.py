@@ -43,10 +43,13 @@ class ExtrapolationParams:
     orientation_error_max : float
         Orientation error threshold e_max in deg² that ends the resumption, Eq. (22) (0.2).
     probe_spacing : int
-        Spacing of the ACF probe lags in samples (not in the paper). The default, 25 samples
-        (0.1 s at 4 ms), puts at least five probes into any weave period of 0.5 s or more, so
-        the probe nearest the ACF peak always stands above both its neighbours, while the
-        probe pass costs only m/25 = 80 dot products.
+        Spacing s of the ACF probe lags in samples (not in the paper). The sampled search
+        finds the same peak as an exhaustive one as long as the probe nearest the true peak
+        (at most s/2 away) stays above the probes near the next multiple of the period, whose
+        raw ACF is lower by the lost overlap, Ψ(2P)/Ψ(P) ≈ (N − 2P)/(N − P). For a sine this
+        holds when 1 − cos(πs/P) < P/(N − P); with N = 3751 samples (15 s) the default,
+        s = 10 samples (0.04 s), satisfies it for every period from 0.5 s up, at a cost of
+        m/s = 200 dot products per axis (about 0.2 ms here).
     amplitude_periods : int
         Number of most recent periods whose per-period extremes set the amplitude, Eq. (17)-(18)
         (the paper: 3).
@@ -60,7 +63,7 @@ class ExtrapolationParams:
     blend_decay: float = 0.02
     rotation_blend: float = 6.623e-3
     orientation_error_max: float = 0.2
-    probe_spacing: int = 25
+    probe_spacing: int = 10
     amplitude_periods: int = 3
 
     def __post_init__(self) -> None:
