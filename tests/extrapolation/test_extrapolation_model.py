@@ -180,7 +180,7 @@ def test_too_little_data_says_how_much_there_is_and_is_needed():
 def test_pattern_too_slow_for_three_periods_in_the_window_is_refused():
     t = _time()
     y = 8.0 * np.sin(2 * np.pi * t / 6.0)  # a 6 s period: 2.5 periods in 15 s
-    with pytest.raises(InsufficientDataError, match="axis y: .*periods"):
+    with pytest.raises(InsufficientDataError, match=r"axis y: .*periods"):
         paper_method().fit(_poses(y, 0.0 * t))
 
 
@@ -221,5 +221,5 @@ def test_invalid_parameters_name_the_parameter_and_range(name, value, message):
 
 
 def test_unknown_method_lists_the_known_ones():
-    with pytest.raises(ValueError, match="unknown method 'magic'; choose one of .*paper"):
+    with pytest.raises(ValueError, match=r"unknown method 'magic'; choose one of .*paper"):
         make_method("magic")
