@@ -2,7 +2,8 @@
 
 Timing: frame ``k`` is due at the nominal time ``t0 + k / rate_hz``; its true capture time
 jitters around that by a Gaussian of standard deviation ``jitter_s`` (clipped to ±0.45 of a
-frame interval, which ``jitter_s <= 0.1 / rate_hz`` makes immaterial). The reported timestamp
+frame interval, which ``jitter_s <= 0.1 / rate_hz`` makes immaterial, and to the weld's time
+span, which only touches the first and last frames). The reported timestamp
 :attr:`CameraFrames.t` is the **nominal** time, as a receiver that stamps frames by their
 sequence number sees it; the true capture time is kept in :attr:`CameraFrames.capture_t`.
 """
@@ -156,7 +157,8 @@ def camera_frames(weld: SyntheticWeld, camera: CameraModel, *, seed: int = 0) ->
         -_JITTER_CLIP * interval,
         _JITTER_CLIP * interval,
     )
-    capture = nominal + jitter
+    # a capture time cannot leave the weld: the first and last frames are clipped to it
+    capture = np.clip(nominal + jitter, t0, float(weld.t[-1]))
     hand = CubicSpline(weld.t, weld.poses, axis=0)(capture)
     truth = CubicSpline(weld.t, weld.truth, axis=0)(capture)
     sigma = np.array([camera.noise_mm] * 3 + [camera.noise_deg] * 3)
