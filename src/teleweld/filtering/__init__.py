@@ -1,0 +1,34 @@
+"""Input filter: 50 Hz camera poses in, a smooth 250 Hz pose for the robot out.
+
+The paper's group used a linear Kalman filter with a PT-2 error observer (reference [30] of
+Ebel et al., Robotics 2021); :class:`PoseFilter` is our design of that structure (see
+:mod:`teleweld.filtering._kalman` for the model). :class:`HoldLastFrame` and
+:class:`LinearInterpolationLate` are baselines behind the same interface, and the metrics
+measure lag, error and smoothness against ground truth.
+
+Every filter is allocated once and then driven by two calls: ``push_frame(t, pose)`` when a
+camera frame arrives and ``step(t)`` once per 4 ms cycle.
+"""
+
+from teleweld.filtering._base import FrameFilter
+from teleweld.filtering._baselines import HoldLastFrame, LinearInterpolationLate
+from teleweld.filtering._kalman import PoseFilter, observer_transition
+from teleweld.filtering._metrics import lag_by_cross_correlation, peak_jerk, rms_error
+from teleweld.filtering._params import FilterOutput, FilterParams, FilterStatus
+from teleweld.filtering._run import FilterRun, run_filter
+
+__all__ = [
+    "FilterOutput",
+    "FilterParams",
+    "FilterRun",
+    "FilterStatus",
+    "FrameFilter",
+    "HoldLastFrame",
+    "LinearInterpolationLate",
+    "PoseFilter",
+    "lag_by_cross_correlation",
+    "observer_transition",
+    "peak_jerk",
+    "rms_error",
+    "run_filter",
+]
