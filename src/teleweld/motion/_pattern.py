@@ -87,6 +87,8 @@ class WeavePattern:
         the Christmas tree's back-step, the crescent's bulge, the circle's extent along the
         travel axis. None takes the kind's default (4 mm for christmas-tree and crescent,
         ``width_mm`` for circle); must be 0 (or None) for ``"line"`` and ``"zigzag"``.
+        After construction it always holds the resolved number, so ``dataclasses.replace``
+        keeps it; :func:`standard_pattern` with a new width re-derives it.
     """
 
     kind: PatternKind
