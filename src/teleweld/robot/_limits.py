@@ -131,7 +131,13 @@ class CorrectionLimiter:
         self.precision = precision
         self._scale = 10**precision
         self._total = tuple(self._floor_steps(v) for v in self.limits.total)
-        self._step = tuple(max(1, self._floor_steps(v)) for v in self.limits.step)
+        self._step = tuple(self._floor_steps(v) for v in self.limits.step)
+        for axis, steps in zip(AXES, self._step, strict=True):
+            if steps < 1:
+                raise ValueError(
+                    f"step limit for {axis} is below the wire resolution 1e-{precision}; "
+                    "raise the step limit or the precision"
+                )
         self._offset = [0] * 6
         self.reset(initial)
 

@@ -1,0 +1,155 @@
+"""``teleweld robot-sim``: a KUKA controller stand-in that speaks RSI over UDP.
+
+It sends ``<Rob>`` packets every 4 ms to the external system (default 127.0.0.1:49152),
+reads the ``<Sen>`` replies, applies the corrections up to its correction limit and writes
+the commanded trajectory to a CSV recording. It stops by itself after ``--duration`` or
+after ``--max-late`` late replies, and says why.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from teleweld.cli._app import app, fail
+from teleweld.recording import POSE_COLUMNS
+from teleweld.robot import (
+    DEFAULT_RSI_PORT,
+    DEFAULT_START_POSE,
+    RobotSimulator,
+    RsiConfigError,
+    default_rsi_config,
+    read_rsi_config,
+)
+
+__all__ = ["robot_sim"]
+
+_MAX_DURATION_S = 3600.0
+
+_HELP = (
+    "Simulate a KUKA robot controller speaking RSI (the UDP client and the clock).\n\n"
+    "Every cycle (4 ms) it sends a <Rob> packet laid out by the SEND list of the RSI config, "
+    "with IPOC advancing by 4, and reads the <Sen> reply: a reply not there when the next "
+    "packet is due is late (counted in <Delay D>), and after --max-late late replies it stops. "
+    "Corrections RKorr X Y Z A B C are applied up to --correction-limit and the commanded pose "
+    "(start pose + correction) is written to --output as t,x,y,z,a,b,c,ipoc,delay. "
+    "It only sends to --host (default loopback)."
+)
+
+
+def _parse_pose(text: str) -> tuple[float, ...]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        fail(f"--start-pose {text!r} is not 6 numbers x,y,z,a,b,c (mm and deg)")
+    if len(values) != 6 or not all(math.isfinite(v) for v in values):
+        fail(f"--start-pose {text!r} must be 6 finite numbers x,y,z,a,b,c (mm and deg)")
+    return values
+
+
+def _parse_limit(text: str) -> float | tuple[float, ...]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        fail(f"--correction-limit {text!r} is not a number or 6 numbers x,y,z,a,b,c")
+    if len(values) not in (1, 6) or not all(math.isfinite(v) and v > 0 for v in values):
+        fail(
+            f"--correction-limit {text!r} must be one positive number or 6 positive numbers "
+            "x,y,z,a,b,c (mm and deg)"
+        )
+    return values[0] if len(values) == 1 else values
+
+
+@app.command("robot-sim", help=_HELP)
+def robot_sim(
+    host: Annotated[str, typer.Option(help="Address of the external system.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="UDP port of the external system.")] = (
+        DEFAULT_RSI_PORT
+    ),
+    duration: Annotated[
+        float, typer.Option("--duration", "-d", help="Seconds to run, in (0, 3600].")
+    ] = 10.0,
+    start_pose: Annotated[
+        str, typer.Option(help="Start pose x,y,z,a,b,c in mm and deg.")
+    ] = ",".join(f"{v:g}" for v in DEFAULT_START_POSE),
+    config: Annotated[
+        Path | None,
+        typer.Option(help="The robot's RSI_EthernetConfig.xml (default: teleweld's example)."),
+    ] = None,
+    output: Annotated[
+        Path | None, typer.Option("--output", "-o", help="CSV file for the trajectory.")
+    ] = None,
+    max_late: Annotated[int, typer.Option(help="Stop after this many late replies.")] = 100,
+    correction_limit: Annotated[
+        str,
+        typer.Option(help="Robot's cap on the total correction: one value or x,y,z,a,b,c."),
+    ] = "5",
+    mode: Annotated[str, typer.Option(help="Correction mode: absolute or relative.")] = (
+        "absolute"
+    ),
+    cycle_ms: Annotated[float, typer.Option(help="Cycle time in ms (KUKA: 4).")] = 4.0,
+) -> None:
+    """Run the simulated controller (see the help text above)."""
+    if not 1 <= port <= 65535:
+        fail(f"--port {port} is outside 1..65535")
+    if not (math.isfinite(duration) and 0 < duration <= _MAX_DURATION_S):
+        fail(f"--duration {duration:g} must be in (0, {_MAX_DURATION_S:g}] seconds")
+    if max_late < 1:
+        fail(f"--max-late {max_late} must be at least 1")
+    if mode not in ("absolute", "relative"):
+        fail(f"--mode {mode!r} must be 'absolute' or 'relative'")
+    if not (math.isfinite(cycle_ms) and 0.5 <= cycle_ms <= 1000):
+        fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
+    pose = _parse_pose(start_pose)
+    limit = _parse_limit(correction_limit)
+    try:
+        rsi_config = read_rsi_config(config) if config is not None else default_rsi_config()
+    except RsiConfigError as exc:
+        fail(str(exc))
+    if rsi_config.onlysend:
+        fail(f"{rsi_config.source}: ONLYSEND is TRUE, so the robot would read no replies")
+    try:
+        simulator = RobotSimulator(
+            rsi_config,
+            host=host,
+            port=port,
+            duration=duration,
+            start_pose=pose,
+            cycle_time=cycle_ms / 1e3,
+            max_late=max_late,
+            correction_limit=limit,
+            mode=mode,  # type: ignore[arg-type]
+        )
+        result = simulator.run(output)
+    except OSError as exc:
+        fail(f"cannot talk to {host}:{port} ({exc})")
+    except ValueError as exc:
+        fail(str(exc))
+    typer.echo(result.message)
+    typer.echo(
+        f"replies on time {result.on_time}, late {result.late}, stale {result.stale}, "
+        f"malformed {result.malformed}, mismatched {result.mismatched}, "
+        f"capped at the correction limit {result.capped}, own overruns {result.overruns}"
+    )
+    if len(result.latencies_ns):
+        p50, p99 = np.percentile(result.latencies_ns, [50, 99]) / 1e3
+        typer.echo(
+            f"reply latency p50 {p50:.0f} us, p99 {p99:.0f} us, "
+            f"max {result.latencies_ns.max() / 1e3:.0f} us"
+        )
+    if len(result.poses):
+        final = ", ".join(
+            f"{c}={v - p:+.4f}"
+            for c, v, p in zip(POSE_COLUMNS, result.poses[-1], pose, strict=True)
+        )
+        typer.echo(f"final correction: {final}")
+    if output is not None:
+        typer.echo(f"wrote {result.cycles} rows to {output}")
+    if result.stop_reason == "late":
+        raise typer.Exit(code=1)
