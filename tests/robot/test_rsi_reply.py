@@ -178,7 +178,7 @@ def test_absolute_and_relative_modes():
 
 
 def test_config_errors_name_the_problem(tmp_path):
-    with pytest.raises(RsiConfigError, match="RKorr.X"):
+    with pytest.raises(RsiConfigError, match=r"RKorr\.X"):
         SenReplyBuilder(parse_rsi_config(CUSTOM.replace(b'TAG="RKorr.X"', b'TAG="AK.A1"')))
     bomb = b'<!DOCTYPE x [<!ENTITY a "a">]>' + CUSTOM
     with pytest.raises(RsiConfigError, match="DOCTYPE"):
