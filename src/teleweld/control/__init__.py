@@ -1,0 +1,33 @@
+"""The online part of the cell: the handover controller and its safety limits.
+
+:class:`HandoverController` turns, every 4 ms cycle, the filtered hand pose and the
+footswitch events into a command for the robot (SPEC steps 7-8, paper Section 3.3), through
+a :class:`MotionLimiter` that keeps the velocity, acceleration and workspace limits.
+"""
+
+from teleweld.control._controller import Command, ControllerParams, HandoverController
+from teleweld.control._events import (
+    Alarm,
+    AlarmKind,
+    ControllerEvent,
+    ControlState,
+    EventKind,
+    Footswitch,
+)
+from teleweld.control._history import PoseHistory
+from teleweld.control._limits import MotionLimiter, MotionLimits
+
+__all__ = [
+    "Alarm",
+    "AlarmKind",
+    "Command",
+    "ControlState",
+    "ControllerEvent",
+    "ControllerParams",
+    "EventKind",
+    "Footswitch",
+    "HandoverController",
+    "MotionLimiter",
+    "MotionLimits",
+    "PoseHistory",
+]

@@ -1,0 +1,373 @@
+"""The handover controller: tracking → extrapolating → resuming → tracking (SPEC steps 7-8).
+
+One object, allocated once; one :meth:`HandoverController.step` per 4 ms cycle. The
+controller keeps the *commanded* trajectory (robot frame) of the last fit window; a
+footswitch press while tracking fits the extrapolation on it, a press while extrapolating
+hands control back to the hand relative to where the robot is, Eq. (21)-(22). Every command
+passes a :class:`~teleweld.control.MotionLimiter`, so the robot never receives a jump, a NaN
+or a step beyond the configured limits.
+
+Deviations from the paper, each on purpose:
+
+- Tracking starts, and restarts after an input loss, relative to where the robot stands
+  (offset = robot − hand), so neither the first valid sample nor a returning input jumps.
+- At the resumption the velocity is blended too (optional, on by default): the translation is
+  hand + Δ + β_k with β_k = (v_robot − v_hand)·T·k·e^(−λk), which starts with the robot's
+  velocity and fades into the hand's; β stays below |Δv|·T/(λ·e) (0.6 mm for 20 mm/s, λ = 0.05).
+- The state returns to tracking when every (α − α_hand)² < e_max, as in Eq. (22), but the
+  orientation keeps converging with δ instead of jumping the last √e_max (0.45°).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from teleweld.control._events import (
+    Alarm,
+    AlarmKind,
+    ControllerEvent,
+    ControlState,
+    EventKind,
+    Footswitch,
+)
+from teleweld.control._history import PoseHistory
+from teleweld.control._limits import MotionLimiter, MotionLimits
+from teleweld.extrapolation import (
+    METHODS,
+    ExtrapolationError,
+    ExtrapolationParams,
+    Method,
+    Model,
+    make_method,
+)
+
+__all__ = ["Command", "ControllerParams", "HandoverController"]
+
+_LIMIT_ALARMS = {
+    "velocity": AlarmKind.VELOCITY_LIMIT,
+    "acceleration": AlarmKind.ACCELERATION_LIMIT,
+    "workspace": AlarmKind.WORKSPACE,
+}
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Parameters of the handover controller.
+
+    Parameters
+    ----------
+    extrapolation : ExtrapolationParams
+        The algorithm's parameters (sample time, fit window, δ, e_max, …).
+    method : str
+        Name of the extrapolation method (a key of ``teleweld.extrapolation.METHODS``).
+    limits : MotionLimits
+        Safety limits of the commanded pose.
+    resume_velocity_blend : bool
+        Blend the velocity at the resumption (see the module docstring); False is the paper.
+    resume_blend_decay : float
+        λ per sample of the resumption's velocity blend.
+    """
+
+    extrapolation: ExtrapolationParams = field(default_factory=ExtrapolationParams)
+    method: str = "paper"
+    limits: MotionLimits = field(default_factory=MotionLimits)
+    resume_velocity_blend: bool = True
+    resume_blend_decay: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(
+                f"method must be one of {', '.join(sorted(METHODS))}, got {self.method!r}"
+            )
+        if not (math.isfinite(self.resume_blend_decay) and 0 < self.resume_blend_decay <= 1):
+            raise ValueError(
+                f"resume_blend_decay must be in (0, 1], got {self.resume_blend_decay!r}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """What the controller commands for one cycle.
+
+    Attributes
+    ----------
+    t : float
+        Controller time (s).
+    pose : ndarray, shape (6,)
+        The commanded pose (robot frame), always finite and within the limits.
+    velocity : ndarray, shape (6,)
+        Its velocity (mm/s, deg/s).
+    state : ControlState
+        The state this cycle was computed in.
+    events : tuple of ControllerEvent
+        What happened this cycle (state changes, refusals, fits).
+    alarms : tuple of Alarm
+        Safety conditions that started this cycle.
+    limited : frozenset of str
+        Limits that acted this cycle.
+    compute_ns : int
+        Time this step took (ns).
+    """
+
+    t: float
+    pose: np.ndarray
+    velocity: np.ndarray
+    state: ControlState
+    events: tuple[ControllerEvent, ...] = ()
+    alarms: tuple[Alarm, ...] = ()
+    limited: frozenset[str] = frozenset()
+    compute_ns: int = 0
+
+
+class HandoverController:
+    """Decides every cycle who commands the robot, and what it commands.
+
+    Parameters
+    ----------
+    initial_pose : array_like, shape (6,)
+        Where the robot is at start-up (robot frame). It holds there until the first valid
+        hand pose, and tracking starts relative to it.
+    params : ControllerParams, optional
+        Parameters.
+    method : Method, optional
+        An extrapolation method object; built from ``params.method`` if not given.
+    """
+
+    def __init__(
+        self,
+        initial_pose: np.ndarray,
+        params: ControllerParams | None = None,
+        *,
+        method: Method | None = None,
+    ) -> None:
+        self.params = params if params is not None else ControllerParams()
+        p = self.params.extrapolation
+        self.sample_time = p.sample_time
+        self.method = method if method is not None else make_method(self.params.method, p)
+        self.limiter = MotionLimiter(self.params.limits, p.sample_time)
+        self.limiter.reset(np.asarray(initial_pose, dtype=float))
+        self.history = PoseHistory(p.fit_window_samples)
+        self.state = ControlState.TRACKING
+        self.cycle = 0
+        self.offset = np.zeros(3)
+        self.model: Model | None = None
+        self._anchored = False
+        self._k = 0
+        self._last_unreliable_cycle = -(10**12)
+        self._hand_prev: np.ndarray | None = None
+        self._orientation = np.zeros(3)
+        self._resume_velocity = np.zeros(3)
+        self._resume_k = -1
+        self._orientation_offset = np.zeros(3)
+        self._active_alarms: set[AlarmKind] = set()
+        self._target = np.zeros(6)
+        self._live_needed = p.fit_window_samples
+
+    @property
+    def t(self) -> float:
+        """Controller time of the last step (s)."""
+        return self.cycle * self.sample_time
+
+    def step(self, hand_pose: np.ndarray | None, events: Iterable[Footswitch] = ()) -> Command:
+        """Advance one cycle.
+
+        Parameters
+        ----------
+        hand_pose : ndarray, shape (6,), or None
+            The filtered hand pose this cycle, or None when the input is lost or stale.
+            A pose with NaN or inf is treated as lost (and raises an alarm).
+        events : iterable of Footswitch
+            Footswitch presses since the last cycle.
+
+        Returns
+        -------
+        Command
+            The pose to send to the robot, and what happened.
+        """
+        started = time.perf_counter_ns()
+        self.cycle += 1
+        t = self.t
+        out_events: list[ControllerEvent] = []
+        conditions: dict[AlarmKind, str] = {}
+        hand = self._validate(hand_pose, conditions)
+        if hand is None:
+            self._last_unreliable_cycle = self.cycle
+        for event in events:
+            if isinstance(event, Footswitch):
+                self._press(t, hand, out_events)
+        state = self.state  # the state this cycle's command is computed in
+        target = self._target_for(t, hand, out_events)
+        pose, limited = self.limiter.step(target)
+        for name in limited:
+            kind = _LIMIT_ALARMS.get(name)
+            if kind is not None:
+                conditions[kind] = f"{name} limit acted; the command was clamped"
+        self.history.push(pose)
+        if hand is not None:
+            self._hand_prev = hand
+        alarms = self._edge_alarms(t, conditions)
+        return Command(
+            t=t,
+            pose=pose,
+            velocity=self.limiter.velocity.copy(),
+            state=state,
+            events=tuple(out_events),
+            alarms=alarms,
+            limited=frozenset(limited),
+            compute_ns=time.perf_counter_ns() - started,
+        )
+
+    # -- one cycle, in pieces ---------------------------------------------------------------
+
+    def _validate(self, hand_pose: np.ndarray | None, conditions: dict) -> np.ndarray | None:
+        if hand_pose is None:
+            conditions[AlarmKind.INPUT_LOST] = "no live hand pose: holding, no extrapolation"
+            return None
+        hand = np.asarray(hand_pose, dtype=float)
+        if hand.shape != (6,) or not np.all(np.isfinite(hand)):
+            conditions[AlarmKind.INVALID_INPUT] = "hand pose not 6 finite numbers: ignored"
+            return None
+        return hand
+
+    def _press(self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]) -> None:
+        if self.state is ControlState.TRACKING:
+            self._start_extrapolation(t, out)
+        elif self.state is ControlState.EXTRAPOLATING:
+            if hand is None:
+                out.append(
+                    ControllerEvent(
+                        t,
+                        EventKind.REFUSED,
+                        "cannot hand control back: no live hand pose",
+                        {"state": self.state.value},
+                    )
+                )
+                return
+            self._start_resumption(t, hand, out)
+        else:
+            out.append(
+                ControllerEvent(
+                    t,
+                    EventKind.REFUSED,
+                    "already resuming: wait until the orientation has converged",
+                    {"state": self.state.value},
+                )
+            )
+
+    def _refuse(self, t: float, reason: str, out: list[ControllerEvent]) -> None:
+        out.append(ControllerEvent(t, EventKind.REFUSED, reason, {"state": self.state.value}))
+
+    def _start_extrapolation(self, t: float, out: list[ControllerEvent]) -> None:
+        p = self.params.extrapolation
+        need = self._live_needed
+        have = len(self.history)
+        if have < need:
+            self._refuse(
+                t,
+                f"too little history to extrapolate: {(have - 1) * p.sample_time:.2f} s of "
+                f"{p.fit_window_s:g} s",
+                out,
+            )
+            return
+        live = self.cycle - 1 - self._last_unreliable_cycle
+        if live < need:
+            self._refuse(
+                t,
+                f"the hand input was lost {live * p.sample_time:.2f} s ago; extrapolation "
+                f"needs {p.fit_window_s:g} s of live input",
+                out,
+            )
+            return
+        fit_started = time.perf_counter_ns()
+        try:
+            model = self.method.fit(self.history.latest(need))
+        except ExtrapolationError as exc:
+            self._refuse(t, f"no usable pattern: {exc}", out)
+            return
+        fit_ms = (time.perf_counter_ns() - fit_started) / 1e6
+        self.model = model
+        self._k = 0
+        summary = model.summary()
+        summary["fit_ms"] = fit_ms
+        out.append(ControllerEvent(t, EventKind.FIT, f"extrapolating a {model.mode}", summary))
+        self._change_state(t, ControlState.EXTRAPOLATING, out)
+
+    def _start_resumption(self, t: float, hand: np.ndarray, out: list[ControllerEvent]) -> None:
+        robot = self.limiter.pose
+        self.offset = robot[:3] - hand[:3]
+        self._orientation = robot[3:].copy()
+        self._resume_k = 0
+        self._anchored = True
+        if self.params.resume_velocity_blend and self._hand_prev is not None:
+            hand_velocity = (hand[:3] - self._hand_prev[:3]) / self.sample_time
+            self._resume_velocity = self.limiter.velocity[:3] - hand_velocity
+        else:
+            self._resume_velocity = np.zeros(3)
+        self._change_state(t, ControlState.RESUMING, out)
+
+    def _change_state(self, t: float, state: ControlState, out: list[ControllerEvent]) -> None:
+        previous, self.state = self.state, state
+        out.append(
+            ControllerEvent(
+                t,
+                EventKind.STATE,
+                f"{previous.value} → {state.value}",
+                {"from": previous.value, "to": state.value},
+            )
+        )
+
+    def _target_for(
+        self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]
+    ) -> np.ndarray:
+        target = self._target
+        if self.state is ControlState.EXTRAPOLATING:
+            self._k += 1
+            self.model.sample_into(self._k, target)  # type: ignore[union-attr]
+            return target
+        if hand is None:
+            self._anchored = False
+            return self.limiter.pose  # hold
+        robot = self.limiter.pose
+        if not self._anchored:
+            # First valid input, or input back after a loss: continue from where the robot is.
+            self.offset = robot[:3] - hand[:3]
+            self._orientation = robot[3:].copy()
+            self._orientation_offset = robot[3:] - hand[3:]
+            self._resume_velocity = np.zeros(3)
+            self._anchored = True
+        delta = self.params.extrapolation.rotation_blend
+        target[:3] = hand[:3] + self.offset
+        if self._resume_k >= 0:
+            self._resume_k += 1
+            k = self._resume_k
+            decay = self.params.resume_blend_decay
+            if decay * k > 40.0:
+                self._resume_k = -1  # the velocity blend has faded out completely
+            else:
+                target[:3] += self._resume_velocity * (self.sample_time * k * math.exp(-decay * k))
+        if self.state is ControlState.RESUMING:
+            self._orientation += delta * (hand[3:] - self._orientation)  # Eq. (21)
+            target[3:] = self._orientation
+            error = hand[3:] - self._orientation
+            if float(np.max(error * error)) < self.params.extrapolation.orientation_error_max:
+                self._orientation_offset = self._orientation - hand[3:]
+                self._change_state(t, ControlState.TRACKING, out)  # Eq. (22)
+        else:
+            # Follow the hand directly; what is left of an orientation difference decays by δ.
+            self._orientation_offset *= 1.0 - delta
+            target[3:] = hand[3:] + self._orientation_offset
+        return target
+
+    def _edge_alarms(self, t: float, conditions: dict[AlarmKind, str]) -> tuple[Alarm, ...]:
+        started = [
+            Alarm(t, kind, message)
+            for kind, message in conditions.items()
+            if kind not in self._active_alarms
+        ]
+        self._active_alarms = set(conditions)
+        return tuple(started)

@@ -1,0 +1,280 @@
+"""The handover controller: transitions, refusals, continuity, offsets, blend, limits."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from teleweld.control import (
+    AlarmKind,
+    ControllerParams,
+    ControlState,
+    EventKind,
+    Footswitch,
+    HandoverController,
+    MotionLimiter,
+    MotionLimits,
+)
+from teleweld.extrapolation import ExtrapolationParams
+
+T = 0.004
+START = np.array([100.0, 20.0, -30.0, 0.0, 15.0, 0.0])
+
+
+def weave(t, period=1.25, width=12.0, speed=2.0, back_step=1.5):
+    """A hand weaving along +z: lateral sine in y, travel in z, constant x and angles."""
+    pose = np.empty(6)
+    pose[0] = 150.0
+    pose[1] = 0.5 * width * math.sin(2 * math.pi * t / period)
+    pose[2] = speed * t + back_step * math.cos(4 * math.pi * t / period)
+    pose[3:] = (2.0, 10.0, -5.0)
+    return pose
+
+
+def run(controller, hand_at, cycles, presses=(), start=0):
+    """Step the controller; presses are cycle numbers (1-based, like controller.cycle)."""
+    commands, hands = [], []
+    for i in range(start + 1, start + cycles + 1):
+        hand = hand_at(i * T)
+        events = [Footswitch(i * T)] if i in presses else []
+        commands.append(controller.step(hand, events))
+        hands.append(hand)
+    return commands, hands
+
+
+def test_starts_tracking_relative_to_the_robot_without_a_jump():
+    controller = HandoverController(START)
+    commands, hands = run(controller, weave, 500)
+    assert all(c.state is ControlState.TRACKING for c in commands)
+    offset = START[:3] - hands[0][:3]
+    np.testing.assert_allclose(commands[0].pose[:3], START[:3], atol=1e-9)
+    np.testing.assert_allclose(commands[-1].pose[:3], hands[-1][:3] + offset, atol=1e-9)
+    # Orientation starts at the robot's and converges to the hand's by (1 - delta)^k.
+    delta = ExtrapolationParams().rotation_blend
+    expected = hands[-1][3:] + (START[3:] - hands[0][3:]) * (1 - delta) ** 500
+    np.testing.assert_allclose(commands[-1].pose[3:], expected, atol=1e-6)
+
+
+def test_press_with_too_little_history_is_refused_and_says_how_much():
+    controller = HandoverController(START)
+    commands, _ = run(controller, weave, 1000, presses={1000})
+    refused = [e for e in commands[-1].events if e.kind is EventKind.REFUSED]
+    assert len(refused) == 1
+    assert "too little history" in refused[0].message
+    assert "3.99 s of 15 s" in refused[0].message
+    assert commands[-1].state is ControlState.TRACKING
+
+
+def plain_weave(t):
+    return weave(t, back_step=0.0)
+
+
+def test_full_session_extrapolates_and_resumes_without_jumps():
+    controller = HandoverController(START)
+    press, resume = 4000, 6000  # 16 s of tracking, 8 s of extrapolation
+    commands, hands = run(controller, plain_weave, 7500, presses={press, resume})
+    states = [c.state for c in commands]
+    assert states[press - 2] is ControlState.TRACKING
+    assert states[press - 1] is ControlState.EXTRAPOLATING
+    assert states[resume - 1] is ControlState.RESUMING
+    fit = [e for e in commands[press - 1].events if e.kind is EventKind.FIT][0]
+    assert fit.details["mode"] == "pattern"
+    assert abs(fit.details["axes"]["y"]["period_s"] - 1.25) <= 2 * T
+    poses = np.array([c.pose for c in commands])
+    step = np.linalg.norm(np.diff(poses[:, :3], axis=0), axis=1)
+    # Top speed of the weave: lateral 2*pi*6/1.25 plus travel 2.
+    top = math.hypot(2 * math.pi * 6 / 1.25, 2)
+    for switch in (press - 1, resume - 1):
+        assert step[switch - 1] <= top * T * 1.05 + 1e-9
+    assert max(step[100:]) <= top * T * 1.1  # past the start from rest
+    # During extrapolation the robot continues the weave: the lateral axis keeps its width.
+    lateral = poses[press : resume - 1, 1]
+    assert lateral.max() - lateral.min() == pytest.approx(12.0, rel=0.1)
+    # After the resumption the command is the hand plus the offset taken at the press.
+    offset = poses[resume - 2, :3] - hands[resume - 1][:3]
+    late = resume - 1 + 1500
+    np.testing.assert_allclose(poses[late, :3] - hands[late][:3], offset, atol=1e-3)
+
+
+def test_paper_line_axis_jump_reaches_the_robot_only_within_the_limits():
+    # The Christmas-tree-like travel axis (back-step RMS 1.06 mm) is judged a line by the
+    # paper's per-axis decision, and Eq. (3) jumps by its last residual (SPEC weak point).
+    params = ControllerParams()
+    controller = HandoverController(START, params)
+    commands, _ = run(controller, weave, 4100, presses={4000})
+    fit = [e for e in commands[3999].events if e.kind is EventKind.FIT][0]
+    assert fit.details["axes"]["z"]["mode"] == "line"
+    poses = np.array([c.pose for c in commands])
+    velocity = np.diff(poses[:, :3], axis=0) / T
+    accel = np.linalg.norm(np.diff(velocity, axis=0), axis=1) / T
+    assert np.max(np.linalg.norm(velocity, axis=1)) <= params.limits.max_speed_mm_s
+    assert np.max(accel) <= params.limits.max_acceleration_mm_s2 * (1 + 1e-6)
+    assert any("acceleration" in c.limited for c in commands[3999:])
+
+
+def test_orientation_blend_reaches_e_max_when_the_closed_form_says():
+    params = ControllerParams()
+    delta = params.extrapolation.rotation_blend
+    e_max = params.extrapolation.orientation_error_max
+    controller = HandoverController(START, params)
+    press, resume = 3760, 5000
+    commands, _ = run(controller, weave, resume - 1, presses={press})
+    assert commands[-1].state is ControlState.EXTRAPOLATING
+    held = commands[-1].pose[3:]
+
+    def turned(t):
+        pose = weave(t)
+        pose[3:] = held + np.array([2.0, -1.5, 0.5])  # the hand is now 2 deg off
+        return pose
+
+    after, _ = run(controller, turned, 2000, presses={resume}, start=resume - 1)
+    # (alpha - alpha_hand)^2 = (2 (1 - delta)^k)^2 drops below e_max after k* cycles.
+    k_star = math.floor(math.log(math.sqrt(e_max) / 2.0) / math.log(1 - delta)) + 1
+    switched = next(i for i, c in enumerate(after) if c.state is ControlState.TRACKING)
+    assert switched == k_star  # the switch cycle's command still comes from RESUMING
+    assert after[switched - 1].state is ControlState.RESUMING
+    # No orientation jump at the switch: the remaining error keeps decaying.
+    angles = np.array([c.pose[3:] for c in after])
+    assert np.max(np.abs(np.diff(angles, axis=0))) <= 2.0 * delta * (1 + 1e-9)
+
+
+def test_resumption_blends_the_velocity():
+    controller = HandoverController(START)
+    press, resume = 3760, 5000
+    run(controller, weave, press, presses={press})
+
+    def standing_hand(t):
+        pose = weave(0.0)
+        pose[2] = 7.0  # the welder holds still: hand velocity 0, robot velocity large
+        return pose
+
+    commands, _ = run(controller, standing_hand, resume - 1 - press, start=press)
+    after, _ = run(controller, standing_hand, 300, presses={resume}, start=resume - 1)
+    robot_velocity = commands[-1].velocity[:3]
+    assert np.linalg.norm(robot_velocity) > 10.0
+    jump = np.linalg.norm(after[0].velocity[:3] - robot_velocity)
+    # Velocity of the blend at k = 1 is dv * e^-lambda: the jump is dv (1 - e^-lambda),
+    # 4.9 % of the robot's velocity, plus one cycle of the robot's own acceleration.
+    assert jump <= np.linalg.norm(robot_velocity) * (1 - math.exp(-0.05)) + 1500 * T
+
+
+def test_paper_resumption_jumps_in_velocity():
+    params = ControllerParams(resume_velocity_blend=False)
+    controller = HandoverController(START, params)
+    commands, _ = run(controller, weave, 4999, presses={3760})
+    after, _ = run(controller, lambda t: weave(0.0), 5, presses={5000}, start=4999)
+    robot_velocity = commands[-1].velocity[:3]
+    # Without the blend, the command stops with the hand, as hard as the limiter lets it.
+    limit = params.limits.max_acceleration_mm_s2 * T
+    change = np.linalg.norm(after[0].velocity[:3] - robot_velocity)
+    assert change == pytest.approx(min(np.linalg.norm(robot_velocity), limit), rel=1e-6)
+
+
+def test_input_loss_holds_refuses_and_resumes_without_a_jump():
+    controller = HandoverController(START)
+    commands, _ = run(controller, weave, 4000)
+
+    def lost(t):
+        return None
+
+    held, _ = run(controller, lost, 100, presses={4050}, start=4000)
+    assert held[0].alarms and held[0].alarms[0].kind is AlarmKind.INPUT_LOST
+    assert all(not c.alarms for c in held[1:])  # raised once, not every cycle
+    refused = [e for e in held[49].events if e.kind is EventKind.REFUSED]
+    assert refused and "lost" in refused[0].message
+    speeds = [np.linalg.norm(c.velocity[:3]) for c in held]
+    assert speeds[-1] == 0.0  # stopped within the acceleration limit
+    # The hand comes back 40 mm away: tracking continues from where the robot is.
+    back, _ = run(
+        controller,
+        lambda t: weave(t) + np.array([0, 40.0, 0, 0, 0, 0]),
+        10,
+        presses={4105},
+        start=4100,
+    )
+    assert np.linalg.norm(back[0].pose[:3] - held[-1].pose[:3]) < 1.0
+    refused = [e for e in back[4].events if e.kind is EventKind.REFUSED]
+    assert refused and "needs 15 s of live input" in refused[0].message
+
+
+def test_nan_input_never_reaches_the_output():
+    controller = HandoverController(START)
+    run(controller, weave, 100)
+    bad = weave(0.4)
+    bad[1] = np.nan
+    command = controller.step(bad)
+    assert np.all(np.isfinite(command.pose))
+    assert [a.kind for a in command.alarms] == [AlarmKind.INVALID_INPUT]
+
+
+def test_no_usable_pattern_is_refused_with_the_reason():
+    rng = np.random.default_rng(4)
+    walk = np.cumsum(rng.normal(0, 0.4, 5000))  # large residual RMS, no period
+
+    def wandering(t):
+        pose = weave(0.0)
+        pose[1] = walk[int(round(t / T)) - 1]
+        return pose
+
+    controller = HandoverController(
+        START, ControllerParams(extrapolation=ExtrapolationParams(acf_horizon=400))
+    )
+    commands, _ = run(controller, wandering, 4000, presses={4000})
+    refused = [e for e in commands[-1].events if e.kind is EventKind.REFUSED]
+    assert commands[-1].state is ControlState.TRACKING
+    assert refused and refused[0].message.startswith("no usable pattern")
+
+
+LIMITS = MotionLimits(
+    max_speed_mm_s=100.0,
+    max_acceleration_mm_s2=2000.0,
+    max_angular_speed_deg_s=30.0,
+    max_angular_acceleration_deg_s2=500.0,
+    workspace_min=(-50.0, -50.0, -50.0),
+    workspace_max=(50.0, 50.0, 50.0),
+)
+
+target_value = st.one_of(
+    st.floats(-1e4, 1e4), st.just(float("nan")), st.just(float("inf")), st.just(0.0)
+)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.lists(target_value, min_size=6, max_size=6), min_size=1, max_size=60))
+def test_limiter_never_exceeds_its_limits(targets):
+    limiter = MotionLimiter(LIMITS, T)
+    limiter.reset(np.zeros(6))
+    pose, velocity = np.zeros(6), np.zeros(6)
+    for target in targets:
+        new, _ = limiter.step(np.array(target))
+        assert np.all(np.isfinite(new))
+        assert np.all(np.abs(new[:3]) <= 50.0 + 1e-9)
+        v = (new - pose) / T
+        assert np.linalg.norm(v[:3]) <= 100.0 * (1 + 1e-9)
+        assert np.all(np.abs(v[3:]) <= 30.0 * (1 + 1e-9))
+        # Acceleration holds except where braking at the wall was impossible.
+        if np.all(np.abs(new[:3]) < 50.0 - 1e-9):
+            assert np.linalg.norm(v[:3] - velocity[:3]) <= 2000.0 * T * (1 + 1e-6)
+        assert np.all(np.abs(v[3:] - velocity[3:]) <= 500.0 * T * (1 + 1e-6))
+        pose, velocity = new, v
+
+
+def test_a_teleporting_hand_is_clamped_with_an_alarm():
+    params = ControllerParams(limits=LIMITS)
+    controller = HandoverController(np.zeros(6), params)
+    controller.step(np.zeros(6))
+    command = controller.step(np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0]))
+    kinds = {a.kind for a in command.alarms}
+    assert AlarmKind.ACCELERATION_LIMIT in kinds or AlarmKind.VELOCITY_LIMIT in kinds
+    assert np.linalg.norm(command.pose[:3]) <= 2000.0 * T * T + 1e-12
+
+
+def test_invalid_limits_name_the_parameter():
+    with pytest.raises(ValueError, match="max_speed_mm_s must be a positive"):
+        MotionLimits(max_speed_mm_s=0.0)
+    with pytest.raises(ValueError, match="workspace_min must be below workspace_max"):
+        MotionLimits(workspace_min=(0, 0, 0), workspace_max=(1, -1, 1))
+    with pytest.raises(ValueError, match="method must be one of"):
+        ControllerParams(method="nope")
