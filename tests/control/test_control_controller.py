@@ -79,7 +79,7 @@ def test_full_session_extrapolates_and_resumes_without_jumps():
     assert states[press - 2] is ControlState.TRACKING
     assert states[press - 1] is ControlState.EXTRAPOLATING
     assert states[resume - 1] is ControlState.RESUMING
-    fit = [e for e in commands[press - 1].events if e.kind is EventKind.FIT][0]
+    fit = next(e for e in commands[press - 1].events if e.kind is EventKind.FIT)
     assert fit.details["mode"] == "pattern"
     assert abs(fit.details["axes"]["y"]["period_s"] - 1.25) <= 2 * T
     poses = np.array([c.pose for c in commands])
@@ -104,7 +104,7 @@ def test_paper_line_axis_jump_reaches_the_robot_only_within_the_limits():
     params = ControllerParams()
     controller = HandoverController(START, params)
     commands, _ = run(controller, weave, 4100, presses={4000})
-    fit = [e for e in commands[3999].events if e.kind is EventKind.FIT][0]
+    fit = next(e for e in commands[3999].events if e.kind is EventKind.FIT)
     assert fit.details["axes"]["z"]["mode"] == "line"
     poses = np.array([c.pose for c in commands])
     velocity = np.diff(poses[:, :3], axis=0) / T
@@ -174,7 +174,7 @@ def test_paper_resumption_jumps_in_velocity():
 
 def test_input_loss_holds_refuses_and_resumes_without_a_jump():
     controller = HandoverController(START)
-    commands, _ = run(controller, weave, 4000)
+    _commands, _ = run(controller, weave, 4000)
 
     def lost(t):
         return None
@@ -215,7 +215,7 @@ def test_no_usable_pattern_is_refused_with_the_reason():
 
     def wandering(t):
         pose = weave(0.0)
-        pose[1] = walk[int(round(t / T)) - 1]
+        pose[1] = walk[round(t / T) - 1]
         return pose
 
     controller = HandoverController(
