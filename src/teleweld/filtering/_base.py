@@ -109,9 +109,9 @@ class _GatedFilter:
                 "frame at t=%.6f s rejected: not after the newest frame (%.6f s)", t, self._t_frame
             )
             return False
-        reinit = (
-            (not self._started) or self._stale or (t - self._t_frame > self.params.max_dropout_s)
-        )
+        # Re-initialise only when a cycle has reported stale: a longer frame interval that no
+        # cycle saw as stale was bridged, and the model's prediction over it is still valid.
+        reinit = (not self._started) or self._stale
         zz = self._z
         zz[:] = z
         if self.params.wrap_angles and self._started:

@@ -140,7 +140,7 @@ def observer_transition(omega: float, zeta: float, dt: float) -> tuple[float, fl
         raise ValueError(f"dt must be a finite number >= 0 s, got {dt!r}")
     sigma = zeta * omega
     decay = math.exp(-sigma * dt)
-    if abs(zeta - 1.0) < 1e-6:
+    if abs(zeta - 1.0) < 1e-12:  # the general forms below stay accurate closer than this
         return (
             decay * (1.0 + omega * dt),
             decay * dt,

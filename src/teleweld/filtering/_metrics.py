@@ -138,7 +138,7 @@ def peak_jerk(signal: np.ndarray, dt: float) -> float | np.ndarray:
     r"""Largest magnitude of the third finite difference divided by :math:`dt^3`.
 
     :math:`\max_n |x_{n+3} - 3x_{n+2} + 3x_{n+1} - x_n| / dt^3`, exact for a cubic.
-    A step of height :math:`h` in ``signal`` shows as :math:`3h/dt^3`.
+    A step of height :math:`h` in ``signal`` shows as :math:`2h/dt^3`.
 
     Parameters
     ----------
