@@ -87,6 +87,8 @@ class _GatedFilter:
             True if the frame was used. A frame whose time or pose is NaN or infinite, or
             whose time is not after the newest accepted frame's (out of order or duplicate),
             is rejected and counted (``n_rejected_nonfinite``, ``n_rejected_out_of_order``).
+            The first frame after a cycle reported ``stale`` re-initialises the filter
+            (``n_reinitialised``).
 
         Raises
         ------

@@ -38,7 +38,11 @@ Tuning. With the defaults (:math:`q = 3\cdot10^5` mm²/s⁵, :math:`r = 0.1` mm,
 steady-state Kalman gains are about (0.74, 24 /s, 390 /s²). The value was chosen on a
 synthetic weave (0.8 + 1.6 Hz, a few mm, 0.1 mm noise, ``benchmarks/bench_filter.py``): a
 smaller :math:`q` removes more noise on slow axes but the unmodelled jerk of the weave then
-shows as error; a larger :math:`q` passes more noise. The constant-jerk model measured no
+shows as error; a larger :math:`q` passes more noise. Measured there: a lead of 4 ms, 0.15 mm
+RMS in y-z and a peak jerk of 4.6e5 mm/s³, against 11 ms / 0.25 mm / 4.8e7 mm/s³ for holding
+the last frame and 21 ms / 0.40 mm / 2.8e7 mm/s³ for linear interpolation one frame late.
+On a static axis the filter passes about the camera's noise (0.12 mm for 0.1 mm): it is
+tuned for low lag on the weave, not for noise reduction. The constant-jerk model measured no
 better on that signal at equal smoothness, so the simpler model is the default.
 
 Between frames the Kalman estimate is predicted to any cycle time :math:`t` in closed form,
