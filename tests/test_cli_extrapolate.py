@@ -369,22 +369,10 @@ def test_missing_file(tmp_path):
     assert_clean_failure(run(path, "-o", tmp_path / "out.csv"), [f"{path}: no such file"])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="--at nan passes uniform_window's range check (comparisons with NaN are False, "
-    "recording.py line 323), the window is all NaN, and check_window's plain ValueError "
-    "(extrapolation/_method.py line 279) is not caught by the CLI, which only catches "
-    "ExtrapolationError (cli/_extrapolate.py): exit 1 with a traceback",
-)
 def test_at_nan_is_a_clean_error(files, tmp_path):
     assert_clean_failure(run(files["rec"], "-o", tmp_path / "out.csv", "--at", "nan"), ["--at"])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a positive --duration below half a sample time (e.g. 0.001 s) rounds to 0 "
-    "samples (cli/_extrapolate.py line 75): exit 0 and an OUT.csv with a header and no rows",
-)
 def test_duration_shorter_than_a_sample_is_not_silently_empty(files, tmp_path):
     out = tmp_path / "out.csv"
     result = run(files["rec"], "-o", out, "--duration", "0.001")

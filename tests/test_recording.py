@@ -122,13 +122,6 @@ def test_non_numeric_extra_columns_are_ignored_without_error(tmp_path):
     np.testing.assert_array_equal(rec.poses[:, 0], [0, 1, 2])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="read_recording reads with encoding='utf-8', not 'utf-8-sig': a UTF-8 byte-order "
-    "mark (Excel's 'CSV UTF-8' export) makes the first header field '\\ufefft', and the file "
-    "is refused with \"missing column 't' (header is t,x,y,...)\", a message that shows no "
-    "difference",
-)
 def test_utf8_byte_order_mark_is_accepted(tmp_path):
     path = tmp_path / "excel.csv"
     path.write_bytes(b"\xef\xbb\xbf" + f"{HEADER}\n0,1,2,3,4,5,6\n".encode())
@@ -319,12 +312,6 @@ def test_resample_outside_the_samples_raises(grid):
         resample(t, np.sin(t), grid)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="resample checks only grid[0] and grid[-1] against the samples (recording.py line "
-    "276); an unsorted grid with an inner time outside them is evaluated at np.clip(grid), "
-    "so 4.5 s silently gets the value at 4 s instead of an error",
-)
 def test_resample_unsorted_grid_with_a_time_outside_raises():
     t = np.arange(201) * 0.02  # 0 .. 4 s
     with pytest.raises(ValueError, match="outside the samples"):
@@ -402,11 +389,6 @@ def test_uniform_window_end_outside_the_recording(end):
         uniform_window(rec, end, T, 10)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="uniform_window checks `end > t[-1] + tol or end < t[0] - tol`, which is False for "
-    "NaN, so end=nan passes and the window is silently all NaN (recording.py line 323)",
-)
 def test_uniform_window_rejects_nan_end():
     rec = _closed_form_recording(250.0, 20.0)
     with pytest.raises(RecordingError):

@@ -108,7 +108,7 @@ def read_recording(path: str | Path) -> Recording:
     """
     name = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = Path(path).read_text(encoding="utf-8-sig")  # a BOM (Excel) is fine
     except FileNotFoundError:
         raise RecordingError("no such file", path=name) from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -273,9 +273,12 @@ def resample(
     """
     t = np.asarray(t, dtype=float)
     grid = np.asarray(grid, dtype=float)
-    if grid[0] < t[0] - tolerance or grid[-1] > t[-1] + tolerance:
+    if not np.all(np.isfinite(grid)) or (
+        grid.min() < t[0] - tolerance or grid.max() > t[-1] + tolerance
+    ):
         raise ValueError(
-            f"grid {grid[0]:g}..{grid[-1]:g} s reaches outside the samples {t[0]:g}..{t[-1]:g} s"
+            f"grid {grid.min():g}..{grid.max():g} s reaches outside the samples "
+            f"{t[0]:g}..{t[-1]:g} s"
         )
     nearest = np.clip(np.searchsorted(t, grid), 1, len(t) - 1)
     left_closer = np.abs(t[nearest - 1] - grid) < np.abs(t[nearest] - grid)
@@ -320,7 +323,7 @@ def uniform_window(
     """
     t = recording.t
     tolerance = 1e-6
-    if end > t[-1] + tolerance or end < t[0] - tolerance:
+    if not math.isfinite(end) or end > t[-1] + tolerance or end < t[0] - tolerance:
         raise RecordingError(
             f"time {end:g} s is outside the recording ({t[0]:g} to {t[-1]:g} s)",
             path=recording.path,

@@ -53,6 +53,8 @@ def extrapolate(
     """
     if not np.isfinite(duration) or duration <= 0:
         fail(f"--duration must be a positive number of seconds, got {duration:g}")
+    if at is not None and np.isnan(at):
+        fail("--at must be a time in seconds, got nan")
     if method not in METHODS:
         fail(f"--method {method!r} is unknown; choose one of {', '.join(sorted(METHODS))}")
     try:
@@ -67,9 +69,11 @@ def extrapolate(
         )
     except RecordingError as exc:
         fail(str(exc))
+    if round(duration / params.sample_time) < 1:
+        fail(f"--duration {duration:g} s is shorter than one sample ({params.sample_time:g} s)")
     try:
         model = make_method(method, params).fit(window)
-    except ExtrapolationError as exc:
+    except (ExtrapolationError, ValueError) as exc:
         fail(f"{recording}: cannot extrapolate at t={end:g} s: {exc}")
 
     k = np.arange(1, round(duration / params.sample_time) + 1)
