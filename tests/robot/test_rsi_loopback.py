@@ -7,6 +7,7 @@ reply held until the next packet has arrived is late by construction, whatever t
 
 import contextlib
 import socket
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -17,10 +18,16 @@ from teleweld.robot import (
     CorrectionLimits,
     RobotSimulator,
     RsiReferencePeer,
+    parse_rsi_config,
 )
 
 WIDE = CorrectionLimits(total=100.0, step=100.0)  # the peer's own limits, out of the way
 START = np.array(DEFAULT_START_POSE)
+
+
+def default_config_text():
+    path = resources.files("teleweld.robot").joinpath("data/RSI_EthernetConfig.xml")
+    return path.read_text(encoding="utf-8")
 
 
 @contextlib.contextmanager
@@ -195,3 +202,24 @@ def test_simulator_arguments_checked():
         RobotSimulator(start_pose=[0, 0, 0])
     with pytest.raises(ValueError, match="mode must be"):
         RobotSimulator(mode="sideways")
+
+
+@pytest.mark.parametrize("holdon", [True, False])
+def test_holdon_decides_what_a_missing_correction_means(holdon):
+    config = parse_rsi_config(
+        default_config_text().replace('HOLDON="1"', 'HOLDON="1"' if holdon else 'HOLDON="0"')
+    )
+
+    def mangle(packet, reply):
+        if packet.ipoc == 40:  # a reply without <RKorr>
+            return f"<Sen Type='Teleweld'><IPOC>{packet.ipoc_text}</IPOC></Sen>".encode()
+        return reply
+
+    peer = RsiReferencePeer(lambda p: (1.0, 0, 0, 0, 0, 0), config=config, mangle=mangle)
+    with running(peer):
+        result = RobotSimulator(config, port=peer.address[1], duration=0.2, cycle_time=0.01).run()
+    row = list(result.ipocs).index(44)  # the pose after reply 40 was read
+    if 40 in result.late_ipocs or 36 in result.late_ipocs:
+        pytest.skip("the machine was too slow for this cycle; HOLDON not exercised")
+    assert result.malformed == 0
+    assert result.poses[row, 0] - START[0] == pytest.approx(1.0 if holdon else 0.0)

@@ -185,8 +185,7 @@ def _attribute(element: ET.Element, name: str) -> str | None:
     return None
 
 
-def _ipoc(root: ET.Element, what: str) -> tuple[int, str]:
-    found = [child for child in root if child.tag.lower() == "ipoc"]
+def _ipoc(found: list[ET.Element], what: str) -> tuple[int, str]:
     if not found:
         raise RsiPacketError("missing-ipoc", f"{what} has no <IPOC> element")
     if len(found) > 1:
@@ -209,8 +208,54 @@ def _finite(text: str | None, where: str) -> float:
 
 
 def _six(element: ET.Element, names: Sequence[str]) -> tuple[float, ...]:
-    upper = {key.upper(): value for key, value in element.attrib.items()}
-    return tuple(_finite(upper.get(n), f"<{element.tag}> attribute {n}") for n in names)
+    attrib = element.attrib
+    try:
+        texts = [attrib[n] for n in names]
+    except KeyError:  # attribute names in another case, or one missing
+        upper = {key.upper(): value for key, value in attrib.items()}
+        texts = [upper.get(n) for n in names]  # type: ignore[misc]
+    try:
+        values = tuple(map(float, texts))
+    except (TypeError, ValueError):
+        values = ()
+    if len(values) != len(names) or not all(map(math.isfinite, values)):
+        for name, text in zip(names, texts, strict=True):
+            _finite(text, f"<{element.tag}> attribute {name}")
+    return values
+
+
+class _PacketValues(Mapping[str, str]):
+    """Every value of a packet as text, flattened on first use (most cycles never ask)."""
+
+    __slots__ = ("_children", "_flat")
+
+    def __init__(self, children: list[ET.Element]) -> None:
+        self._children = children
+        self._flat: dict[str, str] | None = None
+
+    def _get(self) -> dict[str, str]:
+        if self._flat is None:
+            flat: dict[str, str] = {}
+            for child in self._children:
+                if child.attrib:
+                    for attr, value in child.attrib.items():
+                        flat[f"{child.tag}.{attr}"] = value
+                elif child.tag.lower() != "ipoc":
+                    flat[child.tag] = (child.text or "").strip()
+            self._flat = flat
+        return self._flat
+
+    def __getitem__(self, key: str) -> str:
+        return self._get()[key]
+
+    def __iter__(self):
+        return iter(self._get())
+
+    def __len__(self) -> int:
+        return len(self._get())
+
+    def __repr__(self) -> str:
+        return repr(self._get())
 
 
 def parse_robot_packet(
@@ -247,17 +292,14 @@ def parse_robot_packet(
     root = _safe_root(data, max_size)
     if root.tag.lower() != "rob":
         raise RsiPacketError("wrong-root", f"root element is <{root.tag}>, expected <Rob>")
-    ipoc, ipoc_text = _ipoc(root, "<Rob> packet")
     fields: dict[str, object] = {}
-    values: dict[str, str] = {}
-    for child in root:
-        name = child.tag
-        key = name.lower()
-        for attr, value in child.attrib.items():
-            values[f"{name}.{attr}"] = value
-        if not child.attrib and key != "ipoc":
-            values[name] = (child.text or "").strip()
-        if key in _POSE_ELEMENTS:
+    children = list(root)
+    found: list[ET.Element] = []
+    for child in children:
+        key = child.tag.lower()
+        if key == "ipoc":
+            found.append(child)
+        elif key in _POSE_ELEMENTS:
             fields[_POSE_ELEMENTS[key]] = _six(child, AXES)
         elif key in _AXIS_ELEMENTS:
             fields[_AXIS_ELEMENTS[key]] = _six(child, _AXIS_NAMES)
@@ -269,11 +311,12 @@ def parse_robot_packet(
                     "bad-value", f"<Delay> attribute D is {text!r}; it must be a count"
                 )
             fields["delay"] = int(delay)
+    ipoc, ipoc_text = _ipoc(found, "<Rob> packet")
     return RobotPacket(
         type=_attribute(root, "Type") or "",
         ipoc=ipoc,
         ipoc_text=ipoc_text,
-        values=MappingProxyType(values),
+        values=_PacketValues(children),
         **fields,  # type: ignore[arg-type]
     )
 
@@ -305,7 +348,7 @@ def parse_sen_reply(
     root = _safe_root(data, max_size)
     if root.tag.lower() != "sen":
         raise RsiPacketError("wrong-root", f"root element is <{root.tag}>, expected <Sen>")
-    ipoc, ipoc_text = _ipoc(root, "<Sen> reply")
+    ipoc, ipoc_text = _ipoc([c for c in root if c.tag.lower() == "ipoc"], "<Sen> reply")
     values: dict[str, str] = {}
     for child in root:
         if child.tag.lower() == "ipoc":

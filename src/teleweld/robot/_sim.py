@@ -335,14 +335,6 @@ class RobotSimulator:
             if reply.type != sentype:
                 counts["mismatched"] += 1
                 return
-            if reply.ipoc != outstanding:
-                behind = outstanding - reply.ipoc
-                sent_before = behind > 0 and behind % 4 == 0 and reply.ipoc >= first_ipoc
-                counts["stale" if sent_before else "mismatched"] += 1
-                return
-            if answered:
-                counts["duplicates"] += 1
-                return
             new_wire = list(wire)
             for i, (key, holdon) in enumerate(keys):
                 text = reply.values.get(key)
@@ -358,6 +350,14 @@ class RobotSimulator:
                     reasons["bad-value"] += 1
                     return
                 new_wire[i] = value
+            if reply.ipoc != outstanding:
+                behind = outstanding - reply.ipoc
+                sent_before = behind > 0 and behind % 4 == 0 and reply.ipoc >= first_ipoc
+                counts["stale" if sent_before else "mismatched"] += 1
+                return
+            if answered:
+                counts["duplicates"] += 1
+                return
             answered = True
             latencies.append(now - sent_ns)
             wire = new_wire
