@@ -4,8 +4,10 @@ Each command lives in its own module and registers itself with :data:`app`.
 """
 
 from teleweld.cli import (
+    _demo,  # noqa: F401
     _extrapolate,  # noqa: F401  (registers the command)
     _robot_sim,  # noqa: F401
+    _session,  # noqa: F401
     _simulate,  # noqa: F401
 )
 from teleweld.cli._app import app

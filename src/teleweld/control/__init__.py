@@ -5,6 +5,7 @@ footswitch events into a command for the robot (SPEC steps 7-8, paper Section 3.
 a :class:`MotionLimiter` that keeps the velocity, acceleration and workspace limits.
 """
 
+from teleweld.control._box import InputBox
 from teleweld.control._controller import Command, ControllerParams, HandoverController
 from teleweld.control._events import (
     Alarm,
@@ -27,6 +28,7 @@ __all__ = [
     "EventKind",
     "Footswitch",
     "HandoverController",
+    "InputBox",
     "MotionLimiter",
     "MotionLimits",
     "PoseHistory",

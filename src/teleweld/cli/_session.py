@@ -1,0 +1,141 @@
+"""``teleweld session``: the paper's experiment end to end, offline."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from teleweld.cli._app import app, fail
+from teleweld.control import ControllerParams
+from teleweld.extrapolation import METHODS, ExtrapolationParams
+from teleweld.motion import PATTERNS
+from teleweld.recording import RecordingError, read_recording, resample
+from teleweld.session import (
+    DEFAULT_CAMERA,
+    SessionResult,
+    SessionWelder,
+    plot_session,
+    run_session,
+    simulate_welder_session,
+    write_session_csv,
+)
+
+__all__ = ["session"]
+
+
+def _describe(result: SessionResult) -> str:
+    lines = []
+    for switch in result.switches():
+        lines.append(
+            f"  t={switch['t_s']:7.3f} s  {switch['from']:>13} → {switch['to']:<13} "
+            f"position jump {switch['position_jump_mm']:.3f} mm, velocity jump "
+            f"{switch['velocity_jump_mm_s']:.2f} mm/s (typical per cycle "
+            f"{switch['typical_velocity_change_mm_s']:.2f}; speed {switch['speed_mm_s']:.1f} mm/s)"
+        )
+    summary = result.summary()
+    for refusal in summary["refusals"]:
+        lines.append(f"  t={refusal['t_s']:7.3f} s  refused: {refusal['reason']}")
+    compute = summary["compute_us"]
+    lines.append(
+        f"  controller step: median {compute['median']:.1f} µs, p99 {compute['p99']:.1f} µs, "
+        f"max {compute['max']:.1f} µs; {len(summary['alarms'])} alarms"
+    )
+    return "\n".join(lines)
+
+
+@app.command()
+def session(
+    output: Annotated[Path, typer.Option("--output", "-o", help="Session CSV to write.")],
+    pattern: Annotated[str, typer.Option(help=f"Pattern: {', '.join(PATTERNS)}.")] = (
+        "christmas-tree"
+    ),
+    extrapolate_at: Annotated[
+        float, typer.Option(help="When the welder hands over to the extrapolation (s).")
+    ] = 30.0,
+    resume_at: Annotated[float, typer.Option(help="When the welder takes over again (s).")] = 72.0,
+    duration: Annotated[float | None, typer.Option(help="Session length (s).")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the synthetic welder.")] = 0,
+    wobble: Annotated[float, typer.Option(help="Hand wobble RMS (mm, 1-3.5 Hz).")] = 1.0,
+    method: Annotated[
+        str, typer.Option(help=f"Extrapolation method: {', '.join(sorted(METHODS))}.")
+    ] = "paper",
+    camera: Annotated[
+        bool, typer.Option(help="Film at 50 Hz and filter (else feed the 250 Hz hand).")
+    ] = True,
+    input_csv: Annotated[
+        Path | None, typer.Option("--input", help="Drive the session by a recording instead.")
+    ] = None,
+    press: Annotated[
+        list[float] | None, typer.Option(help="Press times for --input (repeat the option).")
+    ] = None,
+    plot: Annotated[
+        Path | None, typer.Option(help="Draw a figure like the paper's Fig. 8.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+) -> None:
+    """Simulate a welding session: weld, hand over, reposition, take over again.
+
+    The synthetic welder (or a recording with --input and --press) drives the handover
+    controller cycle by cycle. Writes the commanded trajectory with the state per sample.
+    """
+    if method not in METHODS:
+        fail(f"--method {method!r} is unknown; choose one of {', '.join(sorted(METHODS))}")
+    params = ControllerParams(extrapolation=ExtrapolationParams(), method=method)
+    dt = params.extrapolation.sample_time
+    if input_csv is not None:
+        presses = sorted(press or [])
+        if not presses:
+            fail("--input needs at least one --press time")
+        try:
+            rec = read_recording(input_csv)
+            grid = np.arange(rec.t[0], rec.t[-1] + 1e-9, dt)
+            hand, _ = resample(rec.t, rec.poses, grid)
+        except (RecordingError, ValueError) as exc:
+            fail(str(exc))
+        late = [p for p in presses if not rec.t[0] < p <= rec.t[-1]]
+        if late:
+            fail(
+                f"--press {late[0]:g} s is outside the recording ({rec.t[0]:g} to {rec.t[-1]:g} s)"
+            )
+        result = run_session(hand, [p - rec.t[0] for p in presses], params)
+        title = f"{input_csv.name}: session"
+    else:
+        if pattern not in PATTERNS:
+            fail(f"--pattern must be one of {', '.join(PATTERNS)}, got {pattern!r}")
+        if not 0 < extrapolate_at < resume_at:
+            fail(
+                f"--extrapolate-at ({extrapolate_at:g} s) must be positive and before "
+                f"--resume-at ({resume_at:g} s)"
+            )
+        total = duration if duration is not None else resume_at + 20.0
+        if not total > resume_at:
+            fail(f"--duration ({total:g} s) must be longer than --resume-at ({resume_at:g} s)")
+        try:
+            welder = SessionWelder(
+                pattern=pattern,
+                duration_s=total,
+                handover_times=(extrapolate_at,),
+                wobble_mm=wobble,
+                seed=seed,
+            )
+            result = simulate_welder_session(
+                welder,
+                (extrapolate_at, resume_at),
+                params,
+                camera=DEFAULT_CAMERA if camera else None,
+            )
+        except ValueError as exc:
+            fail(str(exc))
+        title = f"{pattern} session (method {method}, seed {seed})"
+    write_session_csv(result, output)
+    if plot is not None:
+        plot_session(result, plot, title=title)
+    if as_json:
+        typer.echo(json.dumps(result.summary()))
+    else:
+        typer.echo(f"{title}: wrote {result.t.size} cycles to {output}")
+        typer.echo(_describe(result))

@@ -1,0 +1,324 @@
+"""Run the handover controller over a whole session offline, cycle by cycle."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from teleweld.control import (
+    Alarm,
+    ControllerEvent,
+    ControllerParams,
+    ControlState,
+    EventKind,
+    Footswitch,
+    HandoverController,
+)
+from teleweld.filtering import FilterStatus, PoseFilter, run_filter
+from teleweld.motion import CameraModel, SyntheticWeld, camera_frames
+from teleweld.session._welder import SessionWelder
+
+__all__ = [
+    "DEFAULT_CAMERA",
+    "SessionResult",
+    "filtered_hand",
+    "run_session",
+    "simulate_welder_session",
+]
+
+DEFAULT_CAMERA = CameraModel()
+
+
+@dataclass(frozen=True)
+class ResumeMatch:
+    """How a skilled welder times the press that takes control back.
+
+    The paper's welder resumed "at the holding position" of the pattern: with the hand at the
+    same place of its weave as the robot, so the new offset does not shift the seam sideways.
+    From the requested time on, the press comes in the first cycle in which the hand's
+    lateral deviation from its own mean over the last period equals the robot's (within
+    ``tolerance_mm``), or at ``max_wait_s`` at the latest.
+
+    Parameters
+    ----------
+    period_s : float
+        The welder's rhythm (the mean is taken over this window).
+    weave_axis : tuple of 2 floats
+        The lateral unit vector (y, z).
+    tolerance_mm : float
+        How close the deviations must be.
+    max_wait_s : float
+        Longest wait after the requested time.
+    """
+
+    period_s: float
+    weave_axis: tuple[float, float] = (1.0, 0.0)
+    tolerance_mm: float = 0.3
+    max_wait_s: float = 3.0
+
+
+"""The camera of a simulated session: 50 Hz with the motion package's default imperfections."""
+
+
+@dataclass
+class SessionResult:
+    """Everything a session produced, per 4 ms cycle.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Cycle times (s).
+    command : ndarray, shape (N, 6)
+        The commanded pose (robot frame).
+    velocity : ndarray, shape (N, 6)
+        Its velocity.
+    state : ndarray of str, shape (N,)
+        The state each command was computed in.
+    hand : ndarray, shape (N, 6)
+        The hand pose given to the controller (NaN where the input was lost).
+    events, alarms : list
+        Everything the controller reported, in order.
+    compute_ns : ndarray, shape (N,)
+        Compute time of each controller step.
+    presses : tuple of float
+        When the footswitch was pressed.
+    weld : SyntheticWeld or None
+        The synthetic welder's motion (with its ground truth) if one drove the session.
+    """
+
+    t: np.ndarray
+    command: np.ndarray
+    velocity: np.ndarray
+    state: np.ndarray
+    hand: np.ndarray
+    events: list[ControllerEvent] = field(default_factory=list)
+    alarms: list[Alarm] = field(default_factory=list)
+    compute_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    presses: tuple[float, ...] = ()
+    weld: SyntheticWeld | None = None
+    sample_time: float = 0.004
+
+    def switches(self) -> list[dict[str, Any]]:
+        """Each state change with the position and velocity jump the robot saw there.
+
+        The position jump is how far the command left the straight continuation of the two
+        cycles before, ‖p_s − (2p_(s−1) − p_(s−2))‖ (mm); the velocity jump is the change of
+        the per-cycle velocity, ‖v_s − v_(s−1)‖ with v_i = (p_i − p_(i−1))/T (mm/s). A smooth
+        weave changes its velocity by a·T per cycle (about 1 mm/s at 250 mm/s²), but a hand
+        with tremor does far more (8-12 Hz at 0.2 mm RMS is ±18 mm/s), so each switch also
+        reports ``typical_velocity_change_mm_s``, the median per-cycle change over the session.
+        """
+        out = []
+        p = self.command[:, :3]
+        per_cycle = np.linalg.norm(np.diff(p, n=2, axis=0), axis=1) / self.sample_time
+        typical = float(np.median(per_cycle)) if per_cycle.size else 0.0
+        for event in self.events:
+            if event.kind is not EventKind.STATE:
+                continue
+            s = round(event.t / self.sample_time) - 1  # index of the cycle
+            if s < 2 or s >= len(self.t):
+                continue
+            position = float(np.linalg.norm(p[s] - 2 * p[s - 1] + p[s - 2]))
+            v_after = (p[s] - p[s - 1]) / self.sample_time
+            v_before = (p[s - 1] - p[s - 2]) / self.sample_time
+            out.append(
+                {
+                    "t_s": event.t,
+                    "from": event.details["from"],
+                    "to": event.details["to"],
+                    "position_jump_mm": position,
+                    "velocity_jump_mm_s": float(np.linalg.norm(v_after - v_before)),
+                    "speed_mm_s": float(np.linalg.norm(v_before)),
+                    "typical_velocity_change_mm_s": typical,
+                }
+            )
+        return out
+
+    def sections(self) -> list[dict[str, Any]]:
+        """Consecutive runs of one state: (state, start, end) in seconds."""
+        out = []
+        start = 0
+        for i in range(1, len(self.state) + 1):
+            if i == len(self.state) or self.state[i] != self.state[start]:
+                out.append(
+                    {
+                        "state": str(self.state[start]),
+                        "start_s": float(self.t[start]),
+                        "end_s": float(self.t[i - 1]),
+                        "start": start,
+                        "end": i,
+                    }
+                )
+                start = i
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """The session in plain, JSON-ready numbers."""
+        fits = [e.details for e in self.events if e.kind is EventKind.FIT]
+        refusals = [
+            {"t_s": e.t, "reason": e.message} for e in self.events if e.kind is EventKind.REFUSED
+        ]
+        return {
+            "duration_s": float(self.t[-1] - self.t[0] + self.sample_time),
+            "cycles": int(self.t.size),
+            "presses_s": list(self.presses),
+            "switches": self.switches(),
+            "sections": [
+                {k: v for k, v in s.items() if k not in ("start", "end")} for s in self.sections()
+            ],
+            "fits": fits,
+            "refusals": refusals,
+            "alarms": [
+                {"t_s": a.t, "kind": a.kind.value, "message": a.message} for a in self.alarms
+            ],
+            "compute_us": {
+                "median": float(np.median(self.compute_ns) / 1e3),
+                "p99": float(np.percentile(self.compute_ns, 99) / 1e3),
+                "max": float(np.max(self.compute_ns) / 1e3),
+            },
+        }
+
+
+def run_session(
+    hand: np.ndarray,
+    presses: Sequence[float],
+    params: ControllerParams | None = None,
+    *,
+    initial_pose: np.ndarray | None = None,
+    weld: SyntheticWeld | None = None,
+    resume_match: ResumeMatch | None = None,
+) -> SessionResult:
+    """Drive a :class:`HandoverController` with one hand pose per cycle.
+
+    Parameters
+    ----------
+    hand : ndarray, shape (N, 6)
+        The hand pose of each cycle (rows with NaN are a lost input).
+    presses : sequence of float
+        Footswitch press times (s); each is delivered in the first cycle at or after it.
+    params : ControllerParams, optional
+        Controller parameters.
+    initial_pose : ndarray, shape (6,), optional
+        Where the robot starts; the first finite hand pose by default.
+    weld : SyntheticWeld, optional
+        Kept in the result for scoring against ground truth.
+    resume_match : ResumeMatch, optional
+        Time each press that takes control back like a skilled welder (see there); presses
+        are taken literally without it.
+
+    Returns
+    -------
+    SessionResult
+        The commanded trajectory and everything the controller reported.
+    """
+    params = params if params is not None else ControllerParams()
+    dt = params.extrapolation.sample_time
+    hand = np.asarray(hand, dtype=float)
+    n = hand.shape[0]
+    if initial_pose is None:
+        finite = np.flatnonzero(np.all(np.isfinite(hand), axis=1))
+        if finite.size == 0:
+            raise ValueError("the hand input has no finite pose to start from")
+        initial_pose = hand[finite[0]]
+    controller = HandoverController(initial_pose, params)
+    press_cycles = sorted(max(1, int(np.ceil(t / dt - 1e-9))) for t in presses)
+    command = np.empty((n, 6))
+    velocity = np.empty((n, 6))
+    state = np.empty(n, dtype=object)
+    compute = np.empty(n, dtype=np.int64)
+    events: list[ControllerEvent] = []
+    alarms: list[Alarm] = []
+    delivered: list[float] = []
+    window = max(1, round(resume_match.period_s / dt)) if resume_match else 1
+    lateral = np.asarray(resume_match.weave_axis) if resume_match else np.zeros(2)
+    pending = list(press_cycles)
+    for i in range(n):
+        row = hand[i]
+        live = bool(np.all(np.isfinite(row)))
+        events_now: list[Footswitch] = []
+        if pending and i + 1 >= pending[0]:
+            due = True
+            if (
+                resume_match is not None
+                and controller.state is ControlState.EXTRAPOLATING
+                and live
+                and i >= window
+                and (i + 1 - pending[0]) * dt < resume_match.max_wait_s
+            ):
+                robot_dev = (command[i - 1, 1:3] - command[i - window : i, 1:3].mean(0)) @ lateral
+                hand_dev = (row[1:3] - hand[i - window + 1 : i + 1, 1:3].mean(0)) @ lateral
+                due = abs(robot_dev - hand_dev) <= resume_match.tolerance_mm
+            if due:
+                pending.pop(0)
+                events_now.append(Footswitch((i + 1) * dt))
+                delivered.append((i + 1) * dt)
+        result = controller.step(row if live else None, events_now)
+        command[i] = result.pose
+        velocity[i] = result.velocity
+        state[i] = result.state.value
+        compute[i] = result.compute_ns
+        events.extend(result.events)
+        alarms.extend(result.alarms)
+    return SessionResult(
+        t=(np.arange(n) + 1) * dt,
+        command=command,
+        velocity=velocity,
+        state=state.astype(str),
+        hand=hand,
+        events=events,
+        alarms=alarms,
+        compute_ns=compute,
+        presses=tuple(delivered),
+        weld=weld,
+        sample_time=dt,
+    )
+
+
+def filtered_hand(weld: SyntheticWeld, camera: CameraModel, *, seed: int) -> np.ndarray:
+    """Film the weld at 50 Hz and filter it to one pose per 4 ms cycle (NaN while stale)."""
+    frames = camera_frames(weld, camera, seed=seed)
+    run = run_filter(PoseFilter(), frames.t, frames.poses, weld.t)
+    usable = (run.status == FilterStatus.OK) | (run.status == FilterStatus.BRIDGING)
+    hand = run.position.copy()
+    hand[~usable] = np.nan
+    return hand
+
+
+def simulate_welder_session(
+    welder: SessionWelder,
+    presses: Sequence[float],
+    params: ControllerParams | None = None,
+    *,
+    camera: CameraModel | None = DEFAULT_CAMERA,
+) -> SessionResult:
+    """The paper's experiment offline: welder → camera → input filter → controller.
+
+    Parameters
+    ----------
+    welder : SessionWelder
+        The synthetic welder (its handover times should be the odd presses).
+    presses : sequence of float
+        Footswitch press times (s).
+    params : ControllerParams, optional
+        Controller parameters.
+    camera : CameraModel or None
+        The camera; None feeds the 250 Hz hand motion to the controller directly.
+
+    Returns
+    -------
+    SessionResult
+        The session, with the welder's ground truth in ``weld``.
+    """
+    params = params if params is not None else ControllerParams()
+    weld = welder.weld(params.extrapolation.sample_time)
+    hand = weld.poses if camera is None else filtered_hand(weld, camera, seed=welder.seed + 1)
+    match = None
+    if weld.pattern.is_periodic:
+        lateral = np.asarray(weld.pattern.weave_axis, dtype=float)
+        match = ResumeMatch(period_s=weld.pattern.period_s, weave_axis=(lateral[0], lateral[1]))
+    return run_session(
+        hand, presses, params, initial_pose=weld.truth[0], weld=weld, resume_match=match
+    )
