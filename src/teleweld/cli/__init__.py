@@ -5,6 +5,7 @@ Each command lives in its own module and registers itself with :data:`app`.
 
 from teleweld.cli import (
     _demo,  # noqa: F401
+    _evaluate,  # noqa: F401
     _extrapolate,  # noqa: F401  (registers the command)
     _robot_sim,  # noqa: F401
     _session,  # noqa: F401

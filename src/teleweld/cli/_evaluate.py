@@ -1,0 +1,91 @@
+"""``teleweld evaluate``: run the evaluation suite and write the report with its figures."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from teleweld.cli._app import app, fail
+
+__all__ = ["evaluate"]
+
+
+class _TextBar:
+    """A plain progress bar on stderr: ``[#####.....] 12/45 label``."""
+
+    def __init__(self, width: int = 30) -> None:
+        self.width = width
+        self.start = time.perf_counter()
+
+    def __call__(self, done: int, total: int, label: str) -> None:
+        filled = round(self.width * done / total)
+        elapsed = time.perf_counter() - self.start
+        text = f"\r[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} {elapsed:5.1f} s"
+        sys.stderr.write(f"{text} {label[:50]:<50}")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+@app.command()
+def evaluate(
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Directory for report.md, CSV, JSON, PNGs.")
+    ],
+    suite: Annotated[
+        str, typer.Option(help="Suite: standard (the report), quick (CI), smoke (tests).")
+    ] = "quick",
+    seed: Annotated[int, typer.Option(help="Base seed of the synthetic welds.")] = 0,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="Draw Fig. 3-5 and the shapes.")
+    ] = True,
+) -> None:
+    """Run patterns × wobble levels × seeds for every method and write the report.
+
+    Every method of the core (--method names of `teleweld extrapolate`) and every peer
+    (sine template, seasonal naive, Holt-Winters if statsmodels is installed) is fitted on a
+    15 s window before activation at 30 s of a synthetic weld, and 30 s of its extrapolation
+    are scored against the truth at activation.
+    """
+    from teleweld.evaluate import SUITES, all_methods, run_suite, suite_cases
+    from teleweld.evaluate._figures import write_figures
+    from teleweld.evaluate._report import write_report
+
+    if suite not in SUITES:
+        fail(f"--suite {suite!r} is unknown; choose one of {', '.join(SUITES)}")
+    if seed < 0:
+        fail(f"--seed must be a non-negative integer, got {seed}")
+    if output.exists() and not output.is_dir():
+        fail(f"--output {output} exists and is not a directory; give a directory")
+    config = SUITES[suite]
+    methods = all_methods()
+    cases = suite_cases(config, seed)
+    start = time.perf_counter()
+    rows = run_suite(cases, methods, config, progress=_TextBar())
+    drawn: list[tuple[str, str]] = []
+    if figures:
+        pick = next((c for c in cases if c.pattern == "christmas-tree"), cases[0])
+        if pick.pattern == "line":
+            typer.echo("figures skipped: the suite has no pattern case", err=True)
+        else:
+            wobbles = sorted({c.wobble_mm for c in cases if c.pattern == pick.pattern})
+            wobble = min(wobbles, key=lambda w: abs(w - 1.0))
+            pick = next(c for c in cases if c.pattern == pick.pattern and c.wobble_mm == wobble)
+            drawn = write_figures(pick, config, methods, output)
+    elapsed = time.perf_counter() - start
+    notes = [
+        f"Suite `{suite}`: patterns {', '.join(config.patterns)} × wobble "
+        f"{', '.join(f'{w:g}' for w in config.wobbles_mm)} mm RMS × {config.seeds} seed(s) "
+        f"from {seed}; methods {', '.join(methods)}; {len(rows)} fits in {elapsed:.1f} s.",
+        f"Fit window {next(iter(methods.values())).params.fit_window_s:g} s, activation at "
+        f"{config.activation_s:g} s, {config.horizon_s:g} s of extrapolation scored against "
+        f"the truth at the activation sample; period, width, shape and speed metrics skip the "
+        f"first {config.settle_s:g} s (the blend). Medians and worst cases over all cases; "
+        "errors a straight line does not have are left out (n counts the cases).",
+    ]
+    write_report(rows, output, title="teleweld evaluation", notes=notes, figures=drawn)
+    typer.echo(f"wrote {output / 'report.md'}, results.csv ({len(rows)} rows), summary.json")
