@@ -30,6 +30,9 @@ def test_smoke_suite_writes_report_csv_json_and_figures(tmp_path):
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert len(rows) == 2 * len(methods)  # smoke: 2 cases
     assert {r["seed"] for r in rows} == {"3"}
+    for r in rows:  # plain numbers, readable by any CSV reader
+        for key in ("position_jump_mm", "tremor_ratio", "speed_error_pct"):
+            float(r[key])
     report = (out / "report.md").read_text()
     table = report.split("## Shape error (")[1].split("\n## ")[0]
     for m in methods:

@@ -235,6 +235,8 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 
 
 def _csv_value(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, float):
         return "" if not math.isfinite(value) else repr(value)
     if isinstance(value, bool):
