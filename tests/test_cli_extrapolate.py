@@ -91,7 +91,15 @@ def step_poses(t: np.ndarray) -> np.ndarray:
 
 
 def run(*args: str):
-    return CliRunner().invoke(app, ["extrapolate", *map(str, args)])
+    """Run ``teleweld extrapolate`` with the paper's method unless another is named.
+
+    These tests hold the paper's method to its closed-form behaviour; the default method's
+    CLI behaviour is tested in tests/extrapolation/test_extrapolation_improved.py.
+    """
+    args = tuple(map(str, args))
+    if "--method" not in args:
+        args = (*args, "--method", "paper")
+    return CliRunner().invoke(app, ["extrapolate", *args])
 
 
 def stderr_of(result) -> str:

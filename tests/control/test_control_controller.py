@@ -101,7 +101,7 @@ def test_full_session_extrapolates_and_resumes_without_jumps():
 def test_paper_line_axis_jump_reaches_the_robot_only_within_the_limits():
     # The Christmas-tree-like travel axis (back-step RMS 1.06 mm) is judged a line by the
     # paper's per-axis decision, and Eq. (3) jumps by its last residual (SPEC weak point).
-    params = ControllerParams()
+    params = ControllerParams(method="paper")
     controller = HandoverController(START, params)
     commands, _ = run(controller, weave, 4100, presses={4000})
     fit = next(e for e in commands[3999].events if e.kind is EventKind.FIT)

@@ -11,6 +11,7 @@ import typer
 
 from teleweld.cli._app import app, fail
 from teleweld.extrapolation import (
+    DEFAULT_METHOD,
     METHODS,
     ExtrapolationError,
     ExtrapolationParams,
@@ -37,7 +38,10 @@ def extrapolate(
     ] = False,
     method: Annotated[
         str, typer.Option(help=f"Extrapolation method: {', '.join(sorted(METHODS))}.")
-    ] = "paper",
+    ] = DEFAULT_METHOD,
+    axes: Annotated[
+        str, typer.Option(help="Extrapolated axes: yz (the paper) or xyz (pipes).")
+    ] = "yz",
     threshold: Annotated[
         float,
         typer.Option(help="Tremor threshold: residual RMS (mm) at or below which a line."),
@@ -57,6 +61,8 @@ def extrapolate(
         fail("--at must be a time in seconds, got nan")
     if method not in METHODS:
         fail(f"--method {method!r} is unknown; choose one of {', '.join(sorted(METHODS))}")
+    if axes not in ("yz", "xyz"):
+        fail(f"--axes must be yz or xyz, got {axes!r}")
     try:
         params = ExtrapolationParams(tremor_threshold_mm=threshold, fit_window_s=fit_window)
     except ValueError as exc:
@@ -72,7 +78,7 @@ def extrapolate(
     if round(duration / params.sample_time) < 1:
         fail(f"--duration {duration:g} s is shorter than one sample ({params.sample_time:g} s)")
     try:
-        model = make_method(method, params).fit(window)
+        model = make_method(method, params, axes=tuple(axes)).fit(window)
     except (ExtrapolationError, ValueError) as exc:
         fail(f"{recording}: cannot extrapolate at t={end:g} s: {exc}")
 

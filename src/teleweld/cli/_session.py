@@ -11,7 +11,7 @@ import typer
 
 from teleweld.cli._app import app, fail
 from teleweld.control import ControllerParams
-from teleweld.extrapolation import METHODS, ExtrapolationParams
+from teleweld.extrapolation import DEFAULT_METHOD, METHODS, ExtrapolationParams
 from teleweld.motion import PATTERNS
 from teleweld.recording import RecordingError, read_recording, resample
 from teleweld.session import (
@@ -62,7 +62,7 @@ def session(
     wobble: Annotated[float, typer.Option(help="Hand wobble RMS (mm, 1-3.5 Hz).")] = 1.0,
     method: Annotated[
         str, typer.Option(help=f"Extrapolation method: {', '.join(sorted(METHODS))}.")
-    ] = "paper",
+    ] = DEFAULT_METHOD,
     camera: Annotated[
         bool, typer.Option(help="Film at 50 Hz and filter (else feed the 250 Hz hand).")
     ] = True,

@@ -38,6 +38,7 @@ from teleweld.control._events import (
 from teleweld.control._history import PoseHistory
 from teleweld.control._limits import MotionLimiter, MotionLimits
 from teleweld.extrapolation import (
+    DEFAULT_METHOD,
     METHODS,
     ExtrapolationError,
     ExtrapolationParams,
@@ -64,7 +65,8 @@ class ControllerParams:
     extrapolation : ExtrapolationParams
         The algorithm's parameters (sample time, fit window, δ, e_max, …).
     method : str
-        Name of the extrapolation method (a key of ``teleweld.extrapolation.METHODS``).
+        Name of the extrapolation method (a key of ``teleweld.extrapolation.METHODS``);
+        the improved ``"teleweld"`` by default, ``"paper"`` as published.
     limits : MotionLimits
         Safety limits of the commanded pose.
     resume_velocity_blend : bool
@@ -74,7 +76,7 @@ class ControllerParams:
     """
 
     extrapolation: ExtrapolationParams = field(default_factory=ExtrapolationParams)
-    method: str = "paper"
+    method: str = DEFAULT_METHOD
     limits: MotionLimits = field(default_factory=MotionLimits)
     resume_velocity_blend: bool = True
     resume_blend_decay: float = 0.05

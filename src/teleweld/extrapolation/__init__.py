@@ -15,7 +15,8 @@ Robotics 2021, 10(2), 77, Section 3, as read in the project's SPEC.md:
 7. x and the angles held: :class:`ExtrapolationModel`.
 
 :class:`Extrapolator` runs the steps with interchangeable strategies;
-:func:`make_method` builds a named method (``"paper"``).
+:func:`make_method` builds a named method: ``"paper"`` (as published) or ``"teleweld"``
+(the improved default, :func:`teleweld_method`).
 """
 
 from teleweld.extrapolation._acf import (
@@ -24,6 +25,8 @@ from teleweld.extrapolation._acf import (
     acf_direct,
     acf_fft,
     highest_acf_peak,
+    overlap_normalised_acf,
+    refine_period,
     sampled_acf_period,
 )
 from teleweld.extrapolation._amplitude import (
@@ -32,20 +35,39 @@ from teleweld.extrapolation._amplitude import (
     period_extremes,
 )
 from teleweld.extrapolation._blend import Blend
-from teleweld.extrapolation._decision import MotionDecision, classify_residual, residual_rms
+from teleweld.extrapolation._decision import (
+    MotionDecision,
+    classify_residual,
+    principal_rms,
+    residual_rms,
+)
 from teleweld.extrapolation._errors import (
     ExtrapolationError,
     InsufficientDataError,
     NoPatternError,
 )
+from teleweld.extrapolation._improved import (
+    FoldedLeastSquaresSpline,
+    JointDecision,
+    JointRefinedPeriod,
+    NoAmplitudeCorrection,
+    VelocityBlend,
+    fundamental_lag,
+    measured_velocity,
+    principal_direction,
+    teleweld_method,
+)
 from teleweld.extrapolation._linear import LinearFit, fit_linear_direction
 from teleweld.extrapolation._method import (
+    DEFAULT_METHOD,
     METHODS,
+    AmplitudeStrategy,
     BlendStrategy,
     DecisionStrategy,
     Extrapolator,
     FullACFPeriod,
     LastPeriodSpline,
+    MedianExtremesAmplitude,
     Method,
     Model,
     PerAxisDecision,
@@ -67,8 +89,10 @@ from teleweld.extrapolation._spline import (
 
 __all__ = [
     "AXES",
+    "DEFAULT_METHOD",
     "METHODS",
     "AmplitudeCorrection",
+    "AmplitudeStrategy",
     "AxisExtrapolation",
     "Blend",
     "BlendStrategy",
@@ -78,13 +102,18 @@ __all__ = [
     "ExtrapolationModel",
     "ExtrapolationParams",
     "Extrapolator",
+    "FoldedLeastSquaresSpline",
     "FullACFPeriod",
     "InsufficientDataError",
+    "JointDecision",
+    "JointRefinedPeriod",
     "LastPeriodSpline",
     "LinearFit",
+    "MedianExtremesAmplitude",
     "Method",
     "Model",
     "MotionDecision",
+    "NoAmplitudeCorrection",
     "NoPatternError",
     "PerAxisDecision",
     "PeriodEstimate",
@@ -93,6 +122,7 @@ __all__ = [
     "PositionBlend",
     "SampledACFPeriod",
     "ShapeStrategy",
+    "VelocityBlend",
     "acf_at",
     "acf_direct",
     "acf_fft",
@@ -100,11 +130,18 @@ __all__ = [
     "check_window",
     "classify_residual",
     "fit_linear_direction",
+    "fundamental_lag",
     "highest_acf_peak",
     "make_method",
+    "measured_velocity",
+    "overlap_normalised_acf",
     "paper_method",
     "period_extremes",
+    "principal_direction",
+    "principal_rms",
+    "refine_period",
     "residual_rms",
     "sampled_acf_period",
     "spline_through_last_period",
+    "teleweld_method",
 ]

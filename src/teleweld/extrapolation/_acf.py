@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,14 +15,17 @@ __all__ = [
     "acf_direct",
     "acf_fft",
     "highest_acf_peak",
+    "overlap_normalised_acf",
+    "refine_period",
     "sampled_acf_period",
 ]
 
 
-def _as_signal(r: np.ndarray) -> np.ndarray:
+def _as_signal(r: np.ndarray, *, joint: bool = False) -> np.ndarray:
     r = np.asarray(r, dtype=float)
-    if r.ndim != 1:
-        raise ValueError(f"the residual must be one-dimensional, got shape {r.shape}")
+    if r.ndim != 1 and not (joint and r.ndim == 2):
+        allowed = "of shape (N,) or (N, k)" if joint else "one-dimensional"
+        raise ValueError(f"the residual must be {allowed}, got shape {r.shape}")
     return r
 
 
@@ -33,11 +37,13 @@ def _check_max_lag(max_lag: int, n: int) -> None:
 def acf_at(r: np.ndarray, lag: int) -> float:
     """One value of the autocorrelation function, Eq. (4).
 
-    Ψ(j) = Σ_m r_m·r_(m−j), summed over the overlap m = j … N−1 (no normalisation).
+    Ψ(j) = Σ_m r_m·r_(m−j), summed over the overlap m = j … N−1 (no normalisation). For a
+    residual of several axes, shape (N, k), the products are summed over the axes too: the ACF
+    of the joint motion.
 
     Parameters
     ----------
-    r : ndarray, shape (N,)
+    r : ndarray, shape (N,) or (N, k)
         The residual.
     lag : int
         The lag j in samples, 0 ≤ j < N.
@@ -48,7 +54,7 @@ def acf_at(r: np.ndarray, lag: int) -> float:
         Ψ(j).
     """
     n = r.shape[0]
-    return float(np.dot(r[lag:], r[: n - lag]))
+    return float(np.vdot(r[lag:], r[: n - lag]))
 
 
 def acf_direct(r: np.ndarray, max_lag: int) -> np.ndarray:
@@ -152,8 +158,9 @@ def sampled_acf_period(
 
     Parameters
     ----------
-    r : array_like, shape (N,)
-        The residual of one axis after removing the linear direction.
+    r : array_like, shape (N,) or (N, k)
+        The residual of one axis after removing the linear direction (or of k axes, whose
+        ACFs are summed).
     horizon : int
         The ACF horizon m in samples; capped at N − 1.
     probe_spacing : int
@@ -172,7 +179,7 @@ def sampled_acf_period(
         If no probe stands above both its neighbours: the residual shows no period within
         the horizon.
     """
-    r = _as_signal(r)
+    r = _as_signal(r, joint=True)
     if probe_spacing < 1:
         raise ValueError(f"probe_spacing must be >= 1, got {probe_spacing}")
     n = r.shape[0]
@@ -243,3 +250,121 @@ def highest_acf_peak(psi: np.ndarray) -> int:
     if peaks.size == 0:
         raise NoPatternError("no periodic pattern: the ACF has no peak within its horizon")
     return int(peaks[np.argmax(psi[peaks])])
+
+
+def overlap_normalised_acf(r: np.ndarray, lags: np.ndarray) -> np.ndarray:
+    """Ψ(j)/(N − j): the ACF of Eq. (4) divided by its overlap, at the given lags.
+
+    Dividing by the overlap removes the raw sum's pull towards short lags (SPEC: "the ACF's
+    bias"), at the price that every multiple of the period peaks as high as the first.
+
+    Parameters
+    ----------
+    r : array_like, shape (N,) or (N, k)
+        The residual (k axes are summed).
+    lags : array_like of int
+        Lags, each in [0, N).
+
+    Returns
+    -------
+    ndarray
+        The normalised ACF at each lag.
+    """
+    r = _as_signal(r, joint=True)
+    n = r.shape[0]
+    return np.array([acf_at(r, int(j)) / (n - int(j)) for j in np.asarray(lags)])
+
+
+def _recent_correlation(r: np.ndarray, lags: np.ndarray, length: int) -> np.ndarray:
+    """Mean product of the last ``length`` samples with the samples ``lag`` earlier."""
+    n = r.shape[0]
+    tail = r[n - length :]
+    return np.array([np.vdot(tail, r[n - length - j : n - j]) / length for j in lags])
+
+
+def _parabolic_vertex(values: np.ndarray, centre: float) -> tuple[float, float]:
+    """Sub-sample vertex of three equally spaced values around ``centre``: (lag, value)."""
+    left, mid, right = values
+    curvature = left - 2.0 * mid + right
+    if curvature >= 0:
+        return float(centre), float(mid)
+    offset = min(0.5, max(-0.5, 0.5 * (left - right) / curvature))
+    return centre + offset, mid - 0.25 * (left - right) * offset
+
+
+def refine_period(
+    r: np.ndarray,
+    coarse_lag: float,
+    *,
+    min_periods: int = 2,
+    max_periods: int | None = None,
+    search: int = 3,
+) -> tuple[float, float, np.ndarray]:
+    """Refine a period below one sample, using every multiple of it as lever arm.
+
+    For each multiple m·P of the period (m = 1, 2, …), the last L_m samples are correlated
+    with the samples j earlier, for j around m·P, where L_m is the whole number of periods
+    (at least ``min_periods``) that still fits before them. Correlating over whole periods of
+    the most recent motion cancels the cross term that moves the peaks of a finite window's
+    ACF, and weighs the latest rhythm. The peak is located to a fraction of a sample by
+    parabolic interpolation, and the period is the least-squares slope of peak_m = m·P
+    through the origin, updated after each multiple so the next search starts in the right
+    place: an error δ in one peak becomes δ/m in the period.
+
+    Parameters
+    ----------
+    r : array_like, shape (N,) or (N, k)
+        The residual (k axes are summed: one period for the joint motion).
+    coarse_lag : float
+        Starting estimate of the period in samples (e.g. the paper's j*).
+    min_periods : int
+        Fewest whole periods correlated for one multiple.
+    max_periods : int, optional
+        Most whole periods correlated for one multiple (all that fit by default); fewer
+        weigh the latest rhythm more.
+    search : int
+        Half-width in samples of the integer search around each predicted multiple (the
+        first multiple is searched more widely, to undo the raw ACF's bias).
+
+    Returns
+    -------
+    lag : float
+        The refined period in samples.
+    confidence : float
+        The correlation at the first peak over the mean square of the same samples, in
+        [−1, 1]: how much of the motion repeats after one period.
+    peaks : ndarray, shape (M,)
+        The sub-sample peak lags of the multiples used.
+    """
+    r = _as_signal(r, joint=True)
+    n = r.shape[0]
+    period = float(coarse_lag)
+    if not (2 <= period and (min_periods + 1) * period + search + 1 < n):
+        raise NoPatternError(
+            f"a period of {coarse_lag:g} samples needs at least {min_periods + 1} periods; "
+            f"the window has {n} samples"
+        )
+    peaks: list[float] = []
+    confidence = 0.0
+    m = 1
+    while True:
+        width = max(search, math.ceil(0.02 * period)) if m == 1 else search
+        centre = round(m * period)
+        whole = math.floor((n - centre - width - 2) / period)
+        if whole < min_periods:
+            break
+        if max_periods is not None:
+            whole = min(whole, max_periods)
+        length = round(whole * period)
+        lags = np.arange(max(2, centre - width), centre + width + 1)
+        values = _recent_correlation(r, lags, length)
+        best = int(np.argmax(values[1:-1])) + 1
+        peak, value = _parabolic_vertex(values[best - 1 : best + 2], float(lags[best]))
+        if m == 1:
+            energy = float(_recent_correlation(r, np.array([0]), length)[0])
+            confidence = min(1.0, max(-1.0, value / energy)) if energy > 0 else 0.0
+        peaks.append(peak)
+        multiples = np.arange(1, len(peaks) + 1, dtype=float)
+        period = float(np.dot(multiples, peaks) / np.dot(multiples, multiples))
+        m += 1
+    return period, float(confidence), np.asarray(peaks)

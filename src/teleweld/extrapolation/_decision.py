@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MotionDecision", "classify_residual", "residual_rms"]
+__all__ = ["MotionDecision", "classify_residual", "principal_rms", "residual_rms"]
 
 
 @dataclass(frozen=True)
@@ -80,3 +80,28 @@ def classify_residual(residual: np.ndarray, threshold_mm: float) -> MotionDecisi
     return MotionDecision(
         is_pattern=rms > threshold_mm, residual_rms_mm=rms, threshold_mm=threshold_mm
     )
+
+
+def principal_rms(residual: np.ndarray) -> float:
+    """RMS of a multi-axis residual along its principal direction.
+
+    sqrt of the largest eigenvalue of the residual's second-moment matrix RᵀR/N: the RMS of
+    the motion along the direction in which it is largest. Rotation invariant (a weave at 45°
+    in the y-z plane is judged like one along y) and equal to the per-axis RMS σ for
+    isotropic tremor, where the distance RMS would be σ·√k.
+
+    Parameters
+    ----------
+    residual : array_like, shape (N, k)
+        Residual of k axes.
+
+    Returns
+    -------
+    float
+        The principal RMS.
+    """
+    r = np.asarray(residual, dtype=float)
+    if r.ndim == 1:
+        return residual_rms(r)
+    moment = r.T @ r / r.shape[0]
+    return float(np.sqrt(max(np.linalg.eigvalsh(moment)[-1], 0.0)))

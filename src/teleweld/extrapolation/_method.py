@@ -22,7 +22,7 @@ from teleweld.extrapolation._acf import (
     highest_acf_peak,
     sampled_acf_period,
 )
-from teleweld.extrapolation._amplitude import amplitude_correction
+from teleweld.extrapolation._amplitude import AmplitudeCorrection, amplitude_correction
 from teleweld.extrapolation._blend import Blend
 from teleweld.extrapolation._decision import MotionDecision, classify_residual
 from teleweld.extrapolation._errors import ExtrapolationError, InsufficientDataError
@@ -36,12 +36,15 @@ from teleweld.extrapolation._spline import (
 )
 
 __all__ = [
+    "DEFAULT_METHOD",
     "METHODS",
+    "AmplitudeStrategy",
     "BlendStrategy",
     "DecisionStrategy",
     "Extrapolator",
     "FullACFPeriod",
     "LastPeriodSpline",
+    "MedianExtremesAmplitude",
     "Method",
     "Model",
     "PerAxisDecision",
@@ -108,12 +111,21 @@ class PeriodStrategy(Protocol):
 
 
 class ShapeStrategy(Protocol):
-    """Fits the periodic shape of one axis."""
+    """Fits the periodic shape of one axis (and may refine its linear direction with it)."""
 
     def fit(
-        self, residual: np.ndarray, lag: float, params: ExtrapolationParams
-    ) -> tuple[PeriodicSpline, np.ndarray]:
-        """The spline (phase 0 at activation) and the window positions of its points."""
+        self, linear: LinearFit, lag: float, params: ExtrapolationParams
+    ) -> tuple[PeriodicSpline, np.ndarray, LinearFit]:
+        """The spline (phase 0 at activation), its points' window positions, and the line."""
+
+
+class AmplitudeStrategy(Protocol):
+    """Scales and shifts the fitted shape, Eq. (17)-(18)."""
+
+    def fit(
+        self, residual: np.ndarray, lag: float, spline: PeriodicSpline, params: ExtrapolationParams
+    ) -> AmplitudeCorrection:
+        """Gain and offset for one axis."""
 
 
 class BlendStrategy(Protocol):
@@ -214,10 +226,23 @@ class LastPeriodSpline:
         return self._systems[n]
 
     def fit(
-        self, residual: np.ndarray, lag: float, params: ExtrapolationParams
-    ) -> tuple[PeriodicSpline, np.ndarray]:
-        """The spline through the last period of the residual."""
-        return spline_through_last_period(residual, lag, self.system(params.support_points))
+        self, linear: LinearFit, lag: float, params: ExtrapolationParams
+    ) -> tuple[PeriodicSpline, np.ndarray, LinearFit]:
+        """The spline through the last period of the residual; the line is kept."""
+        system = self.system(params.support_points)
+        spline, positions = spline_through_last_period(linear.residual, lag, system)
+        return spline, positions, linear
+
+
+class MedianExtremesAmplitude:
+    """The paper's amplitude: the median extremes of the last periods, Eq. (17)-(18)."""
+
+    def fit(
+        self, residual: np.ndarray, lag: float, spline: PeriodicSpline, params: ExtrapolationParams
+    ) -> AmplitudeCorrection:
+        """Gain and offset that map the spline's extremes onto the measured ones."""
+        spline_max, spline_min = spline.extremes_on_samples()
+        return amplitude_correction(residual, lag, spline_max, spline_min, params.amplitude_periods)
 
 
 class PositionBlend:
@@ -289,7 +314,7 @@ class Extrapolator:
         Parameters; the paper's Table 1 by default.
     name : str
         Method name reported in the summary.
-    decision, period, shape, blend : strategy objects, optional
+    decision, period, shape, amplitude, blend : strategy objects, optional
         The steps; the paper's by default.
     axes : sequence of str
         Pose components to extrapolate; the others hold their last value (paper: y and z).
@@ -303,6 +328,7 @@ class Extrapolator:
         decision: DecisionStrategy | None = None,
         period: PeriodStrategy | None = None,
         shape: ShapeStrategy | None = None,
+        amplitude: AmplitudeStrategy | None = None,
         blend: BlendStrategy | None = None,
         axes: Sequence[str] = ("y", "z"),
     ) -> None:
@@ -314,6 +340,7 @@ class Extrapolator:
         self.decision = decision if decision is not None else PerAxisDecision()
         self.period = period if period is not None else SampledACFPeriod()
         self.shape = shape if shape is not None else LastPeriodSpline()
+        self.amplitude = amplitude if amplitude is not None else MedianExtremesAmplitude()
         self.blend = blend if blend is not None else PositionBlend()
         self.axes = tuple(axes)
 
@@ -355,12 +382,9 @@ class Extrapolator:
             fit, decision = linear[name], decisions[name]
             if decision.is_pattern:
                 estimate = periods[name]
-                spline, positions = self.shape.fit(fit.residual, estimate.lag, p)
-                spline_max, spline_min = spline.extremes_on_samples()
                 try:
-                    amplitude = amplitude_correction(
-                        fit.residual, estimate.lag, spline_max, spline_min, p.amplitude_periods
-                    )
+                    spline, positions, fit = self.shape.fit(fit, estimate.lag, p)
+                    amplitude = self.amplitude.fit(fit.residual, estimate.lag, spline, p)
                 except ExtrapolationError as exc:
                     raise type(exc)(
                         f"axis {name}: {exc} (period {estimate.period_s:.3f} s in a "
@@ -382,36 +406,51 @@ class Extrapolator:
                 )
             blend = self.blend.fit(window[:, AXES.index(name)], unblended, p)
             axes.append(dataclasses.replace(unblended, blend=blend))
+        info: dict[str, Any] = {"fit_window_s": p.fit_window_s}
+        confidences = [periods[a].peak_ratio for a in periods]
+        info["confidence"] = min(confidences) if confidences else None
         return ExtrapolationModel(
             method=self.name,
             sample_time=p.sample_time,
             last_pose=window[-1],
             axes=axes,
-            info={"fit_window_s": p.fit_window_s},
+            info=info,
         )
 
 
-def paper_method(params: ExtrapolationParams | None = None) -> Extrapolator:
+def paper_method(
+    params: ExtrapolationParams | None = None, axes: Sequence[str] = ("y", "z")
+) -> Extrapolator:
     """The paper's method, as published: per-axis decision, sampled ACF, last-period spline.
 
     Parameters
     ----------
     params : ExtrapolationParams, optional
         Parameters; Table 1 by default.
+    axes : sequence of str
+        Extrapolated axes (the paper: y and z).
 
     Returns
     -------
     Extrapolator
         The method.
     """
-    return Extrapolator(params, name="paper")
+    return Extrapolator(params, name="paper", axes=axes)
 
 
-METHODS: dict[str, Callable[[ExtrapolationParams | None], Method]] = {"paper": paper_method}
+METHODS: dict[str, Callable[..., Method]] = {"paper": paper_method}
 """Extrapolation methods by name; :func:`make_method` builds one."""
 
+DEFAULT_METHOD = "teleweld"
+"""The method used unless another is asked for (see :func:`teleweld_method`)."""
 
-def make_method(name: str, params: ExtrapolationParams | None = None) -> Method:
+
+def make_method(
+    name: str = DEFAULT_METHOD,
+    params: ExtrapolationParams | None = None,
+    *,
+    axes: Sequence[str] = ("y", "z"),
+) -> Method:
     """Build the extrapolation method registered under ``name``.
 
     Parameters
@@ -420,6 +459,9 @@ def make_method(name: str, params: ExtrapolationParams | None = None) -> Method:
         A key of :data:`METHODS`.
     params : ExtrapolationParams, optional
         Its parameters.
+    axes : sequence of str
+        Extrapolated axes: y and z, or x, y and z for pipes and corrugated sheet (the
+        paper's future work).
 
     Returns
     -------
@@ -432,4 +474,4 @@ def make_method(name: str, params: ExtrapolationParams | None = None) -> Method:
         raise ValueError(
             f"unknown method {name!r}; choose one of {', '.join(sorted(METHODS))}"
         ) from None
-    return factory(params)
+    return factory(params, axes=tuple(axes))

@@ -52,7 +52,25 @@ class ExtrapolationParams:
         m/s = 200 dot products per axis (about 0.2 ms here).
     amplitude_periods : int
         Number of most recent periods whose per-period extremes set the amplitude, Eq. (17)-(18)
-        (the paper: 3).
+        (the paper: 3); the improved method fits its spline over the same periods.
+    min_rhythm_confidence : float
+        Improved method only: the normalised ACF at the period (how much of the motion
+        repeats after one period) below which there is "no stable rhythm" and the method
+        refuses rather than continue a wrong pattern.
+    velocity_window : int
+        Improved method only: samples before activation over which the measured velocity
+        is estimated (a quadratic fit) for the velocity-continuous blend; 3 gives the
+        derivative of the parabola through the last three samples.
+    velocity_blend_decay : float
+        Improved method only: decay λ per sample of the velocity term of the blend (0.1:
+        gone within about 0.2 s).
+    max_velocity_blend_mm : float
+        Improved method only: the largest excursion the velocity term may make, q/(λ·e).
+    rhythm_periods : int
+        Improved method only: how many of the most recent whole periods are correlated with
+        the earlier ones to refine the period. Fewer follow a welder whose cadence wanders
+        (on the standard suite's drifting operator, 5 instead of all halves the gap to the
+        period at activation), more average the tremor better.
     """
 
     sample_time: float = 0.004
@@ -65,6 +83,11 @@ class ExtrapolationParams:
     orientation_error_max: float = 0.2
     probe_spacing: int = 10
     amplitude_periods: int = 3
+    min_rhythm_confidence: float = 0.3
+    velocity_window: int = 3
+    rhythm_periods: int = 5
+    velocity_blend_decay: float = 0.1
+    max_velocity_blend_mm: float = 0.5
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -85,6 +108,11 @@ class ExtrapolationParams:
         _check_range("orientation_error_max", self.orientation_error_max, 0.0, 1e6, low_open=True)
         _check_range("probe_spacing", self.probe_spacing, 1, max(1, self.acf_horizon // 2))
         _check_range("amplitude_periods", self.amplitude_periods, 1, 100)
+        _check_range("min_rhythm_confidence", self.min_rhythm_confidence, 0.0, 1.0)
+        _check_range("velocity_window", self.velocity_window, 3, 1000)
+        _check_range("rhythm_periods", self.rhythm_periods, 2, 1000)
+        _check_range("velocity_blend_decay", self.velocity_blend_decay, 0.0, 10.0, low_open=True)
+        _check_range("max_velocity_blend_mm", self.max_velocity_blend_mm, 0.0, 100.0)
 
     @property
     def fit_window_samples(self) -> int:

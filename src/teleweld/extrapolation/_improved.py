@@ -1,0 +1,315 @@
+"""Beyond the paper: the strategies of the improved default method (``"teleweld"``).
+
+Each addresses one weak point of the paper's method that shows on a real operator
+(SPEC, "Known weak points"); the paper's method stays available as ``"paper"``.
+
+- :class:`JointDecision`: one line-or-pattern decision for the whole y-z motion, so a
+  Christmas tree's travel axis with its small back-step is not cut off as a "line". It uses the
+  RMS along the residual's principal direction (:func:`principal_rms`): that is the per-axis
+  RMS for isotropic tremor (so the paper's 3 mm threshold keeps its meaning: a line drawn
+  with 2.5 mm RMS tremor per axis stays a line, where the RMS of the distance, 2.5·√2 mm,
+  would not), and it does not depend on the travel direction (the paper's per-axis RMS of a
+  12 mm zigzag at 45° is only 2.45 mm per axis).
+- :class:`JointRefinedPeriod`: one fundamental period for the whole y-z motion. The
+  candidate is chosen as the paper does (sampled ACF, Eq. 4-5) on the residual's principal
+  direction, where the weave is; a candidate near a half or a third of it that is nearly as
+  high wins (the fundamental, not a multiple); then the period is refined below one sample on
+  the summed ACF of the axes with every multiple of the period as lever arm. Refuses when the
+  rhythm is weak (normalised ACF peak below ``min_rhythm_confidence``).
+- :class:`FoldedLeastSquaresSpline`: the periodic spline of Eq. (6)-(16), but its supporting
+  values fitted by least squares to the last periods folded onto one phase, so the tremor of
+  single samples does not become part of the shape.
+- :class:`NoAmplitudeCorrection`: the least-squares spline already has the measured
+  amplitude; the median extremes of Eq. (17) would add the tremor's peaks to it.
+- :class:`VelocityBlend`: ε_k = (p + q·k)·e^(−τk) matching position *and* velocity at the
+  activation instant, for every axis, lines included.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from teleweld.extrapolation._acf import (
+    PeriodEstimate,
+    overlap_normalised_acf,
+    refine_period,
+    sampled_acf_period,
+)
+from teleweld.extrapolation._amplitude import AmplitudeCorrection
+from teleweld.extrapolation._blend import Blend
+from teleweld.extrapolation._decision import MotionDecision, principal_rms
+from teleweld.extrapolation._errors import InsufficientDataError, NoPatternError
+from teleweld.extrapolation._linear import LinearFit
+from teleweld.extrapolation._method import METHODS, Extrapolator
+from teleweld.extrapolation._model import AxisExtrapolation
+from teleweld.extrapolation._params import ExtrapolationParams
+from teleweld.extrapolation._spline import CyclicSplineSystem, PeriodicSpline
+
+__all__ = [
+    "FoldedLeastSquaresSpline",
+    "JointDecision",
+    "JointRefinedPeriod",
+    "NoAmplitudeCorrection",
+    "VelocityBlend",
+    "fundamental_lag",
+    "measured_velocity",
+    "principal_direction",
+    "teleweld_method",
+]
+
+
+class JointDecision:
+    """One decision for all axes: the principal RMS of the residual against the threshold."""
+
+    def decide(
+        self, residuals: Mapping[str, np.ndarray], threshold_mm: float
+    ) -> dict[str, MotionDecision]:
+        """The same decision for every axis, from the joint residual."""
+        if not threshold_mm >= 0:
+            raise ValueError(f"threshold_mm must be >= 0, got {threshold_mm!r}")
+        rms = principal_rms(np.column_stack(list(residuals.values())))
+        joint = MotionDecision(
+            is_pattern=rms > threshold_mm, residual_rms_mm=rms, threshold_mm=threshold_mm
+        )
+        return dict.fromkeys(residuals, joint)
+
+
+def principal_direction(residual: np.ndarray) -> np.ndarray:
+    """The residual projected on its principal direction (shape (N,))."""
+    moment = residual.T @ residual
+    _, vectors = np.linalg.eigh(moment)
+    return residual @ vectors[:, -1]
+
+
+def fundamental_lag(r: np.ndarray, estimate: PeriodEstimate, *, ratio: float = 0.8) -> float:
+    """Prefer a candidate near L/2 or L/3 that is nearly as high as the chosen lag L.
+
+    The overlap-normalised ACF of a pattern peaks as high at every multiple of its period,
+    and noise can lift a multiple above the fundamental; alternate repetitions that differ
+    slightly do the same. A candidate near L/3 or L/2 whose normalised ACF reaches
+    ``ratio`` of the value at L is the fundamental. A strong second harmonic does not fool
+    this: with harmonic amplitudes a1 and a2, Ψ(P/2)/Ψ(P) = (a2² − a1²)/(a2² + a1²), below 0.8
+    unless the second harmonic is three times the first.
+
+    Parameters
+    ----------
+    r : ndarray, shape (N,)
+        The signal the estimate was made on.
+    estimate : PeriodEstimate
+        The paper's choice (from :func:`sampled_acf_period`).
+    ratio : float
+        How high the shorter candidate must reach.
+
+    Returns
+    -------
+    float
+        The lag of the fundamental (samples).
+    """
+    lag = estimate.lag
+    reference = float(overlap_normalised_acf(r, [int(lag)])[0])
+    if reference <= 0:
+        return lag
+    spacing = int(estimate.probe_lags[1]) if estimate.probe_lags.size > 1 else 1
+    for divisor in (3, 2):
+        target = lag / divisor
+        width = spacing + int(np.ceil(0.05 * target))
+        lags = np.arange(max(2, int(target) - width), int(target) + width + 2)
+        values = overlap_normalised_acf(r, lags)
+        best = int(np.argmax(values))
+        inner = 0 < best < lags.size - 1
+        if inner and values[best] >= ratio * reference:
+            return float(lags[best])
+    return lag
+
+
+class JointRefinedPeriod:
+    """One sub-sample period for the joint motion of all pattern axes."""
+
+    def estimate(
+        self, residuals: Mapping[str, np.ndarray], params: ExtrapolationParams
+    ) -> dict[str, PeriodEstimate]:
+        """The same refined period for every axis; NoPatternError if the rhythm is weak."""
+        joint = np.column_stack(list(residuals.values()))
+        dominant = principal_direction(joint)
+        coarse = sampled_acf_period(
+            dominant,
+            horizon=params.acf_horizon,
+            probe_spacing=params.probe_spacing,
+            sample_time=params.sample_time,
+        )
+        lag, confidence, _ = refine_period(
+            joint, fundamental_lag(dominant, coarse), max_periods=params.rhythm_periods
+        )
+        if confidence < params.min_rhythm_confidence:
+            raise NoPatternError(
+                f"no stable rhythm: ACF peak {confidence:.2f} < "
+                f"{params.min_rhythm_confidence:.2f} (period {lag * params.sample_time:.3f} s)"
+            )
+        estimate = PeriodEstimate(
+            lag=lag,
+            sample_time=params.sample_time,
+            peak_ratio=confidence,
+            probe_lags=coarse.probe_lags,
+            probe_values=coarse.probe_values,
+            candidate_lags=coarse.candidate_lags,
+            search_lags=coarse.search_lags,
+            search_values=coarse.search_values,
+        )
+        return dict.fromkeys(residuals, estimate)
+
+
+class FoldedLeastSquaresSpline:
+    """The line and a periodic spline fitted together by least squares, periods folded.
+
+    The spline of Eq. (6) is linear in its supporting values a_i, S(φ) = Σ_i a_i·B_i(φ) with
+    B_i the spline through the i-th unit vector. Here y = π1 + π2·t + Σ_i a_i·B_i(φ_m) is
+    solved in one least-squares problem over the samples of the last ``periods`` whole
+    periods (all that fit in the window by default), each at its phase
+    φ_m = (m − N + 1) mod P. Two things are gained over the paper's separate steps:
+
+    - tremor at single samples averages out instead of being kept in every extrapolated
+      period (the shape is the mean of many periods, not one period's samples);
+    - the line is no longer pulled by the pattern: a least-squares line through a periodic
+      signal tilts by Σ t·r/Σ t² (0.04 mm/s for a 3 mm sine over 15 s, 1.1 mm after 30 s of
+      extrapolation), while the joint fit separates the two.
+
+    Parameters
+    ----------
+    periods : int, optional
+        How many of the last whole periods to fit; all in the window if None.
+    """
+
+    def __init__(self, periods: int | None = None) -> None:
+        if periods is not None and periods < 1:
+            raise ValueError(f"periods must be >= 1 or None, got {periods!r}")
+        self.periods = periods
+        self._systems: dict[int, CyclicSplineSystem] = {}
+
+    def _system(self, n: int) -> CyclicSplineSystem:
+        if n not in self._systems:
+            self._systems[n] = CyclicSplineSystem(n)
+        return self._systems[n]
+
+    def fit(
+        self, linear: LinearFit, lag: float, params: ExtrapolationParams
+    ) -> tuple[PeriodicSpline, np.ndarray, LinearFit]:
+        """The joint least-squares fit; positions are the knots within the last period."""
+        residual = linear.residual
+        n_samples = residual.shape[0]
+        available = int(np.floor((n_samples - 1) / lag))
+        periods = available if self.periods is None else self.periods
+        if periods < params.amplitude_periods or periods > available:
+            raise InsufficientDataError(
+                f"the fit window of {n_samples} samples holds {n_samples / lag:.1f} periods of "
+                f"{lag:g} samples; the spline fit needs the last "
+                f"{max(periods, params.amplitude_periods)}"
+            )
+        span = int(np.floor(periods * lag))
+        n = params.support_points
+        system = self._system(n)
+        h = lag / n
+        index = np.arange(n_samples - 1 - span, n_samples)
+        phase = np.mod(index - (n_samples - 1), lag)
+        t = (index - (n_samples - 1)) * linear.sample_time
+        y = linear.intercept + linear.slope * t + residual[index]
+        basis = np.column_stack([PeriodicSpline(np.eye(n)[i], h, system)(phase) for i in range(n)])
+        # The constant is shared by the line and a spline shifted by a constant; fix it by
+        # making the spline's values sum to zero (a zero-mean-ish shape), i.e. drop one
+        # degree of freedom with a_n = -(a_1 + ... + a_(n-1)).
+        reduced = basis[:, :-1] - basis[:, -1:]
+        design = np.column_stack([np.ones_like(t), t, reduced])
+        solution, *_ = np.linalg.lstsq(design, y, rcond=None)
+        values = np.append(solution[2:], -np.sum(solution[2:]))
+        intercept, slope = float(solution[0]), float(solution[1])
+        full_t = (np.arange(n_samples) - (n_samples - 1)) * linear.sample_time
+        refitted = LinearFit(
+            intercept=intercept,
+            slope=slope,
+            residual=linear.intercept
+            + linear.slope * full_t
+            + residual
+            - (intercept + slope * full_t),
+            sample_time=linear.sample_time,
+        )
+        positions = (n_samples - 1) - lag + np.arange(n) * h
+        return PeriodicSpline(values, h, system), positions, refitted
+
+
+class NoAmplitudeCorrection:
+    """Gain 1, offset 0: the shape is taken as fitted (it already has the measured amplitude)."""
+
+    def fit(
+        self, residual: np.ndarray, lag: float, spline: PeriodicSpline, params: ExtrapolationParams
+    ) -> AmplitudeCorrection:
+        """The identity correction, reporting the spline's own extremes."""
+        spline_max, spline_min = spline.extremes_on_samples()
+        return AmplitudeCorrection(gain=1.0, offset=0.0, mu_max=spline_max, mu_min=spline_min)
+
+
+def measured_velocity(y: np.ndarray, window: int) -> float:
+    """Velocity (per sample) at the last sample from a quadratic fit over the last ``window``."""
+    tail = np.asarray(y[-window:], dtype=float)
+    k = np.arange(-tail.size + 1, 1, dtype=float)
+    coefficients = np.polyfit(k, tail, 2)
+    return float(coefficients[1])  # derivative of c0 k^2 + c1 k + c2 at k = 0
+
+
+class VelocityBlend:
+    """ε_k = p·e^(−τk) + q·k·e^(−λk) matching the measured position and velocity at activation.
+
+    p = y_last − base(0) and q = v_measured − base'(0) + τ·p, so that the extrapolation starts
+    at the last measured value with the measured velocity (the parabola through the last
+    ``velocity_window`` samples) and blends into the model: the position term within a few
+    1/τ samples (Eq. 20), the velocity term within a few 1/λ. The velocity term's excursion,
+    q/(λ·e), is capped at ``max_velocity_blend_mm``: a larger mismatch means the measured
+    velocity is noise (a raw recording with white noise), and continuing it would throw the
+    torch sideways.
+    """
+
+    def fit(
+        self, measured: np.ndarray, unblended: AxisExtrapolation, params: ExtrapolationParams
+    ) -> Blend:
+        """The position- and velocity-matching blend for one axis."""
+        tau, lam = params.blend_decay, params.velocity_blend_decay
+        position = float(measured[-1] - unblended.value(0))
+        model_velocity = float(unblended.values(np.array([-0.5, 0.5])) @ np.array([-1.0, 1.0]))
+        velocity = measured_velocity(measured, params.velocity_window)
+        linear = velocity - model_velocity + tau * position
+        cap = params.max_velocity_blend_mm * lam * math.e
+        linear = max(-cap, min(cap, linear))
+        return Blend(position=position, linear=linear, decay=tau, linear_decay=lam)
+
+
+def teleweld_method(
+    params: ExtrapolationParams | None = None, axes: Sequence[str] = ("y", "z")
+) -> Extrapolator:
+    """The improved default method: joint decision and period, folded LSQ spline, C1 blend.
+
+    Parameters
+    ----------
+    params : ExtrapolationParams, optional
+        Parameters; Table 1 by default.
+    axes : sequence of str
+        Extrapolated axes; ``("x", "y", "z")`` continues the distance to the plane too.
+
+    Returns
+    -------
+    Extrapolator
+        The method.
+    """
+    return Extrapolator(
+        params,
+        name="teleweld",
+        decision=JointDecision(),
+        period=JointRefinedPeriod(),
+        shape=FoldedLeastSquaresSpline(),
+        amplitude=NoAmplitudeCorrection(),
+        blend=VelocityBlend(),
+        axes=axes,
+    )
+
+
+METHODS["teleweld"] = teleweld_method
