@@ -20,6 +20,7 @@ from teleweld.control import (
 from teleweld.extrapolation import ExtrapolationParams
 
 T = 0.004
+D = ControllerParams().fit_delay_cycles  # the switch comes D cycles after the press
 START = np.array([100.0, 20.0, -30.0, 0.0, 15.0, 0.0])
 
 
@@ -76,24 +77,29 @@ def test_full_session_extrapolates_and_resumes_without_jumps():
     press, resume = 4000, 6000  # 16 s of tracking, 8 s of extrapolation
     commands, hands = run(controller, plain_weave, 7500, presses={press, resume})
     states = [c.state for c in commands]
-    assert states[press - 2] is ControlState.TRACKING
-    assert states[press - 1] is ControlState.EXTRAPOLATING
+    assert commands[press - 1].events[0].kind is EventKind.FITTING  # the fit left the cycle
+    assert states[press - 2 + D] is ControlState.TRACKING
+    assert states[press - 1 + D] is ControlState.EXTRAPOLATING
     assert states[resume - 1] is ControlState.RESUMING
-    fit = next(e for e in commands[press - 1].events if e.kind is EventKind.FIT)
+    fit = next(e for e in commands[press - 1 + D].events if e.kind is EventKind.FIT)
     assert fit.details["mode"] == "pattern"
     assert abs(fit.details["axes"]["y"]["period_s"] - 1.25) <= 2 * T
     poses = np.array([c.pose for c in commands])
     step = np.linalg.norm(np.diff(poses[:, :3], axis=0), axis=1)
     # Top speed of the weave: lateral 2*pi*6/1.25 plus travel 2.
     top = math.hypot(2 * math.pi * 6 / 1.25, 2)
-    for switch in (press - 1, resume - 1):
+    for switch in (press - 1 + D, resume - 1):
         assert step[switch - 1] <= top * T * 1.05 + 1e-9
+        # Velocity continuity: the step changes by no more than the weave's own
+        # acceleration allows (lateral 6 (2 pi / 1.25)^2 mm/s^2) plus 10 % of its speed.
+        change = np.linalg.norm(poses[switch] - 2 * poses[switch - 1] + poses[switch - 2]) / T
+        assert change <= 6 * (2 * math.pi / 1.25) ** 2 * T + 0.1 * top
     assert max(step[100:]) <= top * T * 1.1  # past the start from rest
     # During extrapolation the robot continues the weave: the lateral axis keeps its width.
     lateral = poses[press : resume - 1, 1]
     assert lateral.max() - lateral.min() == pytest.approx(12.0, rel=0.1)
     # After the resumption the command is the hand plus the offset taken at the press.
-    offset = poses[resume - 2, :3] - hands[resume - 1][:3]
+    offset = poses[resume - 2, :3] - hands[resume - 2][:3]  # robot and hand of one instant
     late = resume - 1 + 1500
     np.testing.assert_allclose(poses[late, :3] - hands[late][:3], offset, atol=1e-3)
 
@@ -101,7 +107,7 @@ def test_full_session_extrapolates_and_resumes_without_jumps():
 def test_paper_line_axis_jump_reaches_the_robot_only_within_the_limits():
     # The Christmas-tree-like travel axis (back-step RMS 1.06 mm) is judged a line by the
     # paper's per-axis decision, and Eq. (3) jumps by its last residual (SPEC weak point).
-    params = ControllerParams(method="paper")
+    params = ControllerParams(method="paper", fit_delay_cycles=0)  # the paper: fit at the press
     controller = HandoverController(START, params)
     commands, _ = run(controller, weave, 4100, presses={4000})
     fit = next(e for e in commands[3999].events if e.kind is EventKind.FIT)
@@ -209,6 +215,26 @@ def test_nan_input_never_reaches_the_output():
     assert [a.kind for a in command.alarms] == [AlarmKind.INVALID_INPUT]
 
 
+def test_christmas_tree_hand_over_is_continuous_with_the_default_method():
+    # The default method keeps the travel axis's back-step, and the deferred switch is
+    # re-blended to the command sent meanwhile: no jump in position or velocity.
+    controller = HandoverController(START)
+    press = 4000
+    commands, _ = run(controller, weave, press + D + 500, presses={press})
+    fit = next(e for e in commands[press - 1 + D].events if e.kind is EventKind.FIT)
+    assert fit.details["axes"]["z"]["mode"] == "pattern"
+    assert fit.details["axes"]["y"]["period_s"] == pytest.approx(1.25, rel=1e-3)
+    poses = np.array([c.pose for c in commands])
+    switch = press - 1 + D
+    top = math.hypot(2 * math.pi * 6 / 1.25, 2 + 1.5 * 4 * math.pi / 1.25)
+    accel = math.hypot(6 * (2 * math.pi / 1.25) ** 2, 1.5 * (4 * math.pi / 1.25) ** 2)
+    for s in range(switch - 2, switch + 5):
+        assert np.linalg.norm(poses[s, :3] - poses[s - 1, :3]) <= top * T * 1.01
+        change = np.linalg.norm(poses[s, :3] - 2 * poses[s - 1, :3] + poses[s - 2, :3]) / T
+        assert change <= accel * T * 1.5 + 1e-9
+    assert not any(c.limited for c in commands[press:])  # the limiter never had to act
+
+
 def test_no_usable_pattern_is_refused_with_the_reason():
     rng = np.random.default_rng(4)
     walk = np.cumsum(rng.normal(0, 0.4, 5000))  # large residual RMS, no period
@@ -221,7 +247,7 @@ def test_no_usable_pattern_is_refused_with_the_reason():
     controller = HandoverController(
         START, ControllerParams(extrapolation=ExtrapolationParams(acf_horizon=400))
     )
-    commands, _ = run(controller, wandering, 4000, presses={4000})
+    commands, _ = run(controller, wandering, 4000 + D, presses={4000})
     refused = [e for e in commands[-1].events if e.kind is EventKind.REFUSED]
     assert commands[-1].state is ControlState.TRACKING
     assert refused and refused[0].message.startswith("no usable pattern")
@@ -278,3 +304,38 @@ def test_invalid_limits_name_the_parameter():
         MotionLimits(workspace_min=(0, 0, 0), workspace_max=(1, -1, 1))
     with pytest.raises(ValueError, match="method must be one of"):
         ControllerParams(method="nope")
+
+
+@pytest.mark.parametrize("worker", ["thread", "process"])
+def test_a_fit_in_a_worker_switches_once_it_is_done(worker):
+    # Paced like the real cycle (the loop sleeps between packets), the worker's fit lands
+    # and the switch is as continuous as the inline one.
+    import time
+
+    controller = HandoverController(START, ControllerParams(fit_worker=worker))
+    try:
+        run(controller, weave, 3999)
+        commands = []
+        for i in range(4000, 4000 + 400):
+            commands.append(controller.step(weave(i * T), [Footswitch(i * T)] if i == 4000 else []))
+            if controller.state is ControlState.EXTRAPOLATING:
+                break
+            time.sleep(0.004)
+        assert controller.state is ControlState.EXTRAPOLATING, [
+            e.message for c in commands for e in c.events
+        ]
+        assert len(commands) >= D  # never before the planned switch
+        for _ in range(5):
+            commands.append(controller.step(weave(0.0)))
+        poses = np.array([c.pose for c in commands])
+        top = math.hypot(2 * math.pi * 6 / 1.25, 2 + 1.5 * 4 * math.pi / 1.25)
+        assert np.max(np.linalg.norm(np.diff(poses[:, :3], axis=0), axis=1)) <= top * T * 1.01
+    finally:
+        controller.close()
+
+
+def test_fit_worker_and_delay_are_checked():
+    with pytest.raises(ValueError, match="fit_worker must be 'inline', 'thread' or 'process'"):
+        ControllerParams(fit_worker="gpu")
+    with pytest.raises(ValueError, match=r"fit_delay_cycles must be an integer in \[0, 250\]"):
+        ControllerParams(fit_delay_cycles=-1)

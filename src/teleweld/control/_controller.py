@@ -16,13 +16,22 @@ Deviations from the paper, each on purpose:
   velocity and fades into the hand's; β stays below |Δv|·T/(λ·e) (0.6 mm for 20 mm/s, λ = 0.05).
 - The state returns to tracking when every (α − α_hand)² < e_max, as in Eq. (22), but the
   orientation keeps converging with δ instead of jumping the last √e_max (0.45°).
+- The fit does not run inside a cycle (``fit_delay_cycles``): the press snapshots the fit
+  window (activation sample = the last command before the press) and a worker thread fits
+  it while the robot keeps tracking; d cycles later the controller switches, evaluating the
+  model from k = d on, plus a correction that makes the switch continuous in position and
+  velocity with the command actually sent meanwhile:
+  c_j = Δp·e^(−τj) + (Δv + τ·Δp)·j·e^(−λj), Δp and Δv the position and per-cycle velocity
+  differences at the switch. No cycle waits for a fit.
 """
 
 from __future__ import annotations
 
 import math
+import multiprocessing
 import time
 from collections.abc import Iterable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,6 +58,9 @@ from teleweld.extrapolation import (
 
 __all__ = ["Command", "ControllerParams", "HandoverController"]
 
+_FIT_TIMEOUT_CYCLES = 250
+"""Cycles past the planned switch after which a fit that has not finished is abandoned."""
+
 _LIMIT_ALARMS = {
     "velocity": AlarmKind.VELOCITY_LIMIT,
     "acceleration": AlarmKind.ACCELERATION_LIMIT,
@@ -73,6 +85,21 @@ class ControllerParams:
         Blend the velocity at the resumption (see the module docstring); False is the paper.
     resume_blend_decay : float
         λ per sample of the resumption's velocity blend.
+    fit_delay_cycles : int
+        The fit runs outside the 4 ms cycle: the press takes a snapshot of the fit window and
+        hands it to a worker thread, the robot keeps tracking, and the switch to the
+        extrapolation happens this many cycles after the press (10: 40 ms, far more than a
+        fit takes), re-blended to the command of that cycle (see the module docstring).
+        0 fits inside the press cycle, as the paper does.
+    fit_worker : {"inline", "thread", "process"}
+        Where the fit runs. ``"process"`` (started with the controller) keeps it off the
+        real-time process entirely: the service's choice. ``"thread"`` shares the
+        interpreter lock with the cycle, which is fine while the cycle sleeps in its socket.
+        ``"inline"`` fits at the press, synchronously, but still switches ``fit_delay_cycles``
+        later, and leaves the fit's time out of that cycle's ``compute_ns`` (reported as
+        ``fit_ms``): offline sessions run faster than real time, so an asynchronous worker
+        would finish at a different simulated cycle in every run; inline keeps them
+        reproducible.
     """
 
     extrapolation: ExtrapolationParams = field(default_factory=ExtrapolationParams)
@@ -80,8 +107,18 @@ class ControllerParams:
     limits: MotionLimits = field(default_factory=MotionLimits)
     resume_velocity_blend: bool = True
     resume_blend_decay: float = 0.05
+    fit_delay_cycles: int = 10
+    fit_worker: str = "inline"
 
     def __post_init__(self) -> None:
+        if self.fit_worker not in ("inline", "thread", "process"):
+            raise ValueError(
+                f"fit_worker must be 'inline', 'thread' or 'process', got {self.fit_worker!r}"
+            )
+        if isinstance(self.fit_delay_cycles, bool) or not 0 <= self.fit_delay_cycles <= 250:
+            raise ValueError(
+                f"fit_delay_cycles must be an integer in [0, 250], got {self.fit_delay_cycles!r}"
+            )
         if self.method not in METHODS:
             raise ValueError(
                 f"method must be one of {', '.join(sorted(METHODS))}, got {self.method!r}"
@@ -159,7 +196,6 @@ class HandoverController:
         self.offset = np.zeros(3)
         self.model: Model | None = None
         self._anchored = False
-        self._k = 0
         self._last_unreliable_cycle = -(10**12)
         self._hand_prev: np.ndarray | None = None
         self._orientation = np.zeros(3)
@@ -169,6 +205,18 @@ class HandoverController:
         self._active_alarms: set[AlarmKind] = set()
         self._target = np.zeros(6)
         self._live_needed = p.fit_window_samples
+        self._pending: tuple[Future[Model], int, int, float] | None = None
+        self._executor: Executor | None = None
+        if self.params.fit_worker == "process" and self.params.fit_delay_cycles > 0:
+            self._executor = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("spawn")
+            )
+            self._executor.submit(_warm_up)  # start the worker and its imports now
+        self._inline_ns = 0
+        self._k_offset = 0
+        self._correction_p = np.zeros(6)
+        self._correction_q = np.zeros(6)
+        self._j = 0
 
     @property
     def t(self) -> float:
@@ -192,6 +240,7 @@ class HandoverController:
             The pose to send to the robot, and what happened.
         """
         started = time.perf_counter_ns()
+        self._inline_ns = 0
         self.cycle += 1
         t = self.t
         out_events: list[ControllerEvent] = []
@@ -199,6 +248,8 @@ class HandoverController:
         hand = self._validate(hand_pose, conditions)
         if hand is None:
             self._last_unreliable_cycle = self.cycle
+        if self._pending is not None:
+            self._complete_pending(t, hand, out_events)
         for event in events:
             if isinstance(event, Footswitch):
                 self._press(t, hand, out_events)
@@ -221,7 +272,7 @@ class HandoverController:
             events=tuple(out_events),
             alarms=alarms,
             limited=frozenset(limited),
-            compute_ns=time.perf_counter_ns() - started,
+            compute_ns=time.perf_counter_ns() - started - self._inline_ns,
         )
 
     # -- one cycle, in pieces ---------------------------------------------------------------
@@ -237,7 +288,9 @@ class HandoverController:
         return hand
 
     def _press(self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]) -> None:
-        if self.state is ControlState.TRACKING:
+        if self.state is ControlState.TRACKING and self._pending is not None:
+            self._refuse(t, "already fitting: the switch follows within 40 ms", out)
+        elif self.state is ControlState.TRACKING:
             self._start_extrapolation(t, out)
         elif self.state is ControlState.EXTRAPOLATING:
             if hand is None:
@@ -285,23 +338,101 @@ class HandoverController:
                 out,
             )
             return
-        fit_started = time.perf_counter_ns()
+        window = self.history.latest(need)
+        delay = self.params.fit_delay_cycles
+        if delay == 0:
+            try:
+                self._switch_to(t, _timed_fit(self.method, window), 0, out)
+            except ExtrapolationError as exc:
+                self._refuse(t, f"no usable pattern: {exc}", out)
+            return
+        if self._executor is None:
+            if self.params.fit_worker == "inline":
+                self._executor = _InlineExecutor()
+            else:
+                self._executor = ThreadPoolExecutor(
+                    max_workers=1, thread_name_prefix="teleweld-fit"
+                )
         try:
-            model = self.method.fit(self.history.latest(need))
+            future = self._executor.submit(_timed_fit, self.method, window)
+        except RuntimeError as exc:  # a broken or shut-down worker
+            self._refuse(t, f"the fit worker is not available ({exc})", out)
+            self._executor = None
+            return
+        if isinstance(self._executor, _InlineExecutor):
+            self._inline_ns += self._executor.last_ns
+        self._pending = (future, self.cycle - 1, self.cycle + delay, t)
+        out.append(
+            ControllerEvent(
+                t,
+                EventKind.FITTING,
+                f"fitting the extrapolation; switching in {delay * p.sample_time * 1e3:.0f} ms",
+                {"switch_t": (self.cycle + delay) * p.sample_time},
+            )
+        )
+
+    def close(self) -> None:
+        """Stop the fit worker (a pending fit is abandoned)."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+
+    def _complete_pending(
+        self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]
+    ) -> None:
+        future, snapshot_cycle, switch_cycle, _ = self._pending  # type: ignore[misc]
+        if hand is None:
+            future.cancel()
+            self._pending = None
+            self._refuse(t, "the hand input was lost while fitting; staying in tracking", out)
+            return
+        if self.cycle < switch_cycle:
+            return
+        if not future.done():
+            if self.cycle - switch_cycle < _FIT_TIMEOUT_CYCLES:
+                return  # never wait inside a cycle: look again in the next one
+            future.cancel()
+            self._pending = None
+            self._refuse(t, "the fit took longer than 1 s; staying in tracking", out)
+            return
+        self._pending = None
+        try:
+            model = future.result()
         except ExtrapolationError as exc:
             self._refuse(t, f"no usable pattern: {exc}", out)
             return
-        fit_ms = (time.perf_counter_ns() - fit_started) / 1e6
+        except Exception as exc:  # a broken worker must not stop the cell
+            self._refuse(t, f"the fit worker failed ({type(exc).__name__}: {exc})", out)
+            self.close()
+            return
+        self._switch_to(t, model, self.cycle - 1 - snapshot_cycle, out)
+
+    def _switch_to(self, t: float, model: Model, offset: int, out: list[ControllerEvent]) -> None:
+        """Start extrapolating; ``offset`` cycles have passed since the model's activation."""
         self.model = model
-        self._k = 0
+        self._k_offset = offset
+        self._j = 0
+        if offset > 0:
+            # Make the switch continuous with the command actually sent since the snapshot.
+            p = self.params.extrapolation
+            here, before = model.sample(offset), model.sample(offset - 1)
+            self._correction_p = self.limiter.pose - here
+            velocity_gap = self.limiter.velocity * self.sample_time - (here - before)
+            self._correction_q = velocity_gap + p.blend_decay * self._correction_p
+        else:
+            self._correction_p[:] = 0.0
+            self._correction_q[:] = 0.0
         summary = model.summary()
-        summary["fit_ms"] = fit_ms
+        summary["fit_ms"] = getattr(model, "fit_ms", None)
         out.append(ControllerEvent(t, EventKind.FIT, f"extrapolating a {model.mode}", summary))
         self._change_state(t, ControlState.EXTRAPOLATING, out)
 
     def _start_resumption(self, t: float, hand: np.ndarray, out: list[ControllerEvent]) -> None:
         robot = self.limiter.pose
-        self.offset = robot[:3] - hand[:3]
+        # The last command and the hand of the same instant (the previous cycle) give the
+        # offset, so the first resumed command moves on by the hand's step, not by zero.
+        reference = self._hand_prev if self._hand_prev is not None else hand
+        self.offset = robot[:3] - reference[:3]
         self._orientation = robot[3:].copy()
         self._resume_k = 0
         self._anchored = True
@@ -328,8 +459,13 @@ class HandoverController:
     ) -> np.ndarray:
         target = self._target
         if self.state is ControlState.EXTRAPOLATING:
-            self._k += 1
-            self.model.sample_into(self._k, target)  # type: ignore[union-attr]
+            self._j += 1
+            j = self._j
+            self.model.sample_into(self._k_offset + j, target)  # type: ignore[union-attr]
+            if self._k_offset > 0 and j < 2000:
+                p = self.params.extrapolation
+                target += self._correction_p * math.exp(-p.blend_decay * j)
+                target += self._correction_q * (j * math.exp(-p.velocity_blend_decay * j))
             return target
         if hand is None:
             self._anchored = False
@@ -373,3 +509,33 @@ class HandoverController:
         ]
         self._active_alarms = set(conditions)
         return tuple(started)
+
+
+def _timed_fit(method: Method, window: np.ndarray) -> Model:
+    """Fit and note how long it took (module level, so a worker process can run it)."""
+    started = time.perf_counter_ns()
+    model = method.fit(window)
+    model.fit_ms = (time.perf_counter_ns() - started) / 1e6  # type: ignore[attr-defined]
+    return model
+
+
+def _warm_up() -> None:
+    """Run in a new worker process: import the library before the first press needs it."""
+    import teleweld.extrapolation  # noqa: F401
+
+
+class _InlineExecutor(Executor):
+    """Runs each job at once in the caller (deterministic offline runs), timing it."""
+
+    def __init__(self) -> None:
+        self.last_ns = 0
+
+    def submit(self, fn, /, *args, **kwargs):  # type: ignore[no-untyped-def, override]
+        future: Future = Future()
+        started = time.perf_counter_ns()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:
+            future.set_exception(exc)
+        self.last_ns = time.perf_counter_ns() - started
+        return future

@@ -28,8 +28,10 @@ class EventKind(StrEnum):
     """The state changed."""
     REFUSED = "refused"
     """A footswitch press was refused; the message says why."""
+    FITTING = "fitting"
+    """A press started a fit (outside the cycle); the switch follows."""
     FIT = "fit"
-    """An extrapolation was fitted; ``details`` holds its summary."""
+    """An extrapolation was fitted and the robot now follows it; ``details`` holds its summary."""
 
 
 class AlarmKind(StrEnum):

@@ -31,6 +31,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from teleweld.extrapolation._acf import (
     PeriodEstimate,
@@ -187,6 +188,7 @@ class FoldedLeastSquaresSpline:
             raise ValueError(f"periods must be >= 1 or None, got {periods!r}")
         self.periods = periods
         self._systems: dict[int, CyclicSplineSystem] = {}
+        self._design: tuple[tuple[int, float, int, int], np.ndarray, np.ndarray] | None = None
 
     def _system(self, n: int) -> CyclicSplineSystem:
         if n not in self._systems:
@@ -215,13 +217,19 @@ class FoldedLeastSquaresSpline:
         phase = np.mod(index - (n_samples - 1), lag)
         t = (index - (n_samples - 1)) * linear.sample_time
         y = linear.intercept + linear.slope * t + residual[index]
-        basis = np.column_stack([PeriodicSpline(np.eye(n)[i], h, system)(phase) for i in range(n)])
-        # The constant is shared by the line and a spline shifted by a constant; fix it by
-        # making the spline's values sum to zero (a zero-mean-ish shape), i.e. drop one
-        # degree of freedom with a_n = -(a_1 + ... + a_(n-1)).
-        reduced = basis[:, :-1] - basis[:, -1:]
-        design = np.column_stack([np.ones_like(t), t, reduced])
-        solution, *_ = np.linalg.lstsq(design, y, rcond=None)
+        key = (n_samples, float(lag), n, span)
+        if self._design is None or self._design[0] != key:
+            # The design matrix only depends on the window, the period and n: every axis of
+            # one fit shares it, so it is factorised once (QR) and reused.
+            basis = system.basis(phase, h)
+            # The constant is shared by the line and a spline shifted by a constant; fix it
+            # by making the spline's values sum to zero: a_n = -(a_1 + ... + a_(n-1)).
+            reduced = basis[:, :-1] - basis[:, -1:]
+            design = np.column_stack([np.ones_like(t), t, reduced])
+            q, r = np.linalg.qr(design)
+            self._design = (key, q, r)
+        _, q, r = self._design
+        solution = solve_triangular(r, q.T @ y)
         values = np.append(solution[2:], -np.sum(solution[2:]))
         intercept, slope = float(solution[0]), float(solution[1])
         full_t = (np.arange(n_samples) - (n_samples - 1)) * linear.sample_time

@@ -55,6 +55,52 @@ class CyclicSplineSystem:
         second_difference = np.roll(a, -1) - 2.0 * a + np.roll(a, 1)
         return (3.0 / (h * h)) * (self.inverse @ second_difference)
 
+    def coefficient_matrices(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Matrices that map the values a to the coefficients b, c, d of Eq. (6).
+
+        Every coefficient of the spline is linear in the values at the supporting points:
+        b = B·a, c = C·a, d = D·a (Eq. 8 and 11-15), with the shift S (S·a)_i = a_(i+1).
+
+        Parameters
+        ----------
+        h : float
+            Spacing of the supporting points.
+
+        Returns
+        -------
+        B, C, D : ndarray, shape (n, n)
+        """
+        eye = np.eye(self.n)
+        shift = np.roll(eye, -1, axis=0)
+        second_difference = shift - 2.0 * eye + np.roll(eye, 1, axis=0)
+        c = (3.0 / (h * h)) * (self.inverse @ second_difference)
+        b = (shift - eye) / h - h * (shift @ c + 2.0 * c) / 3.0
+        d = (shift @ c - c) / (3.0 * h)
+        return b, c, d
+
+    def basis(self, phase: np.ndarray, h: float) -> np.ndarray:
+        """The spline's basis at given phases: S(φ) = basis(φ) @ a for values a.
+
+        Row m holds B_i(φ_m), the spline through the i-th unit vector, for i = 0 … n−1.
+
+        Parameters
+        ----------
+        phase : ndarray, shape (M,)
+            Phases (samples); they wrap with the period n·h.
+        h : float
+            Spacing of the supporting points.
+
+        Returns
+        -------
+        ndarray, shape (M, n)
+        """
+        b, c, d = self.coefficient_matrices(h)
+        phi = np.mod(np.asarray(phase, dtype=float), self.n * h)
+        i = np.minimum((phi / h).astype(int), self.n - 1)
+        u = (phi - i * h)[:, None]
+        rows = np.eye(self.n)[i]
+        return rows + u * (b[i] + u * (c[i] + u * d[i]))
+
 
 class PeriodicSpline:
     """A closed cubic spline over one period, Eq. (6).
