@@ -1,0 +1,144 @@
+"""The offline session: welder → camera → filter → controller, end to end."""
+
+import csv
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from teleweld.cli import app
+from teleweld.control import ControllerParams, InputBox
+from teleweld.extrapolation import ExtrapolationParams
+from teleweld.recording import read_recording, write_recording
+from teleweld.session import (
+    SessionWelder,
+    plot_session,
+    reposition_profile,
+    run_session,
+    simulate_welder_session,
+    write_session_csv,
+)
+
+T = 0.004
+
+
+@pytest.fixture(scope="module")
+def session():
+    welder = SessionWelder(duration_s=60.0, handover_times=(25.0,), seed=3)
+    return simulate_welder_session(welder, (25.0, 45.0))
+
+
+def test_states_follow_the_papers_experiment(session):
+    sections = [s["state"] for s in session.sections()]
+    assert sections == ["tracking", "extrapolating", "resuming", "tracking"]
+    assert session.presses[0] == pytest.approx(25.0, abs=T)
+    # The resumption press waits for the holding position, at most 3 s.
+    assert 45.0 <= session.presses[1] <= 48.0
+
+
+def test_hand_moves_back_to_the_middle_of_the_box(session):
+    box = InputBox()
+    weld = session.weld
+    at_press = np.searchsorted(weld.t, 25.0)
+    after = np.searchsorted(weld.t, 25.0 + 0.5 + 3.0 + 0.5)
+    margin_at_press = box.distance_to_wall(weld.truth[at_press, :3])
+    assert margin_at_press < box.warning_margin_mm  # the welder pressed near the wall
+    # After the move the hand's travel coordinate is back at the middle (±2 s of travel).
+    assert abs(weld.truth[after, 2] - box.center[2]) < 2.0 * 2 + 6.0
+
+
+def test_robot_never_jumps_and_keeps_the_limits(session):
+    limits = ControllerParams().limits
+    step = np.linalg.norm(np.diff(session.command[:, :3], axis=0), axis=1)
+    assert step.max() <= limits.max_speed_mm_s * T * (1 + 1e-9)
+    assert np.all(np.isfinite(session.command))
+    for switch in session.switches():
+        # Off the straight continuation by less than a cycle's travel at the weave's speed.
+        assert switch["position_jump_mm"] < 0.1
+
+
+def test_resume_press_comes_at_the_holding_position(session):
+    # Recompute the lateral deviations of hand and robot at the delivered press.
+    i = round(session.presses[1] / T) - 1
+    window = round(1.5 / T)
+    lateral = np.asarray(session.weld.pattern.weave_axis)
+    robot = (session.command[i - 1, 1:3] - session.command[i - window : i, 1:3].mean(0)) @ lateral
+    hand = (session.hand[i, 1:3] - session.hand[i - window + 1 : i + 1, 1:3].mean(0)) @ lateral
+    assert abs(robot - hand) <= 0.3 + 1e-9
+
+
+def test_reposition_profile_is_a_smooth_step():
+    t = np.linspace(0, 4, 4001)
+    s = reposition_profile(t, 1.0, 2.0)
+    assert s[0] == 0.0 and s[-1] == 1.0
+    assert np.all(np.diff(s) >= 0)
+    mid = np.searchsorted(t, 2.0)
+    assert s[mid] == pytest.approx(0.5, abs=1e-9)  # symmetric: halfway at half time
+    # C2: first and second derivatives vanish at both ends (quintic smoothstep).
+    d1 = np.gradient(s, t)
+    assert abs(d1[np.searchsorted(t, 1.0)]) < 1e-2 and abs(d1[np.searchsorted(t, 3.0)]) < 1e-2
+
+
+def test_a_recording_drives_a_session_and_the_csv_reads_back(tmp_path):
+    t = np.arange(0, 40.0, T)
+    poses = np.zeros((t.size, 6))
+    poses[:, 0] = 150.0
+    poses[:, 1] = 6.0 * np.sin(2 * np.pi * t / 1.2)
+    poses[:, 2] = 2.0 * t
+    result = run_session(poses, (20.0, 30.0))
+    assert [s["state"] for s in result.sections()][:3] == ["tracking", "extrapolating", "resuming"]
+    path = tmp_path / "s.csv"
+    write_session_csv(result, path)
+    back = read_recording(path)
+    np.testing.assert_allclose(back.poses, result.command, atol=1e-4)
+    with path.open() as handle:
+        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    assert {r["state"] for r in rows} == {"tracking", "extrapolating", "resuming"}
+    figure = tmp_path / "s.png"
+    plot_session(result, figure)
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_session_cli_with_a_recording_and_its_errors(tmp_path):
+    t = np.arange(0, 30.0, T)
+    poses = np.zeros((t.size, 6))
+    poses[:, 1] = 6.0 * np.sin(2 * np.pi * t / 1.2)
+    poses[:, 2] = 2.0 * t
+    write_recording(tmp_path / "rec.csv", t, poses)
+    runner = CliRunner()
+    ok = runner.invoke(
+        app,
+        [
+            "session",
+            "--input",
+            str(tmp_path / "rec.csv"),
+            "--press",
+            "18",
+            "--press",
+            "25",
+            "-o",
+            str(tmp_path / "out.csv"),
+            "--json",
+        ],
+    )
+    assert ok.exit_code == 0, ok.output
+    for args, fragment in (
+        (["--input", str(tmp_path / "rec.csv")], "--input needs at least one --press"),
+        (["--input", str(tmp_path / "rec.csv"), "--press", "99"], "outside the recording"),
+        (["--extrapolate-at", "50", "--resume-at", "40"], "must be positive and before"),
+        (["--pattern", "spiral"], "--pattern must be one of"),
+        (["--method", "magic"], "--method 'magic' is unknown"),
+    ):
+        bad = runner.invoke(app, ["session", "-o", str(tmp_path / "x.csv"), *args])
+        assert bad.exit_code == 2, (args, bad.output)
+        assert fragment in bad.stderr
+
+
+def test_too_short_history_is_refused_in_a_session():
+    t = np.arange(0, 20.0, T)
+    poses = np.zeros((t.size, 6))
+    poses[:, 1] = 6.0 * np.sin(2 * np.pi * t / 1.2)
+    params = ControllerParams(extrapolation=ExtrapolationParams())
+    result = run_session(poses, (5.0,), params)
+    assert result.summary()["refusals"][0]["reason"].startswith("too little history")
+    assert set(result.state) == {"tracking"}
