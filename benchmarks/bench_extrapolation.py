@@ -44,6 +44,7 @@ from teleweld.extrapolation import (
     highest_acf_peak,
     paper_method,
     sampled_acf_period,
+    teleweld_method,
 )
 
 FIT_RUNS = 1000  # per method and variant (>= 300)
@@ -149,6 +150,7 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
     sampled = paper_method(params)
     direct = Extrapolator(params, period=FullACFPeriod("direct"))
     fft = Extrapolator(params, period=FullACFPeriod("fft"))
+    improved = teleweld_method(params)
     models = {name: m.fit(poses) for name, m in (("s", sampled), ("d", direct), ("f", fft))}
     model = models["s"]
     print()
@@ -167,6 +169,7 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
             "sampled": lambda: sampled.fit(poses),
             "direct": lambda: direct.fit(poses),
             "fft": lambda: fft.fit(poses),
+            "teleweld": lambda: improved.fit(poses),
         },
         FIT_RUNS,
     )
@@ -174,6 +177,7 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
     print(row("fit, sampled ACF (paper_method)", fits["sampled"], "ms"))
     print(row("fit, FullACFPeriod('direct')", fits["direct"], "ms", fits["sampled"]))
     print(row("fit, FullACFPeriod('fft')", fits["fft"], "ms", fits["sampled"]))
+    print(row("fit, teleweld_method (default)", fits["teleweld"], "ms", fits["sampled"]))
 
     residual = fit_linear_direction(poses[:, 1], params.sample_time).residual
     m = params.acf_horizon

@@ -13,7 +13,10 @@ Each addresses one weak point of the paper's method that shows on a real operato
 - :class:`JointRefinedPeriod`: one fundamental period for the whole y-z motion. The
   candidate is chosen as the paper does (sampled ACF, Eq. 4-5) on the residual's principal
   direction, where the weave is; a candidate near a half or a third of it that is nearly as
-  high wins (the fundamental, not a multiple); then the period is refined below one sample on
+  high wins (the fundamental, not a multiple); a multiple of it wins instead when the whole
+  motion (every axis) repeats clearly better there (:func:`joint_fundamental_lag`: the
+  dominant direction of a walk repeats every step, its other axis only every stride); then
+  the period is refined below one sample on
   the summed ACF of the axes with every multiple of the period as lever arm. Refuses when the
   rhythm is weak (normalised ACF peak below ``min_rhythm_confidence``).
 - :class:`FoldedLeastSquaresSpline`: the periodic spline of Eq. (6)-(16), but its supporting
@@ -56,6 +59,7 @@ __all__ = [
     "NoAmplitudeCorrection",
     "VelocityBlend",
     "fundamental_lag",
+    "joint_fundamental_lag",
     "measured_velocity",
     "principal_direction",
     "teleweld_method",
@@ -126,6 +130,65 @@ def fundamental_lag(r: np.ndarray, estimate: PeriodEstimate, *, ratio: float = 0
     return lag
 
 
+def joint_fundamental_lag(
+    r: np.ndarray, lag: float, *, max_lag: float, ratio: float = 0.8, multiples: int = 3
+) -> float:
+    """The shortest multiple of ``lag`` at which the whole motion repeats nearly best.
+
+    :func:`fundamental_lag` looks at the residual's principal direction alone. A motion
+    whose dominant axis repeats every L but whose other axis only every 2L (a walk: the
+    vertical bounce repeats every step, the sideways sway every stride; alternating
+    repetitions of a weave whose back-step differs) repeats as a whole only every 2L, and
+    continuing it with L loses the alternation (and the rhythm check at L fails). Here the
+    overlap-normalised ACF of every axis together (:func:`overlap_normalised_acf`, summed over
+    the axes) is searched near m·L for m = 1, …, ``multiples`` (while m·L ≤ ``max_lag``), and
+    the smallest m whose peak reaches ``ratio`` of the highest wins: the same rule the
+    evaluation applies to an output's period. Alternate repetitions that differ slightly keep
+    L (their ACF at L is still above ``ratio`` of that at 2L).
+
+    Parameters
+    ----------
+    r : ndarray, shape (N,) or (N, k)
+        The residual of every pattern axis.
+    lag : float
+        The fundamental on the principal direction (samples), from :func:`fundamental_lag`.
+    max_lag : float
+        Largest multiple considered (samples): the ACF horizon, and short enough that the
+        fit window holds the periods the later steps need.
+    ratio : float
+        How high a shorter multiple must reach, in (0, 1].
+    multiples : int
+        Largest m tried, ≥ 1.
+
+    Returns
+    -------
+    float
+        The lag (samples) of the chosen multiple's ACF peak (``lag`` itself for m = 1).
+    """
+    if not 0 < ratio <= 1:
+        raise ValueError(f"ratio must be in (0, 1], got {ratio!r}")
+    if isinstance(multiples, bool) or not isinstance(multiples, int) or multiples < 1:
+        raise ValueError(f"multiples must be an integer >= 1, got {multiples!r}")
+    n = r.shape[0]
+    width = max(3, math.ceil(0.05 * lag))
+    found: list[tuple[float, float]] = [
+        (float(lag), float(overlap_normalised_acf(r, [int(lag)])[0]))
+    ]
+    for m in range(2, multiples + 1):
+        centre = round(m * lag)
+        if centre + width > max_lag or centre + width >= n:
+            break
+        lags = np.arange(centre - width, centre + width + 1)
+        values = overlap_normalised_acf(r, lags)
+        best = int(np.argmax(values))
+        if 0 < best < lags.size - 1:
+            found.append((float(lags[best]), float(values[best])))
+    highest = max(value for _, value in found)
+    if highest <= 0:
+        return float(lag)
+    return next(candidate for candidate, value in found if value >= ratio * highest)
+
+
 class JointRefinedPeriod:
     """One sub-sample period for the joint motion of all pattern axes."""
 
@@ -141,9 +204,12 @@ class JointRefinedPeriod:
             probe_spacing=params.probe_spacing,
             sample_time=params.sample_time,
         )
-        lag, confidence, _ = refine_period(
-            joint, fundamental_lag(dominant, coarse), max_periods=params.rhythm_periods
+        longest = min(
+            float(params.acf_horizon),
+            (joint.shape[0] - 1) / max(3, params.amplitude_periods) - 1.0,
         )
+        start = joint_fundamental_lag(joint, fundamental_lag(dominant, coarse), max_lag=longest)
+        lag, confidence, _ = refine_period(joint, start, max_periods=params.rhythm_periods)
         if confidence < params.min_rhythm_confidence:
             raise NoPatternError(
                 f"no stable rhythm: ACF peak {confidence:.2f} < "

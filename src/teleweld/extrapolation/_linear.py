@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import solve_triangular
@@ -44,12 +45,26 @@ class LinearFit:
         return self.intercept + self.slope * (np.asarray(k, dtype=float) * self.sample_time)
 
 
+@lru_cache(maxsize=16)
+def _regressor_qr(n: int, sample_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ξ = [1, t_k] and its QR factors, computed once per window length (read-only).
+
+    Like the spline's cyclic system, they depend on N and T alone.
+    """
+    t = (np.arange(n, dtype=float) - (n - 1)) * sample_time
+    regressor = np.column_stack([np.ones_like(t), t])
+    q, r = np.linalg.qr(regressor)
+    for array in (regressor, q, r):
+        array.setflags(write=False)
+    return regressor, q, r
+
+
 def fit_linear_direction(y: np.ndarray, sample_time: float) -> LinearFit:
     """Fit the linear motion component of one axis, Eq. (1)-(2).
 
     Solves y = Ξ·π + r in the least-squares sense by a QR decomposition of the regressor
     Ξ = [1, t_k] (Eq. 1), with t_k = (k − N + 1)·T relative to the last sample, and forms the
-    residual r = y − Ξ·π̃ (Eq. 2).
+    residual r = y − Ξ·π̃ (Eq. 2). The QR factors of Ξ depend on N and T only and are cached.
 
     Parameters
     ----------
@@ -77,9 +92,7 @@ def fit_linear_direction(y: np.ndarray, sample_time: float) -> LinearFit:
         raise ValueError(f"y needs at least 2 samples for a line, got {y.size}")
     if not sample_time > 0:
         raise ValueError(f"sample_time must be positive, got {sample_time!r}")
-    t = (np.arange(y.size, dtype=float) - (y.size - 1)) * sample_time
-    regressor = np.column_stack([np.ones_like(t), t])
-    q, r = np.linalg.qr(regressor)
+    regressor, q, r = _regressor_qr(y.size, float(sample_time))
     pi = solve_triangular(r, q.T @ y)
     residual = y - regressor @ pi
     return LinearFit(
