@@ -37,6 +37,14 @@ def _describe(result: SessionResult) -> str:
             f"{switch['typical_velocity_change_mm_s']:.2f}; speed {switch['speed_mm_s']:.1f} mm/s)"
         )
     summary = result.summary()
+    numerals = ["I", "II", "III", "IV", "V", "VI", "VII", "VIII"]
+    for number, section in enumerate(summary["sections"]):
+        shape = section["shape_error_pct"]
+        shape_text = "" if shape is None else f", shape error {shape:.1f} % of the width"
+        lines.append(
+            f"  section {numerals[min(number, 7)]:<4} {section['state']:<13} "
+            f"{section['start_s']:7.2f}-{section['end_s']:.2f} s{shape_text}"
+        )
     for refusal in summary["refusals"]:
         lines.append(f"  t={refusal['t_s']:7.3f} s  refused: {refusal['reason']}")
     compute = summary["compute_us"]

@@ -155,6 +155,40 @@ class SessionResult:
                 start = i
         return out
 
+    def section_shapes(self) -> list[float | None]:
+        """Shape error (% of the width) of the commanded path in each section.
+
+        One period of the command in the section (travel removed, measured from the command
+        itself, skipping its first second) against the welder's true figure at the middle of
+        the section, after the best phase alignment (``teleweld.evaluate.shape_error``). None
+        where there is no ground truth, no pattern, or the section is shorter than 4 s.
+        """
+        from teleweld.evaluate import analyse_output, shape_error, truth_at_activation
+
+        out: list[float | None] = []
+        for section in self.sections():
+            length = section["end"] - section["start"]
+            if self.weld is None or not self.weld.pattern.is_periodic:
+                out.append(None)
+                continue
+            if length * self.sample_time < 4.0:
+                out.append(None)
+                continue
+            middle = min((section["start"] + section["end"]) // 2, self.weld.t.size - 1)
+            truth = truth_at_activation(self.weld, middle)
+            try:
+                analysis = analyse_output(
+                    self.command[section["start"] : section["end"], 1:3],
+                    self.sample_time,
+                    fallback_period=truth.period_s / self.sample_time,
+                )
+                error, _ = shape_error(analysis.period_yz, truth)
+            except ValueError:
+                out.append(None)
+                continue
+            out.append(100.0 * float(error))
+        return out
+
     def summary(self) -> dict[str, Any]:
         """The session in plain, JSON-ready numbers."""
         fits = [e.details for e in self.events if e.kind is EventKind.FIT]
@@ -167,7 +201,11 @@ class SessionResult:
             "presses_s": list(self.presses),
             "switches": self.switches(),
             "sections": [
-                {k: v for k, v in s.items() if k not in ("start", "end")} for s in self.sections()
+                {
+                    **{k: v for k, v in s.items() if k not in ("start", "end")},
+                    "shape_error_pct": shape,
+                }
+                for s, shape in zip(self.sections(), self.section_shapes(), strict=True)
             ],
             "fits": fits,
             "refusals": refusals,
