@@ -1,7 +1,8 @@
 """The suite's report: results.csv, summary.json and report.md.
 
 ``results.csv`` has one row per case × method; ``report.md`` a table per metric with the
-median and the worst case of each method.
+median and the worst case of each method. The real-motion track (:mod:`._real`) has its own
+report, :func:`write_real_report`: the same files, scored against each case's continuation.
 """
 
 from __future__ import annotations
@@ -16,7 +17,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["METRICS", "MetricSpec", "summarise", "write_report"]
+__all__ = [
+    "METRICS",
+    "MetricSpec",
+    "summarise",
+    "summarise_real",
+    "write_real_report",
+    "write_report",
+]
 
 
 @dataclass(frozen=True)
@@ -244,6 +252,16 @@ def _csv_value(value: Any) -> Any:
     return value
 
 
+def _write_csv(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    columns = list(dict.fromkeys(key for r in rows for key in r))
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({key: _csv_value(r.get(key, "")) for key in columns})
+
+
 def write_report(
     rows: Sequence[Mapping[str, Any]],
     out_dir: str | Path,
@@ -275,13 +293,7 @@ def write_report(
     if not rows:
         raise ValueError("rows must hold at least one result")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    columns = list(dict.fromkeys(key for r in rows for key in r))
-    with (out / "results.csv").open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=columns)
-        writer.writeheader()
-        for r in rows:
-            writer.writerow({key: _csv_value(r.get(key, "")) for key in columns})
+    _write_csv(rows, out / "results.csv")
     summary = summarise(rows)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
@@ -325,6 +337,166 @@ def write_report(
     if failures:
         lines += ["", "## Fits that failed", ""]
         lines += [f"- {m}: {n} case(s)" for m, n in failures.items()]
+    if figures:
+        lines += ["", "## Figures", ""]
+        for name, caption in figures:
+            lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    return summary
+
+
+_REAL_METRICS = (
+    ("period_abs_error_pct", "period_error_pct", "|period error| (%)"),
+    ("shape_error_pct", "shape_error_pct", "shape error (% of width)"),
+)
+
+
+def summarise_real(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Per method on the real track: median and worst period and shape error, failures.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Results of :func:`~teleweld.evaluate.run_real_suite`.
+
+    Returns
+    -------
+    dict
+        ``{"methods": [...], "metrics": {key: {method: {"median", "worst", "n"}}},
+        "pattern_cases": int, "failures": {method: [case, ...]},
+        "decisions": {method: {"wrong", "total", "wrong_cases"}}, "best": {key: method}}``.
+        The period's median is of the magnitude, its worst the signed error of largest
+        magnitude; a fit that fails on a pattern case counts as a failure, not in the medians.
+    """
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    summary: dict[str, Any] = {
+        "methods": methods,
+        "pattern_cases": len({r["case"] for r in rows if r["kind"] == "pattern"}),
+    }
+    metrics: dict[str, Any] = {}
+    for key, worst_key, _ in _REAL_METRICS:
+        per: dict[str, Any] = {}
+        for m in methods:
+            mine = [r for r in rows if r["method"] == m and r["kind"] == "pattern"]
+            x = _finite([r.get(key) for r in mine])
+            w = _finite([r.get(worst_key) for r in mine])
+            per[m] = (
+                {
+                    "median": float(np.median(x)),
+                    "worst": _worst(w, key != worst_key),
+                    "n": int(x.size),
+                }
+                if x.size
+                else {"median": None, "worst": None, "n": 0}
+            )
+        metrics[key] = per
+    summary["metrics"] = metrics
+    summary["failures"] = {
+        m: [r["case"] for r in rows if r["method"] == m and r.get("error")] for m in methods
+    }
+    summary["decisions"] = {
+        m: {
+            "wrong": sum(1 for r in rows if r["method"] == m and not r.get("decision_correct")),
+            "total": sum(1 for r in rows if r["method"] == m),
+            "wrong_cases": [
+                f"{r['case']}: {r.get('mode') or 'failed'}"
+                for r in rows
+                if r["method"] == m and not r.get("decision_correct")
+            ],
+        }
+        for m in methods
+    }
+    best: dict[str, str | None] = {}
+    for key, _, _ in _REAL_METRICS:
+        ranked = [(v["median"], m) for m, v in metrics[key].items() if v["median"] is not None]
+        best[key] = min(ranked)[1] if ranked else None
+    summary["best"] = best
+    return summary
+
+
+def write_real_report(
+    rows: Sequence[Mapping[str, Any]],
+    out_dir: str | Path,
+    *,
+    title: str,
+    notes: Sequence[str] = (),
+    sections: Sequence[str] = (),
+    figures: Sequence[tuple[str, str]] = (),
+) -> dict[str, Any]:
+    """Write ``results.csv``, ``summary.json`` and ``report.md`` of the real-motion track.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Results of :func:`~teleweld.evaluate.run_real_suite`.
+    out_dir : str or Path
+        Directory (created if missing).
+    title : str
+        First heading.
+    notes : sequence of str
+        Paragraphs after the heading (sources, shaping, truth).
+    sections : sequence of str
+        Further Markdown sections, appended after the tables (studies, tremor floor).
+    figures : sequence of (file name, caption)
+        Figures already written into ``out_dir``.
+
+    Returns
+    -------
+    dict
+        The summary (as written to summary.json).
+    """
+    if not rows:
+        raise ValueError("rows must hold at least one result")
+    out = Path(out_dir)
+    _write_csv(rows, out / "results.csv")
+    summary = summarise_real(rows)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    methods = summary["methods"]
+    per = summary["metrics"]
+    lines = [f"# {title}", "", *(f"{n}\n" for n in notes)]
+    lines += [
+        f"## Per method, {summary['pattern_cases']} pattern cases",
+        "",
+        "Median and worst over the pattern cases; the period's worst is the signed error of "
+        "largest magnitude. A failed fit is listed, not counted in the medians.",
+        "",
+        "| method | median \\|period error\\| (%) | worst period error (%) | "
+        "median shape error (% of width) | worst shape error (% of width) | n | failed |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for m in methods:
+        p, s = per["period_abs_error_pct"][m], per["shape_error_pct"][m]
+        lines.append(
+            f"| {m} | {_fmt(p['median'])} | {_fmt(p['worst'])} | {_fmt(s['median'])} | "
+            f"{_fmt(s['worst'])} | {s['n']} | {len(summary['failures'][m])} |"
+        )
+    best = summary["best"]
+    lines += [
+        "",
+        f"Best median period error: **{best['period_abs_error_pct']}**; best median shape "
+        f"error: **{best['shape_error_pct']}**.",
+        "",
+        "## Per case",
+        "",
+        "| case | method | true period (s) | output period (s) | period error (%) | "
+        "shape error (%) | mode |",
+        "|---|---|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['case']} | {r['method']} | {_fmt(r.get('true_period_s'), 4)} | "
+            f"{_fmt(r.get('output_period_s'), 4)} | {_fmt(r.get('period_error_pct'))} | "
+            f"{_fmt(r.get('shape_error_pct'))} | {r.get('mode') or 'failed: ' + r['error']} |"
+        )
+    lines += ["", "## Line-or-pattern decision", "", "| method | wrong | cases |"]
+    lines += ["|---|---:|---:|"]
+    for m in methods:
+        d = summary["decisions"][m]
+        lines.append(f"| {m} | {d['wrong']} | {d['total']} |")
+    for m in methods:
+        lines += [f"\n- {m}: {case}" for case in summary["decisions"][m]["wrong_cases"]]
+    for section in sections:
+        lines += ["", section]
     if figures:
         lines += ["", "## Figures", ""]
         for name, caption in figures:
