@@ -319,7 +319,7 @@ def parse_geneactiv_csv(data: bytes | str) -> tuple[np.ndarray, np.ndarray]:
         If the file holds fewer than 2 data lines.
     """
     text = data.decode("utf-8", "replace") if isinstance(data, bytes) else data
-    stamps: list[float] = []
+    stamps: list[datetime] = []
     rows: list[tuple[float, float, float]] = []
     for line in text.splitlines():
         parts = line.strip().split(",")
@@ -330,10 +330,10 @@ def parse_geneactiv_csv(data: bytes | str) -> tuple[np.ndarray, np.ndarray]:
             rows.append((float(parts[1]), float(parts[2]), float(parts[3])))
         except ValueError:
             continue
-        stamps.append(when.timestamp())
+        stamps.append(when)
     if len(rows) < 2:
         raise ValueError(f"a GENEActiv CSV needs at least 2 data lines, found {len(rows)}")
-    t = np.asarray(stamps) - stamps[0]
+    t = np.array([(when - stamps[0]).total_seconds() for when in stamps])
     return t, np.asarray(rows, dtype=float)
 
 
@@ -413,19 +413,28 @@ def resample_uniform(
     return np.column_stack([np.interp(grid, t, x[:, c]) for c in range(x.shape[1])])
 
 
-def still_part(t: np.ndarray, xyz: np.ndarray, *, margin_s: float = 0.1) -> int:
+def still_part(
+    t: np.ndarray, xyz: np.ndarray, *, margin_s: float = 0.1, window_s: float = 0.1
+) -> int:
     """Samples of a trial before the hand first moves faster than :data:`STILL_SPEED_MM_S`.
 
-    ``margin_s`` before that instant are left out too (the start of the reach).
+    The speed is the distance travelled over ``window_s`` (so the tracker's sample-to-sample
+    noise does not count as motion), dated at the window's end; ``margin_s`` before the first
+    fast instant are left out too (the start of the reach).
 
     Returns
     -------
     int
         Number of leading samples that are still (0 if the hand moves at once).
     """
-    speed = np.linalg.norm(np.diff(xyz, axis=0), axis=1) / np.diff(t)
+    t = np.asarray(t, dtype=float)
+    xyz = np.asarray(xyz, dtype=float)
+    w = max(1, int(np.searchsorted(t - t[0], window_s)))
+    if t.shape[0] <= w:
+        return t.shape[0]
+    speed = np.linalg.norm(xyz[w:] - xyz[:-w], axis=1) / (t[w:] - t[:-w])
     fast = np.flatnonzero(speed > STILL_SPEED_MM_S)
-    end_t = t[fast[0]] - margin_s if fast.size else t[-1]
+    end_t = t[fast[0] + w] - margin_s if fast.size else t[-1]
     return int(np.searchsorted(t, end_t, side="right"))
 
 
@@ -1353,8 +1362,8 @@ def real_report_sections(
         f"z {tremor['rms_z_mm']:.3f} mm; principal RMS in y-z {tremor['principal_yz_mm']:.3f} mm "
         "(the default method's decision statistic), against the paper's welder's 2.5 mm and "
         "the 3.0 mm default threshold. This is a hand at rest plus the tracker's noise, not a "
-        "welder's drawing wobble: it is the floor, an order of magnitude below the paper's "
-        "figure.",
+        "welder's drawing wobble: it is the floor, "
+        f"{2.5 / tremor['principal_yz_mm']:.1f} times below the paper's figure.",
         "",
         f"The straight lines drawn by this hand (still parts + {TRAVEL_MM_S:g} mm/s travel, "
         f"three pairs of tracker axes) at the default threshold: {verdicts or 'no line case'}.",
