@@ -128,7 +128,7 @@ def _evaluate_real(output: Path, figures: bool, cache: Path | None) -> None:
     try:
         track = load_real_track(cache)
     except RealDataUnavailableError as exc:
-        fail(f"real suite unavailable: {exc}")
+        fail(" ".join(f"real suite unavailable: {exc}".split()))  # one line, whatever exc says
     methods = real_methods()
     rows = run_real_suite(track, methods, progress=_TextBar())
     rhythm_real = rhythm_study(track.cases)

@@ -63,6 +63,7 @@ import os
 import subprocess
 import sys
 import tarfile
+import textwrap
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -289,8 +290,9 @@ def _members(archive: Path, select: Callable[[str], bool]) -> dict[str, bytes]:
                         if fh is not None:
                             out[member.name] = fh.read()
     except (OSError, tarfile.TarError, zipfile.BadZipFile) as exc:
+        reason = " ".join(str(exc).split())
         raise RealDataUnavailableError(
-            f"{archive} is not a readable archive ({exc}); delete it to fetch it again"
+            f"{archive} is not a readable archive ({reason}); delete it to fetch it again"
         ) from None
     return out
 
@@ -1037,6 +1039,18 @@ def load_real_track(
     RealDataUnavailableError
         If a source cannot be fetched or read.
     """
+    try:
+        return _load_real_track(cache, sample_time, fit_window_s, horizon_s)
+    except (ValueError, IndexError) as exc:
+        where = real_cache_dir() if cache is None else cache
+        raise RealDataUnavailableError(
+            f"a cached recording could not be read ({exc}); delete {where} to fetch it again"
+        ) from None
+
+
+def _load_real_track(
+    cache: Path | None, sample_time: float, fit_window_s: float, horizon_s: float
+) -> RealTrack:
     gait_archive = fetch_source(REAL_SOURCES["gaitpy"], cache)
     hand_archive = fetch_source(REAL_SOURCES["submovements"], cache)
     gait = _members(gait_archive, lambda name: name == _GAIT_MEMBER)
@@ -1256,9 +1270,8 @@ def _draw_case(
         ax2.set_aspect("equal", adjustable="datalim")
         ax2.set_xlabel("y (mm)")
     np.atleast_1d(axes)[-1].set_xlabel("time from activation (s)")
-    fig.suptitle(
-        f"{case.name}: extrapolation against the continuation ({case.shaping})", fontsize=8
-    )
+    title = f"{case.name}: extrapolation against the continuation ({case.shaping})"
+    fig.suptitle(textwrap.fill(title, 150), fontsize=8)
     fig.tight_layout()
     fig.savefig(out / f"real_continuation_{slug}.png", dpi=90)
     np.atleast_1d(axes2)[0].set_ylabel("z (mm)")
