@@ -211,8 +211,14 @@ def test_the_x_axis_is_extrapolated_on_request():
     np.testing.assert_allclose(
         model.horizon(k)[:, 0], 150.0 + 3.0 * np.sin(2 * np.pi * k * T / 1.5), atol=0.05
     )
+    # Without the option x is held: the paper exactly, the default after its motion has
+    # been stopped smoothly (the blend's velocity term, gone after a few 1/λ samples).
+    paper = paper_method().fit(_poses(y, z, x)).horizon(k)[:, 0]
+    np.testing.assert_array_equal(paper, x[-1])
     held = make_method(DEFAULT_METHOD).fit(_poses(y, z, x)).horizon(k)[:, 0]
-    np.testing.assert_array_equal(held, x[-1])
+    np.testing.assert_allclose(held, x[-1], atol=1e-6)
+    start = make_method(DEFAULT_METHOD).fit(_poses(y, z, x)).horizon(np.arange(2))[:, 0]
+    assert start[1] - start[0] == pytest.approx(2 * (x[-1] - x[-2]) - (x[-2] - x[-3]), abs=1e-9)
     with pytest.raises(ValueError, match="axes must be distinct names among x, y, z"):
         Extrapolator(axes=("y", "a"))
 

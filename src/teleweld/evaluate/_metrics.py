@@ -36,6 +36,7 @@ __all__ = [
     "activation_jump",
     "align_periods",
     "analyse_output",
+    "excess_velocity_jump",
     "output_period",
     "path_speed_profile_error",
     "shape_error",
@@ -343,6 +344,42 @@ def activation_jump(
     v_before = (measured[-1, :3] - measured[-2, :3]) / sample_time
     v_after = (output[1, :3] - output[0, :3]) / sample_time
     return p_jump, float(np.linalg.norm(v_after - v_before))
+
+
+def excess_velocity_jump(measured: np.ndarray, output: np.ndarray, sample_time: float) -> float:
+    """Velocity jump at activation beyond what the hand's own acceleration explains (mm/s).
+
+    The one-sided :func:`activation_jump` charges a continuation with the hand's whole
+    velocity change over one cycle, a·T, which for a hand with tremor (8-12 Hz, 0.2 mm RMS:
+    a ≈ 1000 mm/s²) is several mm/s even when the hand-over is perfectly smooth. Here the
+    measured velocity is first carried one cycle on by the measured acceleration:
+    |v_after − (v_before + a_before·T)| with a_before from the last three measured samples,
+    i.e. |out(1) − out(0) − 2·(m(N−1) − m(N−2)) + (m(N−2) − m(N−3))| / T. A C2 continuation
+    leaves only its jerk, j·T²/… ≈ 0.
+
+    Parameters
+    ----------
+    measured : array_like, shape (N, 3+)
+        The measured poses up to activation (N ≥ 3).
+    output : array_like, shape (M, 3+)
+        The output from k = 0 (M ≥ 2).
+    sample_time : float
+        T in seconds.
+
+    Returns
+    -------
+    float
+        The excess velocity jump (x, y, z), mm/s.
+    """
+    measured = np.asarray(measured, dtype=float)
+    output = np.asarray(output, dtype=float)
+    if measured.shape[0] < 3 or output.shape[0] < 2:
+        raise ValueError("measured needs at least 3 samples and output at least 2")
+    if not sample_time > 0:
+        raise ValueError(f"sample_time must be positive, got {sample_time!r}")
+    m1, m2, m3 = measured[-1, :3], measured[-2, :3], measured[-3, :3]
+    predicted_step = 2.0 * (m1 - m2) - (m2 - m3)
+    return float(np.linalg.norm(output[1, :3] - output[0, :3] - predicted_step) / sample_time)
 
 
 def _power_above(x: np.ndarray, fs: float, f_min: float, nperseg: int) -> float:

@@ -262,6 +262,74 @@ def _write_csv(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
             writer.writerow({key: _csv_value(r.get(key, "")) for key in columns})
 
 
+def _median_of(rows: Sequence[Mapping[str, Any]], method: str, key: str, **where: Any) -> float:
+    values = [
+        abs(float(r[key]))
+        for r in rows
+        if r.get("method") == method
+        and all(r.get(k) == v for k, v in where.items())
+        and r.get(key) is not None
+        and np.isfinite(float(r[key]))
+    ]
+    return float(np.median(values)) if values else math.nan
+
+
+def _targets(rows: Sequence[Mapping[str, Any]], methods: Sequence[str]) -> list[str]:
+    """The "beyond the paper" targets: the paper's method against the default, side by side."""
+    if "paper" not in methods or "teleweld" not in methods:
+        return []
+    wobbles = sorted({float(r["wobble_mm"]) for r in rows if "wobble_mm" in r})
+    top = wobbles[-1] if wobbles else 2.5
+    lines = ["## Beyond the paper: targets (paper method vs the default)", ""]
+    lines += ["| target | paper | teleweld | met |", "|---|---:|---:|---|"]
+
+    def verdict(ok: bool) -> str:
+        return "yes" if ok else "**no**"
+
+    period = {m: _median_of(rows, m, "period_error_pct") for m in ("paper", "teleweld")}
+    lines.append(
+        rf"| period error ≤ 0.1 % (median \|error\|, %) | {_fmt(period['paper'])} | "
+        f"{_fmt(period['teleweld'])} | {verdict(period['teleweld'] <= 0.1)} |"
+    )
+    shape = {
+        m: _median_of(rows, m, "shape_error_pct", wobble_mm=top) for m in ("paper", "teleweld")
+    }
+    lines.append(
+        f"| shape error at {top:g} mm wobble ≤ half the paper's (median, % of width) | "
+        f"{_fmt(shape['paper'])} | {_fmt(shape['teleweld'])} | "
+        f"{verdict(shape['teleweld'] <= 0.5 * shape['paper'])} |"
+    )
+    jump = {m: _median_of(rows, m, "velocity_jump_excess_pct") for m in ("paper", "teleweld")}
+    raw = {m: _median_of(rows, m, "velocity_jump_pct") for m in ("paper", "teleweld")}
+    floor = _median_of(rows, "teleweld", "measured_velocity_change_mm_s")
+    path = _median_of(rows, "teleweld", "true_path_speed_mm_s")
+    lines.append(
+        f"| velocity jump at activation beyond the hand's own acceleration ≤ 10 % of the mean "
+        f"path speed (median, %) | {_fmt(jump['paper'])} | {_fmt(jump['teleweld'])} | "
+        f"{verdict(jump['teleweld'] <= 10)} |"
+    )
+    lines.append(
+        f"| the same by plain one-sided differences (median, %) | {_fmt(raw['paper'])} | "
+        f"{_fmt(raw['teleweld'])} | (see below) |"
+    )
+    refused = sum(1 for r in rows if r.get("method") == "teleweld" and r.get("error"))
+    lines += [
+        "",
+        f"By plain one-sided differences a hand-over is charged with the hand's own velocity "
+        f"change over one cycle: {_fmt(floor)} mm/s at the median (tremor included), "
+        f"{_fmt(100 * floor / path if path else math.nan)} % of the median path speed "
+        f"({_fmt(path)} mm/s), so even a perfectly smooth continuation misses 10 % there; the "
+        f"target row therefore carries the measured velocity on by the measured acceleration "
+        f"first (`excess_velocity_jump`). The period target needs a truth the window can "
+        f"know: the `steady` suite "
+        f"(no drift of the operator's rhythm) measures it; on drifting operators the period at "
+        f"activation differs from any window estimate by the drift itself. Refused fits of "
+        f"the default method: {refused}.",
+        "",
+    ]
+    return lines
+
+
 def write_report(
     rows: Sequence[Mapping[str, Any]],
     out_dir: str | Path,
@@ -300,6 +368,7 @@ def write_report(
     methods = summary["methods"]
     lines = [f"# {title}", ""]
     lines += [*(f"{n}\n" for n in notes)]
+    lines += _targets(rows, methods)
     lines += ["## Line-or-pattern decision (overall mode)", ""]
     lines += ["| method | wrong | cases |", "|---|---:|---:|"]
     for m in methods:

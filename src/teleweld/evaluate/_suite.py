@@ -20,6 +20,7 @@ import numpy as np
 from teleweld.evaluate._metrics import (
     activation_jump,
     analyse_output,
+    excess_velocity_jump,
     path_speed_profile_error,
     shape_error,
     tremor_power_ratio,
@@ -105,9 +106,22 @@ _ALL = ("line", "zigzag", "christmas-tree", "crescent", "circle")
 SUITES: dict[str, SuiteConfig] = {
     "standard": SuiteConfig(_ALL, (0.0, 1.0, 2.5), 3),
     "quick": SuiteConfig(_ALL, (0.0, 1.0, 2.5), 1),
+    "steady": SuiteConfig(
+        _ALL,
+        (0.0, 1.0, 2.5),
+        3,
+        operator={
+            "period_drift": 0.0,
+            "width_drift": 0.0,
+            "direction_drift_deg": 0.0,
+            "speed_drift": 0.0,
+        },
+    ),
     "smoke": SuiteConfig(("line", "christmas-tree"), (2.5,), 1, activation_s=16.0, horizon_s=12.0),
 }
-"""Named suites: ``standard`` (the report), ``quick`` (CI), ``smoke`` (the CLI test)."""
+"""Named suites: ``standard`` (the report), ``quick`` (CI), ``steady`` (the standard cases
+with an operator whose rhythm, width, speed and direction do not drift, so the truth at
+activation is the whole window's: the period-accuracy track), ``smoke`` (the CLI test)."""
 
 
 def suite_cases(config: SuiteConfig, seed: int = 0) -> list[Case]:
@@ -218,6 +232,13 @@ def evaluate_model(
         "true_period_s": truth.period_s if truth.is_pattern else math.nan,
         "true_width_mm": truth.width_mm,
         "true_speed_mm_s": truth.travel_speed_mm_s,
+        "true_path_speed_mm_s": _mean_path_speed(truth),
+        "velocity_jump_pct": 100.0 * v_jump / _mean_path_speed(truth),
+        "velocity_jump_excess_mm_s": excess_velocity_jump(measured, out, T),
+        "velocity_jump_excess_pct": 100.0
+        * excess_velocity_jump(measured, out, T)
+        / _mean_path_speed(truth),
+        "measured_velocity_change_mm_s": _velocity_change(measured, T),
         "output_period_s": analysis.period_samples * T,
         "output_width_mm": analysis.lateral_ptp_mm,
         "output_speed_mm_s": analysis.travel_speed,
@@ -255,6 +276,23 @@ def evaluate_model(
         ):
             row[key] = math.nan
     return row
+
+
+def _mean_path_speed(truth: Any) -> float:
+    """Mean path speed of the true motion (mm/s): weave and travel, or the travel alone."""
+    if truth.is_pattern:
+        return float(np.mean(truth.path_speed()))
+    return float(truth.travel_speed_mm_s)
+
+
+def _velocity_change(measured: np.ndarray, sample_time: float) -> float:
+    """|v(N−1) − v(N−2)| of the measurement: the hand's own velocity change in one cycle.
+
+    A perfectly continuous hand-over still shows about this much as a "velocity jump" by the
+    harness's one-sided differences (the hand's acceleration, tremor included).
+    """
+    p = measured[-3:, :3]
+    return float(np.linalg.norm(p[2] - 2 * p[1] + p[0]) / sample_time)
 
 
 def run_case(

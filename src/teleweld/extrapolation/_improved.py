@@ -324,34 +324,41 @@ class NoAmplitudeCorrection:
 
 
 def measured_velocity(y: np.ndarray, window: int) -> float:
-    """Velocity (per sample) at the last sample from a quadratic fit over the last ``window``."""
+    """The next step the measurement predicts (per sample), y(1) − y(0).
+
+    A parabola through the last ``window`` samples, carried one sample on. With ``window``
+    = 3 this is exactly 2(m₀ − m₋₁) − (m₋₁ − m₋₂): the last velocity carried on by the last
+    acceleration.
+    """
     tail = np.asarray(y[-window:], dtype=float)
     k = np.arange(-tail.size + 1, 1, dtype=float)
-    coefficients = np.polyfit(k, tail, 2)
-    return float(coefficients[1])  # derivative of c0 k^2 + c1 k + c2 at k = 0
+    c2, c1, _ = np.polyfit(k, tail, 2)
+    return float(c2 + c1)  # (c2 + c1 + c0) − c0 for the parabola c2 k² + c1 k + c0
 
 
 class VelocityBlend:
-    """ε_k = p·e^(−τk) + q·k·e^(−λk) matching the measured position and velocity at activation.
+    """ε_k = p·e^(−τk) + q·k·e^(−λk) continuing the measured position and velocity.
 
-    p = y_last − base(0) and q = v_measured − base'(0) + τ·p, so that the extrapolation starts
-    at the last measured value with the measured velocity (the parabola through the last
-    ``velocity_window`` samples) and blends into the model: the position term within a few
-    1/τ samples (Eq. 20), the velocity term within a few 1/λ. The velocity term's excursion,
-    q/(λ·e), is capped at ``max_velocity_blend_mm``: a larger mismatch means the measured
-    velocity is noise (a raw recording with white noise), and continuing it would throw the
-    torch sideways.
+    p = y_last − base(0) makes the extrapolation start at the last measured value (Eq. 20);
+    q is chosen so that the first extrapolated step equals the step the measurement
+    predicts (the parabola through the last ``velocity_window`` samples, one sample on), so
+    the hand-over is continuous in velocity, including the hand's last acceleration. The
+    position term fades within a few 1/τ samples, the velocity term within a few 1/λ. The
+    velocity term's excursion, q/(λ·e), is capped at ``max_velocity_blend_mm``: a larger
+    mismatch means the measured velocity is noise (a raw recording with white noise), and
+    continuing it would throw the torch sideways.
     """
 
     def fit(
         self, measured: np.ndarray, unblended: AxisExtrapolation, params: ExtrapolationParams
     ) -> Blend:
-        """The position- and velocity-matching blend for one axis."""
+        """The position- and velocity-continuing blend for one axis."""
         tau, lam = params.blend_decay, params.velocity_blend_decay
         position = float(measured[-1] - unblended.value(0))
-        model_velocity = float(unblended.values(np.array([-0.5, 0.5])) @ np.array([-1.0, 1.0]))
-        velocity = measured_velocity(measured, params.velocity_window)
-        linear = velocity - model_velocity + tau * position
+        model_step = unblended.value(1) - unblended.value(0)
+        wanted_step = measured_velocity(measured, params.velocity_window)
+        # out(1) − out(0) = model_step + p·(e^−τ − 1) + q·e^−λ  must equal  wanted_step.
+        linear = (wanted_step - model_step - position * (math.exp(-tau) - 1.0)) / math.exp(-lam)
         cap = params.max_velocity_blend_mm * lam * math.e
         linear = max(-cap, min(cap, linear))
         return Blend(position=position, linear=linear, decay=tau, linear_decay=lam)
@@ -383,6 +390,7 @@ def teleweld_method(
         amplitude=NoAmplitudeCorrection(),
         blend=VelocityBlend(),
         axes=axes,
+        blend_held=True,
     )
 
 

@@ -318,6 +318,9 @@ class Extrapolator:
         The steps; the paper's by default.
     axes : sequence of str
         Pose components to extrapolate; the others hold their last value (paper: y and z).
+    blend_held : bool
+        Give the held components the blend too, so their last motion (tremor) stops
+        smoothly instead of in one cycle; the paper holds them exactly.
     """
 
     def __init__(
@@ -331,6 +334,7 @@ class Extrapolator:
         amplitude: AmplitudeStrategy | None = None,
         blend: BlendStrategy | None = None,
         axes: Sequence[str] = ("y", "z"),
+        blend_held: bool = False,
     ) -> None:
         unknown = [a for a in axes if a not in AXES[:3]]
         if unknown or not axes or len(set(axes)) != len(axes):
@@ -343,6 +347,7 @@ class Extrapolator:
         self.amplitude = amplitude if amplitude is not None else MedianExtremesAmplitude()
         self.blend = blend if blend is not None else PositionBlend()
         self.axes = tuple(axes)
+        self.blend_held = blend_held
 
     def fit(self, poses: np.ndarray) -> ExtrapolationModel:
         """Fit the extrapolation on the fit window ending at the last sample.
@@ -406,6 +411,18 @@ class Extrapolator:
                 )
             blend = self.blend.fit(window[:, AXES.index(name)], unblended, p)
             axes.append(dataclasses.replace(unblended, blend=blend))
+        held: list[AxisExtrapolation] = []
+        if self.blend_held:
+            zeros = np.zeros(window.shape[0])
+            for index, name in enumerate(AXES):
+                if name in self.axes:
+                    continue
+                still = LinearFit(float(window[-1, index]), 0.0, zeros, p.sample_time)
+                unblended = AxisExtrapolation(
+                    name=name, mode="held", linear=still, residual_rms_mm=0.0
+                )
+                blend = self.blend.fit(window[:, index], unblended, p)
+                held.append(dataclasses.replace(unblended, blend=blend))
         info: dict[str, Any] = {"fit_window_s": p.fit_window_s}
         confidences = [periods[a].peak_ratio for a in periods]
         info["confidence"] = min(confidences) if confidences else None
@@ -415,6 +432,7 @@ class Extrapolator:
             last_pose=window[-1],
             axes=axes,
             info=info,
+            held_axes=held,
         )
 
 

@@ -124,6 +124,9 @@ class ExtrapolationModel:
         The extrapolated axes.
     info : mapping, optional
         Further method-specific facts for the summary (e.g. a confidence).
+    held_axes : sequence of AxisExtrapolation, optional
+        Held components that still carry a blend (constant value plus a decaying term that
+        stops their last motion smoothly); the others hold exactly.
     """
 
     def __init__(
@@ -133,6 +136,7 @@ class ExtrapolationModel:
         last_pose: np.ndarray,
         axes: Sequence[AxisExtrapolation],
         info: Mapping[str, Any] | None = None,
+        held_axes: Sequence[AxisExtrapolation] = (),
     ) -> None:
         self.method = method
         self.sample_time = float(sample_time)
@@ -141,7 +145,8 @@ class ExtrapolationModel:
             raise ValueError(f"last_pose must have shape (6,), got {self.last_pose.shape}")
         self.axes = tuple(axes)
         self.info = dict(info or {})
-        self._axis_index = [(AXES.index(axis.name), axis) for axis in self.axes]
+        self.held_axes = tuple(held_axes)
+        self._axis_index = [(AXES.index(axis.name), axis) for axis in self.held_axes + self.axes]
 
     @property
     def mode(self) -> str:

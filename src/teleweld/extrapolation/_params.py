@@ -58,9 +58,9 @@ class ExtrapolationParams:
         repeats after one period) below which there is "no stable rhythm" and the method
         refuses rather than continue a wrong pattern.
     velocity_window : int
-        Improved method only: samples before activation over which the measured velocity
-        is estimated (a quadratic fit) for the velocity-continuous blend; 3 gives the
-        derivative of the parabola through the last three samples.
+        Improved method only: samples before activation through which a parabola predicts
+        the next step, for the velocity-continuous blend; 3 carries the last velocity on by
+        the last acceleration exactly.
     velocity_blend_decay : float
         Improved method only: decay λ per sample of the velocity term of the blend (0.1:
         gone within about 0.2 s).
