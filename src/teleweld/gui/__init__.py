@@ -1,0 +1,67 @@
+"""The operator GUI: a browser page fed by the service's telemetry (docs/wire-formats.md).
+
+The GUI server receives ``telemetry`` over UDP (an asyncio DatagramProtocol, so the event
+loop never blocks), decimates the 250 Hz stream to about 30 frames per second on the
+service's clock while keeping every event and alarm (:class:`FrameDecimator`), and fans the
+frames out over websockets with one merging mailbox per page (:class:`ClientChannel`), so a
+slow browser never backs anything up. The page shows the y-z path of hand and robot, y and z
+over time (uPlot), the state in the colours of :data:`teleweld.session.STATE_COLOURS`, the
+last extrapolation's summary and any refusal, the input box with an edge warning (colour
+and sound) and the alarms. It sends the footswitch (space bar, button, or a USB footswitch
+that types a key) as ``footswitch`` datagrams and a pen, touch or mouse on the box canvas as
+``pose`` datagrams (:class:`PoseSwitch`).
+"""
+
+from teleweld.gui._app import STATIC_DIR, GuiServer, create_app
+from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
+from teleweld.gui._hub import (
+    POSE_SOURCES,
+    FootswitchSender,
+    GuiConfig,
+    PoseSwitch,
+    TelemetryHub,
+    fit_summary,
+    pen_pose,
+)
+from teleweld.gui._protocol import (
+    DEFAULT_FOOTSWITCH_PORT,
+    DEFAULT_POSE_PORT,
+    DEFAULT_TELEMETRY_PORT,
+    MAX_DATAGRAM,
+    STATES,
+    WIRE_VERSION,
+    DropCounter,
+    TelemetryError,
+    encode_footswitch,
+    encode_pose,
+    parse_pose,
+    parse_telemetry,
+)
+
+__all__ = [
+    "DEFAULT_FOOTSWITCH_PORT",
+    "DEFAULT_POSE_PORT",
+    "DEFAULT_TELEMETRY_PORT",
+    "MAX_DATAGRAM",
+    "POSE_SOURCES",
+    "STATES",
+    "STATIC_DIR",
+    "WIRE_VERSION",
+    "ClientChannel",
+    "DropCounter",
+    "FootswitchSender",
+    "FrameDecimator",
+    "GuiConfig",
+    "GuiServer",
+    "PoseSwitch",
+    "TelemetryError",
+    "TelemetryHub",
+    "create_app",
+    "encode_footswitch",
+    "encode_pose",
+    "fit_summary",
+    "frame_point",
+    "parse_pose",
+    "parse_telemetry",
+    "pen_pose",
+]

@@ -1,0 +1,335 @@
+"""The operator page's web server: FastAPI app, UDP endpoints, websocket fan-out.
+
+HTTP: ``/`` (the page), ``/static/…`` (its files, uPlot vendored), ``/api/status``,
+``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/source``.
+Websocket ``/ws``: the server sends ``hello`` (snapshot) once, then ``frame`` (about 30 per
+second), ``status`` (twice a second) and ``footswitch`` (an echo of each press); the page
+sends ``{"type": "footswitch"}``, ``{"type": "pen", "u", "v", "t"}`` and
+``{"type": "source", "source": "pen" | "welder-sim"}``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import socket
+import threading
+import time
+from collections.abc import AsyncIterator, Callable
+from pathlib import Path
+from typing import Any
+
+from fastapi import Body, FastAPI, HTTPException, WebSocket, WebSocketDisconnect
+from fastapi.responses import FileResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from teleweld.gui._hub import (
+    POSE_SOURCES,
+    FootswitchSender,
+    GuiConfig,
+    PoseSwitch,
+    TelemetryHub,
+)
+from teleweld.session import STATE_COLOURS
+
+__all__ = ["STATIC_DIR", "GuiServer", "create_app"]
+
+log = logging.getLogger(__name__)
+
+STATIC_DIR = Path(__file__).parent / "static"
+"""The page's files (index.html, app.js, style.css, vendor/uPlot)."""
+
+
+class _Udp(asyncio.DatagramProtocol):
+    def __init__(self, handler: Callable[[bytes, Any], None]) -> None:
+        self.handler = handler
+
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        try:
+            self.handler(data, addr)
+        except Exception:  # one bad datagram must never stop the receiver
+            log.exception("datagram handler failed")
+
+
+_RECEIVE_BUFFER = 1 << 20
+
+
+def _udp_socket(host: str, port: int) -> socket.socket:
+    """A bound, non-blocking UDP socket with room for bursts (1 MiB receive buffer)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _RECEIVE_BUFFER)
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise OSError(
+            f"cannot listen on udp {host}:{port} ({exc.strerror}); is another GUI server "
+            "running? Stop it or choose another port"
+        ) from exc
+    sock.setblocking(False)
+    return sock
+
+
+def create_app(
+    config: GuiConfig | None = None,
+    *,
+    on_message: Callable[[dict[str, Any]], None] | None = None,
+) -> FastAPI:
+    """Build the GUI server's app; its lifespan opens and closes the UDP endpoints.
+
+    Parameters
+    ----------
+    config : GuiConfig, optional
+        Addresses and rates; the defaults of docs/wire-formats.md.
+    on_message : callable, optional
+        Called with every accepted telemetry message (in the event loop; must be quick).
+
+    Returns
+    -------
+    FastAPI
+        ``app.state.hub`` (:class:`TelemetryHub`), ``app.state.footswitch``
+        (:class:`FootswitchSender`), ``app.state.poses`` (:class:`PoseSwitch`); after start-up
+        ``app.state.telemetry_address`` and ``app.state.relay_address`` hold the bound UDP
+        addresses (useful with port 0).
+    """
+    config = config if config is not None else GuiConfig()
+    hub = TelemetryHub(config, on_message=on_message)
+    footswitch = FootswitchSender(
+        config.service_host, config.footswitch_port, config.footswitch_repeats
+    )
+    poses = PoseSwitch(
+        config.service_host,
+        config.pose_port,
+        config.box,
+        config.initial_source,
+        switch_gap_s=config.switch_gap_s,
+        orientation=config.pen_orientation,
+    )
+
+    def status() -> dict[str, Any]:
+        age = hub.telemetry_age_s()
+        return {
+            "type": "status",
+            "telemetry_age_s": age,
+            "telemetry": hub.counter.as_dict(),
+            "frames": hub.frames,
+            "clients": len(hub.clients),
+            "pose_source": poses.source,
+            "pose_relay": config.relay_port is not None,
+            "pen_forwarded": poses.forwarded["pen"],
+            "welder_forwarded": poses.forwarded["welder-sim"],
+            "footswitch_presses": footswitch.presses,
+        }
+
+    def press(source: str = "gui") -> int:
+        seq = footswitch.press(source)
+        hub.broadcast({"type": "footswitch", "seq": seq, "source": source})
+        return seq
+
+    def select(source: str) -> None:
+        if poses.set_source(source):
+            hub.broadcast(status())
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        loop = asyncio.get_running_loop()
+        transports = []
+        transport, _ = await loop.create_datagram_endpoint(
+            lambda: _Udp(hub.datagram_received),
+            sock=_udp_socket(config.telemetry_host, config.telemetry_port),
+        )
+        transports.append(transport)
+        app.state.telemetry_address = transport.get_extra_info("sockname")
+        if config.relay_port is not None:
+            relay, _ = await loop.create_datagram_endpoint(
+                lambda: _Udp(lambda data, addr: poses.relay(data)),
+                sock=_udp_socket(config.telemetry_host, config.relay_port),
+            )
+            transports.append(relay)
+            app.state.relay_address = relay.get_extra_info("sockname")
+
+        async def tick() -> None:
+            while True:
+                await asyncio.sleep(0.5)
+                hub.broadcast(status())
+
+        ticker = asyncio.create_task(tick())
+        log.info("GUI server: telemetry on udp %s:%d", *app.state.telemetry_address[:2])
+        try:
+            yield
+        finally:
+            ticker.cancel()
+            for t in transports:
+                t.close()
+            footswitch.close()
+            poses.close()
+
+    app = FastAPI(title="teleweld operator GUI", lifespan=lifespan)
+    app.state.hub = hub
+    app.state.footswitch = footswitch
+    app.state.poses = poses
+    app.state.config = config
+    app.state.relay_address = None
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    @app.get("/")
+    async def index() -> FileResponse:
+        return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-store"})
+
+    @app.get("/api/status")
+    async def api_status() -> dict[str, Any]:
+        return status()
+
+    @app.get("/api/snapshot")
+    async def api_snapshot() -> dict[str, Any]:
+        return {**hub.snapshot(), **_page_config(config, poses)}
+
+    @app.post("/api/footswitch")
+    async def api_footswitch() -> dict[str, Any]:
+        return {"seq": press("gui")}
+
+    @app.post("/api/source")
+    async def api_source(source: str = Body(..., embed=True)) -> dict[str, Any]:
+        if source not in POSE_SOURCES:
+            raise HTTPException(
+                status_code=422,
+                detail=f"source must be one of {', '.join(POSE_SOURCES)}, got {source!r}",
+            )
+        select(source)
+        return {"pose_source": poses.source}
+
+    @app.websocket("/ws")
+    async def websocket(ws: WebSocket) -> None:
+        await ws.accept()
+        channel = hub.subscribe()
+        try:
+            await ws.send_json({**hub.snapshot(), **_page_config(config, poses)})
+
+            async def send() -> None:
+                while True:
+                    for message in await channel.next():
+                        await ws.send_json(message)
+
+            sender = asyncio.create_task(send())
+            try:
+                while True:
+                    _handle(await ws.receive_json(), press, select, poses)
+            finally:
+                sender.cancel()
+        except WebSocketDisconnect:
+            pass
+        finally:
+            hub.unsubscribe(channel)
+
+    @app.exception_handler(ValueError)
+    async def _bad_value(request: Any, exc: ValueError) -> JSONResponse:
+        return JSONResponse(status_code=422, content={"detail": str(exc)})
+
+    return app
+
+
+def _page_config(config: GuiConfig, poses: PoseSwitch) -> dict[str, Any]:
+    return {
+        "state_colours": STATE_COLOURS,
+        "pose_source": poses.source,
+        "pose_sources": list(POSE_SOURCES),
+        "pose_relay": config.relay_port is not None,
+        "frame_rate_hz": config.frame_rate_hz,
+        "history_s": config.history_s,
+    }
+
+
+def _handle(
+    message: Any,
+    press: Callable[[str], int],
+    select: Callable[[str], None],
+    poses: PoseSwitch,
+) -> None:
+    """One message from a page; a malformed one is logged and ignored."""
+    if not isinstance(message, dict):
+        log.debug("ignored websocket message %r", message)
+        return
+    kind = message.get("type")
+    try:
+        if kind == "footswitch":
+            press("gui")
+        elif kind == "pen":
+            poses.pen(message.get("u"), message.get("v"), message.get("t"))
+        elif kind == "source":
+            select(message.get("source"))
+        else:
+            log.debug("ignored websocket message of type %r", kind)
+    except (TypeError, ValueError) as exc:
+        log.debug("ignored websocket message %r: %s", message, exc)
+
+
+class GuiServer:
+    """The GUI server on a background thread (uvicorn), for the demo and the tests.
+
+    Parameters
+    ----------
+    config : GuiConfig
+        Addresses and rates.
+    on_message : callable, optional
+        See :func:`create_app`.
+    """
+
+    def __init__(
+        self,
+        config: GuiConfig | None = None,
+        *,
+        on_message: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:
+        import uvicorn
+        from uvicorn.config import WS_PROTOCOLS
+
+        self.config = config if config is not None else GuiConfig()
+        self.app = create_app(self.config, on_message=on_message)
+        self._server = uvicorn.Server(
+            uvicorn.Config(
+                self.app,
+                host=self.config.host,
+                port=self.config.http_port,
+                log_level="warning",
+                lifespan="on",
+                ws="websockets-sansio" if "websockets-sansio" in WS_PROTOCOLS else "auto",
+            )
+        )
+        self._thread = threading.Thread(target=self._server.run, name="teleweld-gui", daemon=True)
+
+    @property
+    def url(self) -> str:
+        """The page's address (with the bound port)."""
+        servers = getattr(self._server, "servers", None) or []
+        port = self.config.http_port
+        for server in servers:
+            for sock in server.sockets:
+                port = sock.getsockname()[1]
+        return f"http://{self.config.host}:{port}/"
+
+    def start(self, timeout_s: float = 10.0) -> GuiServer:
+        """Start serving; return when the page and the UDP endpoints are up."""
+        self._thread.start()
+        deadline = time.monotonic() + timeout_s
+        while not self._server.started:
+            if not self._thread.is_alive():
+                raise RuntimeError(
+                    f"the GUI server did not start on {self.config.host}:{self.config.http_port}"
+                    " (is the port in use? choose another with --gui-port)"
+                )
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the GUI server did not start within {timeout_s:g} s")
+            time.sleep(0.02)
+        return self
+
+    def stop(self) -> None:
+        """Stop serving and wait for the thread."""
+        self._server.should_exit = True
+        self._thread.join(timeout=10.0)
+
+    def __enter__(self) -> GuiServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

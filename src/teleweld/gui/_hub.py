@@ -1,0 +1,533 @@
+"""The GUI server's state: telemetry in, frames out, footswitch and pen poses back.
+
+:class:`TelemetryHub` takes every telemetry datagram (from an asyncio DatagramProtocol, so
+the event loop never blocks on the socket), keeps what a newly opened page needs (the recent
+path, the alarms, the last fit and refusal) and fans frames out to one
+:class:`~teleweld.gui.ClientChannel` per browser. :class:`FootswitchSender` turns a key
+press into ``footswitch`` datagrams; :class:`PoseSwitch` decides which pose source drives
+the cell (the synthetic welder relayed through the GUI server, or the browser's pen) and
+forwards its ``pose`` datagrams to the service.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import socket
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from teleweld.control import InputBox
+from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
+from teleweld.gui._protocol import (
+    DEFAULT_FOOTSWITCH_PORT,
+    DEFAULT_POSE_PORT,
+    DEFAULT_TELEMETRY_PORT,
+    DropCounter,
+    TelemetryError,
+    encode_footswitch,
+    encode_pose,
+    parse_pose,
+    parse_telemetry,
+)
+
+__all__ = [
+    "POSE_SOURCES",
+    "FootswitchSender",
+    "GuiConfig",
+    "PoseSwitch",
+    "TelemetryHub",
+    "fit_summary",
+    "pen_pose",
+]
+
+log = logging.getLogger(__name__)
+
+POSE_SOURCES = ("welder-sim", "pen")
+"""The pose sources the GUI can switch between."""
+
+
+@dataclass(frozen=True)
+class GuiConfig:
+    """Where the GUI server listens and sends, and how it decimates.
+
+    Parameters
+    ----------
+    host, http_port : str, int
+        The web page's address (``http://127.0.0.1:8000`` by default; port 0 picks one).
+    telemetry_host, telemetry_port : str, int
+        Where telemetry from the service arrives (UDP).
+    service_host : str
+        The service's host, for ``footswitch`` and ``pose`` datagrams.
+    footswitch_port, pose_port : int
+        The service's UDP ports.
+    relay_port : int or None
+        When set, the GUI server also listens there for the synthetic welder's ``pose``
+        datagrams and forwards them to ``pose_port`` while the welder is the selected
+        source (the demo does this, so that the page can switch to the pen). None: only pen
+        poses are sent, straight to the service.
+    initial_source : str
+        ``"welder-sim"`` or ``"pen"``.
+    switch_gap_s : float
+        Silence on the pose stream after a source switch, so that the service sees the
+        input lost and takes up the new source relative to where the robot is (no jump).
+    frame_rate_hz, point_rate_hz : float
+        Browser frames and plotted samples per second (see :class:`FrameDecimator`).
+    history_s : float
+        How much of the recent path a newly opened page receives.
+    max_alarms : int
+        How many alarms the server remembers for a newly opened page.
+    footswitch_repeats : int
+        Copies of each ``footswitch`` datagram (same seq, 20 ms apart), 1-5.
+    box : InputBox
+        The input box until telemetry reports one; the pen maps onto it.
+    pen_orientation : tuple of 3 floats
+        The a, b, c (deg) a pen pose carries.
+    """
+
+    host: str = "127.0.0.1"
+    http_port: int = 8000
+    telemetry_host: str = "127.0.0.1"
+    telemetry_port: int = DEFAULT_TELEMETRY_PORT
+    service_host: str = "127.0.0.1"
+    footswitch_port: int = DEFAULT_FOOTSWITCH_PORT
+    pose_port: int = DEFAULT_POSE_PORT
+    relay_port: int | None = None
+    initial_source: str = "welder-sim"
+    switch_gap_s: float = 0.5
+    frame_rate_hz: float = 30.0
+    point_rate_hz: float = 50.0
+    history_s: float = 30.0
+    max_alarms: int = 200
+    footswitch_repeats: int = 3
+    box: InputBox = field(default_factory=InputBox)
+    pen_orientation: tuple[float, float, float] = (0.0, 15.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("http_port", "telemetry_port", "footswitch_port", "pose_port"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 65535:
+                raise ValueError(f"{name} must be an integer in [0, 65535], got {value!r}")
+        if self.relay_port is not None and not 0 <= self.relay_port <= 65535:
+            raise ValueError(f"relay_port must be in [0, 65535] or None, got {self.relay_port!r}")
+        if self.initial_source not in POSE_SOURCES:
+            raise ValueError(
+                f"initial_source must be one of {', '.join(POSE_SOURCES)}, "
+                f"got {self.initial_source!r}"
+            )
+        if not (math.isfinite(self.switch_gap_s) and 0 <= self.switch_gap_s <= 10):
+            raise ValueError(f"switch_gap_s must be in [0, 10] s, got {self.switch_gap_s!r}")
+        if not (math.isfinite(self.history_s) and 0 < self.history_s <= 600):
+            raise ValueError(f"history_s must be in (0, 600] s, got {self.history_s!r}")
+        if not 1 <= self.max_alarms <= 10000:
+            raise ValueError(f"max_alarms must be in [1, 10000], got {self.max_alarms!r}")
+        if not 1 <= self.footswitch_repeats <= 5:
+            raise ValueError(
+                f"footswitch_repeats must be in [1, 5], got {self.footswitch_repeats!r}"
+            )
+        # the decimator checks the rates
+        FrameDecimator(self.frame_rate_hz, self.point_rate_hz)
+
+
+def pen_pose(
+    u: float, v: float, box: InputBox, orientation: tuple[float, float, float] = (0.0, 15.0, 0.0)
+) -> list[float]:
+    """The hand pose of a pen at ``(u, v)`` on the page's input-box canvas.
+
+    The canvas shows the box's y-z face as seen by the welder: u runs left to right along
+    +y, v runs top to bottom along −z, both in [0, 1] over the box's full extent; x is the
+    box's centre depth.
+
+    Parameters
+    ----------
+    u, v : float
+        Position on the canvas as a fraction of its width and height, each in [0, 1].
+    box : InputBox
+        The input box.
+    orientation : tuple of 3 floats
+        a, b, c (deg).
+
+    Returns
+    -------
+    list of 6 floats
+        ``[x, y, z, a, b, c]`` with y = y_low + u·size_y and z = z_high − v·size_z.
+    """
+    for name, value in (("u", u), ("v", v)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and 0 <= value <= 1):
+            raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
+    low, high = box.low, box.high
+    y = low[1] + u * (high[1] - low[1])
+    z = high[2] - v * (high[2] - low[2])
+    return [float(box.center[0]), float(y), float(z), *map(float, orientation)]
+
+
+def fit_summary(
+    details: dict[str, Any], t: float, recent: list[list[Any]] | None = None
+) -> dict[str, Any]:
+    """The operator's view of a ``fit`` event: mode, period, width, confidence.
+
+    Parameters
+    ----------
+    details : dict
+        The event's ``details`` (the extrapolation model's summary).
+    t : float
+        When the fit happened.
+    recent : list of points, optional
+        Recent :func:`frame_point` samples (oldest first). When the details carry no
+        ``width_mm``, the width is measured on them: the peak-to-peak lateral extent of the
+        commanded y-z path over the last period before ``t``, across the travel direction
+        fitted by the extrapolation (its y and z slopes).
+
+    Returns
+    -------
+    dict
+        ``t``, ``method``, ``mode``, ``period_s``, ``width_mm``, ``confidence``, ``fit_ms``
+        (None where unknown).
+    """
+    axes = details.get("axes") if isinstance(details.get("axes"), dict) else {}
+    period = details.get("period_s")
+    if period is None:
+        periods = [a.get("period_s") for a in axes.values() if isinstance(a, dict)]
+        period = next((p for p in periods if isinstance(p, int | float)), None)
+    width = details.get("width_mm")
+    if width is None and period and recent:
+        slopes = [axes.get(k, {}).get("slope_mm_per_s") for k in ("y", "z")]
+        if all(isinstance(s, int | float) for s in slopes) and math.hypot(*slopes) > 0:
+            normal = np.array([-slopes[1], slopes[0]]) / math.hypot(*slopes)
+            window = np.array([[p[3], p[4]] for p in recent if t - period <= p[0] <= t])
+            if len(window) >= 3:
+                lateral = window @ normal
+                width = float(lateral.max() - lateral.min())
+    return {
+        "t": t,
+        "method": details.get("method"),
+        "mode": details.get("mode"),
+        "period_s": period,
+        "width_mm": width,
+        "confidence": details.get("confidence"),
+        "fit_ms": details.get("fit_ms"),
+    }
+
+
+class FootswitchSender:
+    """Sends one ``footswitch`` datagram per press (plus repeats with the same seq).
+
+    Parameters
+    ----------
+    host, port : str, int
+        The service's footswitch port.
+    repeats : int
+        Copies per press, sent 20 ms apart (the service takes a ``(source, seq)`` once).
+    """
+
+    def __init__(self, host: str, port: int, repeats: int = 3) -> None:
+        self.address = (host, port)
+        self.repeats = repeats
+        # The service takes each (source, seq) once, for as long as it runs: start from the
+        # wall clock in ms so that a restarted GUI server never repeats an earlier seq.
+        self.seq = int(time.time() * 1000)
+        self.presses = 0
+        self.sent = 0
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setblocking(False)
+
+    def _send(self, data: bytes) -> None:
+        try:
+            self._sock.sendto(data, self.address)
+            self.sent += 1
+        except OSError as exc:  # full buffer or nobody listening: never fatal
+            log.warning("footswitch datagram to %s:%d not sent: %s", *self.address, exc)
+
+    def press(self, source: str = "gui") -> int:
+        """Send a press now (and its repeats later, if an event loop runs); return its seq."""
+        self.seq += 1
+        self.presses += 1
+        data = encode_footswitch(self.seq, source)
+        self._send(data)
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            loop = None
+        for k in range(1, self.repeats):
+            if loop is not None:
+                loop.call_later(0.02 * k, self._send, data)
+            else:
+                self._send(data)
+        log.info("footswitch press %d from %s", self.seq, source)
+        return self.seq
+
+    def close(self) -> None:
+        """Close the socket."""
+        self._sock.close()
+
+
+class PoseSwitch:
+    """Forwards the selected pose source to the service, re-numbered and continuous in time.
+
+    Parameters
+    ----------
+    host, port : str, int
+        The service's pose port.
+    box : InputBox
+        The box the pen maps onto.
+    source : str
+        The initial source (see :data:`POSE_SOURCES`).
+    switch_gap_s : float
+        Silence after a switch (see :class:`GuiConfig`).
+    orientation : tuple of 3 floats
+        The pen's a, b, c.
+    clock : callable
+        Monotonic clock (s); injectable for tests.
+
+    Notes
+    -----
+    The service sees one stream: ``seq`` counts the forwarded frames, and ``t`` is the
+    source's own capture time shifted so that the stream's clock runs on from the GUI
+    server's monotonic clock at the first frame after every switch (the source's spacing
+    between frames, i.e. the camera's jitter, is kept).
+    """
+
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        box: InputBox,
+        source: str = "welder-sim",
+        *,
+        switch_gap_s: float = 0.5,
+        orientation: tuple[float, float, float] = (0.0, 15.0, 0.0),
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if source not in POSE_SOURCES:
+            raise ValueError(f"source must be one of {', '.join(POSE_SOURCES)}, got {source!r}")
+        self.address = (host, port)
+        self.box = box
+        self.orientation = orientation
+        self.switch_gap_s = switch_gap_s
+        self.clock = clock
+        self._source = source
+        self._silent_until = -math.inf
+        self._offset: float | None = None
+        self.seq = 0
+        self.forwarded = {name: 0 for name in POSE_SOURCES}
+        self.ignored = DropCounter()
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setblocking(False)
+
+    @property
+    def source(self) -> str:
+        """The pose source that drives the cell."""
+        return self._source
+
+    def set_source(self, source: str) -> bool:
+        """Select a source; return True if it changed (the stream then pauses briefly)."""
+        if source not in POSE_SOURCES:
+            raise ValueError(f"source must be one of {', '.join(POSE_SOURCES)}, got {source!r}")
+        if source == self._source:
+            return False
+        self._source = source
+        self._silent_until = self.clock() + self.switch_gap_s
+        self._offset = None
+        log.info("pose source switched to %s", source)
+        return True
+
+    def _forward(self, t_source: float, pose: list[float], source: str) -> bool:
+        now = self.clock()
+        if now < self._silent_until:
+            self.ignored.dropped["switch-gap"] += 1
+            return False
+        if self._offset is None:
+            self._offset = now - t_source
+        self.seq += 1
+        data = encode_pose(self.seq, t_source + self._offset, pose, source)
+        try:
+            self._sock.sendto(data, self.address)
+        except OSError as exc:
+            self.ignored.dropped["send-failed"] += 1
+            log.debug("pose datagram not sent: %s", exc)
+            return False
+        self.forwarded[source] += 1
+        return True
+
+    def pen(self, u: float, v: float, t: float) -> list[float] | None:
+        """A pen position from the page; forwarded when the pen is the source.
+
+        Parameters
+        ----------
+        u, v : float
+            Canvas position (see :func:`pen_pose`).
+        t : float
+            The browser's capture time (s, its monotonic clock).
+
+        Returns
+        -------
+        list of 6 floats or None
+            The pose sent, or None when the pen is not the source (or during a switch).
+        """
+        if not (isinstance(t, int | float) and math.isfinite(t)):
+            raise ValueError(f"t must be a finite number, got {t!r}")
+        pose = pen_pose(u, v, self.box, self.orientation)
+        if self._source != "pen":
+            self.ignored.dropped["pen-not-selected"] += 1
+            return None
+        return pose if self._forward(float(t), pose, "pen") else None
+
+    def relay(self, data: bytes) -> None:
+        """A datagram from the synthetic welder; forwarded when the welder is the source."""
+        try:
+            message = parse_pose(data)
+        except TelemetryError as exc:
+            self.ignored.dropped[exc.reason] += 1
+            return
+        if self._source != "welder-sim":
+            self.ignored.dropped["welder-not-selected"] += 1
+            return
+        self._forward(message["t"], message["pose"], message["source"] or "welder-sim")
+
+    def close(self) -> None:
+        """Close the socket."""
+        self._sock.close()
+
+
+class TelemetryHub:
+    """Receives telemetry, keeps what a new page needs, fans frames out to the pages.
+
+    Parameters
+    ----------
+    config : GuiConfig
+        Rates, history length, box.
+    on_message : callable, optional
+        Called with every accepted telemetry message (e.g. a recorder); must be quick.
+    clock : callable
+        Monotonic clock (s) for the telemetry's age.
+    """
+
+    def __init__(
+        self,
+        config: GuiConfig,
+        *,
+        on_message: Callable[[dict[str, Any]], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.config = config
+        self.on_message = on_message
+        self.clock = clock
+        self.decimator = FrameDecimator(config.frame_rate_hz, config.point_rate_hz)
+        self.counter = DropCounter()
+        self.clients: set[ClientChannel] = set()
+        self.history: deque[list[Any]] = deque(maxlen=int(config.history_s * config.point_rate_hz))
+        self.alarms: deque[dict[str, Any]] = deque(maxlen=config.max_alarms)
+        self.fit: dict[str, Any] | None = None
+        self.refusal: dict[str, Any] | None = None
+        self.latest: dict[str, Any] | None = None
+        self.box = {
+            "center": list(config.box.center),
+            "size": list(config.box.size),
+            "warning_margin_mm": config.box.warning_margin_mm,
+        }
+        self.frames = 0
+        self._last_arrival: float | None = None
+        self._link: dict[str, Any] = {}
+        self._last_late_alarm = -math.inf
+
+    # -- telemetry in -------------------------------------------------------------------------
+
+    def datagram_received(self, data: bytes, addr: Any = None) -> None:
+        """Take one telemetry datagram (count and drop it if it breaks the contract)."""
+        try:
+            message = parse_telemetry(data)
+        except TelemetryError as exc:
+            self.counter.dropped[exc.reason] += 1
+            log.debug("telemetry dropped (%s): %s", exc.reason, exc)
+            return
+        self.counter.accepted += 1
+        self._last_arrival = self.clock()
+        message["alarms"] = list(message["alarms"]) + self._link_alarms(message)
+        if self.on_message is not None:
+            self.on_message(message)
+        self._remember(message)
+        frame = self.decimator.push(message)
+        if frame is not None:
+            self.frames += 1
+            self.latest = frame
+            self.broadcast(frame)
+
+    def _link_alarms(self, message: dict[str, Any]) -> list[dict[str, Any]]:
+        """Alarms for the robot link: watchdog tripped, late or malformed packets."""
+        link, previous, t = message["link"], self._link, message["t"]
+        self._link = link
+        out = []
+        if link.get("watchdog") and not previous.get("watchdog"):
+            out.append({"t": t, "kind": "watchdog", "message": "robot link watchdog tripped"})
+        for key, kind, words in (
+            ("late", "late-packets", "late replies"),
+            ("malformed", "malformed-packets", "malformed packets"),
+        ):
+            now, before = link.get(key), previous.get(key)
+            if not isinstance(now, int) or not isinstance(before, int) or now <= before:
+                continue
+            if kind == "late-packets":
+                if t - self._last_late_alarm < 1.0:
+                    continue
+                self._last_late_alarm = t
+            out.append({"t": t, "kind": kind, "message": f"{words}: {now} in total"})
+        return out
+
+    def _remember(self, message: dict[str, Any]) -> None:
+        t = message["t"]
+        if not self.history or t >= self.history[-1][0] + 1.0 / self.config.point_rate_hz - 1e-6:
+            self.history.append(frame_point(message))
+        elif t < self.history[-1][0] - 1.0:
+            self.history.clear()
+            self.history.append(frame_point(message))
+        if isinstance(message["box"], dict):
+            self.box = message["box"]
+        self.alarms.extend(message["alarms"])
+        for event in message["events"]:
+            details = event.get("details") if isinstance(event.get("details"), dict) else {}
+            if event.get("kind") == "fit":
+                self.fit = fit_summary(details, event.get("t", t), list(self.history))
+            elif event.get("kind") == "refused":
+                self.refusal = {"t": event.get("t", t), "message": event.get("message", "")}
+
+    # -- frames out ---------------------------------------------------------------------------
+
+    def subscribe(self) -> ClientChannel:
+        """A mailbox for one more page."""
+        channel = ClientChannel(max_points=int(self.config.history_s * self.config.point_rate_hz))
+        self.clients.add(channel)
+        return channel
+
+    def unsubscribe(self, channel: ClientChannel) -> None:
+        """Forget a page's mailbox."""
+        channel.closed = True
+        self.clients.discard(channel)
+
+    def broadcast(self, message: dict[str, Any]) -> None:
+        """Leave a message in every page's mailbox (never waits)."""
+        if message.get("type") == "frame":
+            message = {**message, "fit": self.fit, "refusal": self.refusal}
+        for channel in list(self.clients):
+            channel.offer(message)
+
+    def telemetry_age_s(self) -> float | None:
+        """Seconds since the last accepted telemetry datagram (None before the first)."""
+        return None if self._last_arrival is None else self.clock() - self._last_arrival
+
+    def snapshot(self) -> dict[str, Any]:
+        """What a newly opened page needs: the box, recent path, alarms, last fit, refusal."""
+        return {
+            "type": "hello",
+            "box": self.box,
+            "history": list(self.history),
+            "alarms": list(self.alarms),
+            "fit": self.fit,
+            "refusal": self.refusal,
+            "latest": self.latest,
+        }

@@ -1,0 +1,450 @@
+// teleweld operator page: live telemetry from the GUI server's websocket, footswitch and pen
+// back to it. No network other than the page's own server.
+"use strict";
+
+(() => {
+  const STATES = ["tracking", "extrapolating", "resuming"];
+  const $ = (id) => document.getElementById(id);
+  const params = new URLSearchParams(location.search);
+  // A USB footswitch types a key: Space always works; ?key=<KeyboardEvent.code> adds one.
+  const footswitchCodes = new Set(["Space"]);
+  if (params.get("key")) footswitchCodes.add(params.get("key"));
+
+  const app = {
+    colours: { tracking: "#1f77b4", extrapolating: "#d62728", resuming: "#ff7f0e" },
+    box: { center: [150, 0, 0], size: [300, 527, 296], warning_margin_mm: 30 },
+    historyS: 30,
+    source: "welder-sim",
+    latest: null,
+    nearEdge: false,
+    margin: null,
+    ws: null,
+    dirty: false,
+    pen: { u: 0.5, v: 0.5, down: false, lastSent: 0, drawn: false },
+    merged: 0,
+    stale: true,
+    beeps: 0,
+  };
+  window.teleweld = app; // for the tests and the curious
+
+  // ---- data buffers ----------------------------------------------------------------------
+  // Each point: [t, hand_y, hand_z, cmd_y, cmd_z, state_index].
+  const buf = { t: [], hy: [], hz: [], cy: [[], [], []], cz: [[], [], []], prevState: null };
+
+  function clearBuffers() {
+    buf.t.length = buf.hy.length = buf.hz.length = 0;
+    for (let s = 0; s < 3; s++) { buf.cy[s].length = 0; buf.cz[s].length = 0; }
+    buf.prevState = null;
+  }
+
+  function addPoint(p) {
+    const [t, hy, hz, cy, cz, s] = p;
+    if (buf.t.length && t < buf.t[buf.t.length - 1] - 1.0) clearBuffers(); // service restarted
+    if (buf.t.length && t <= buf.t[buf.t.length - 1]) return;
+    buf.t.push(t); buf.hy.push(hy); buf.hz.push(hz);
+    for (let k = 0; k < 3; k++) {
+      // the first sample of a new state also ends the previous state's line: no gap
+      const on = k === s || k === buf.prevState;
+      buf.cy[k].push(on ? cy : null); buf.cz[k].push(on ? cz : null);
+    }
+    buf.prevState = s;
+  }
+
+  function trimBuffers() {
+    if (!buf.t.length) return;
+    const cut = buf.t[buf.t.length - 1] - app.historyS;
+    let n = 0;
+    while (n < buf.t.length && buf.t[n] < cut) n++;
+    if (n > 0) {
+      buf.t.splice(0, n); buf.hy.splice(0, n); buf.hz.splice(0, n);
+      for (let k = 0; k < 3; k++) { buf.cy[k].splice(0, n); buf.cz[k].splice(0, n); }
+    }
+  }
+
+  // ---- plots (uPlot) -----------------------------------------------------------------------
+  function linePath(u, si) {
+    // mode 2 (x-y) path in data order; null breaks the line
+    const [xs, ys] = u.data[si];
+    const stroke = new Path2D();
+    let drawing = false;
+    for (let i = 0; i < xs.length; i++) {
+      const x = xs[i], y = ys[i];
+      if (x == null || y == null) { drawing = false; continue; }
+      const px = u.valToPos(x, "x", true), py = u.valToPos(y, "y", true);
+      if (drawing) stroke.lineTo(px, py); else { stroke.moveTo(px, py); drawing = true; }
+    }
+    return { stroke, fill: null, clip: null, band: null, gaps: null, flags: 0 };
+  }
+
+  let yzBounds = { x: [-100, 100], y: [-60, 60] };
+  function equalAspect(u, axis) {
+    const w = Math.max(1, u.bbox.width), h = Math.max(1, u.bbox.height);
+    let [x0, x1] = yzBounds.x, [y0, y1] = yzBounds.y;
+    const sx = (x1 - x0) / w, sy = (y1 - y0) / h, s = Math.max(sx, sy);
+    const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+    return axis === "x" ? [cx - s * w / 2, cx + s * w / 2] : [cy - s * h / 2, cy + s * h / 2];
+  }
+
+  function markers(u) {
+    const ctx = u.ctx, L = app.latest;
+    if (!L) return;
+    const dot = (y, z, colour, r) => {
+      if (y == null || z == null) return;
+      ctx.beginPath();
+      ctx.arc(u.valToPos(y, "x", true), u.valToPos(z, "y", true), r * devicePixelRatio, 0, 7);
+      ctx.fillStyle = colour; ctx.fill();
+    };
+    if (L.hand) dot(L.hand[1], L.hand[2], "#dddddd", 4);
+    dot(L.command[1], L.command[2], app.colours[L.state] || "#fff", 5);
+  }
+
+  let plotYZ = null, plotY = null, plotZ = null;
+  function makePlots() {
+    const width = $("plot-yz").clientWidth || 600;
+    const axis = { stroke: "#9aa0a6", grid: { stroke: "#2c3036" }, ticks: { stroke: "#2c3036" } };
+    const stateSeries = (mode2) => STATES.map((s) => ({
+      label: "robot " + s, stroke: app.colours[s], width: 1.6,
+      ...(mode2 ? { paths: linePath, points: { show: false } } : { points: { show: false } }),
+    }));
+    plotYZ = new uPlot({
+      mode: 2, width, height: Math.round(width * 0.45),
+      legend: { show: false }, cursor: { show: false },
+      scales: { x: { time: false, auto: false }, y: { auto: false } },
+      axes: [{ ...axis, label: "y / mm" }, { ...axis, label: "z / mm" }],
+      series: [{}, { label: "hand", stroke: "#8a8f96", width: 1, paths: linePath,
+                     points: { show: false } }, ...stateSeries(true)],
+      hooks: { draw: [markers] },
+    }, [null, [[], []], [[], []], [[], []], [[], []]], $("plot-yz"));
+    const timePlot = (el, name) => new uPlot({
+      width, height: 170, legend: { show: false }, cursor: { show: false },
+      scales: { x: { time: false } },
+      axes: [{ ...axis }, { ...axis, label: name + " / mm", size: 60 }],
+      series: [{}, { label: "hand", stroke: "#8a8f96", width: 1 }, ...stateSeries(false)],
+    }, [[], [], [], [], []], el);
+    plotY = timePlot($("plot-y"), "y");
+    plotZ = timePlot($("plot-z"), "z");
+    app.plots = { yz: plotYZ, y: plotY, z: plotZ };
+    $("legend-yz").innerHTML = '<span><i style="background:#8a8f96"></i>hand</span>' +
+      STATES.map((s) => `<span><i style="background:${app.colours[s]}"></i>robot ${s}</span>`)
+        .join("");
+  }
+  function remakePlots() {
+    for (const p of [plotYZ, plotY, plotZ]) if (p) p.destroy();
+    makePlots();
+  }
+  new ResizeObserver(() => {
+    const w = $("plot-yz").clientWidth;
+    if (!w || !plotYZ) return;
+    plotYZ.setSize({ width: w, height: Math.round(w * 0.45) });
+    plotY.setSize({ width: w, height: 170 });
+    plotZ.setSize({ width: w, height: 170 });
+  }).observe($("plot-yz"));
+
+  function bounds(arrays) {
+    let lo = Infinity, hi = -Infinity;
+    for (const a of arrays) for (const v of a) if (v != null) { if (v < lo) lo = v; if (v > hi) hi = v; }
+    if (!isFinite(lo)) return null;
+    const pad = Math.max(5, 0.05 * (hi - lo));
+    return [lo - pad, hi + pad];
+  }
+
+  function renderPlots() {
+    const bx = bounds([buf.hy, ...buf.cy]), by = bounds([buf.hz, ...buf.cz]);
+    if (bx && by) yzBounds = { x: bx, y: by };
+    plotYZ.batch(() => {
+      plotYZ.setData([null, [buf.hy, buf.hz], ...STATES.map((_, k) => [buf.cy[k], buf.cz[k]])],
+        false);
+      const [x0, x1] = equalAspect(plotYZ, "x"), [y0, y1] = equalAspect(plotYZ, "y");
+      plotYZ.setScale("x", { min: x0, max: x1 });
+      plotYZ.setScale("y", { min: y0, max: y1 });
+    });
+    plotY.setData([buf.t, buf.hy, ...buf.cy]);
+    plotZ.setData([buf.t, buf.hz, ...buf.cz]);
+  }
+
+  // ---- input box canvas --------------------------------------------------------------------
+  const canvas = $("box-canvas");
+  const trail = []; // recent hand positions [y, z]
+
+  function boxToCanvas(y, z) {
+    const [, sy, sz] = app.box.size, [, cy, cz] = app.box.center;
+    const u = (y - (cy - sy / 2)) / sy, v = ((cz + sz / 2) - z) / sz;
+    return [u * canvas.width, v * canvas.height];
+  }
+
+  function drawBox() {
+    const dpr = devicePixelRatio || 1;
+    const w = Math.round(canvas.clientWidth * dpr), h = Math.round(canvas.clientHeight * dpr);
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+    const ctx = canvas.getContext("2d");
+    ctx.clearRect(0, 0, w, h);
+    const [, sy, sz] = app.box.size, m = app.box.warning_margin_mm || 0;
+    const mx = (m / sy) * w, my = (m / sz) * h;
+    ctx.fillStyle = app.nearEdge ? "rgba(255,212,0,0.22)" : "rgba(255,212,0,0.07)";
+    ctx.fillRect(0, 0, w, h);
+    ctx.fillStyle = "#101214";
+    ctx.fillRect(mx, my, w - 2 * mx, h - 2 * my);
+    ctx.strokeStyle = "#3a3f47"; ctx.lineWidth = 1;
+    ctx.setLineDash([4 * dpr, 4 * dpr]);
+    ctx.strokeRect(mx, my, w - 2 * mx, h - 2 * my);
+    ctx.setLineDash([]);
+    ctx.beginPath(); ctx.moveTo(w / 2, 0); ctx.lineTo(w / 2, h); ctx.moveTo(0, h / 2);
+    ctx.lineTo(w, h / 2); ctx.strokeStyle = "#24282d"; ctx.stroke();
+    if (trail.length > 1) {
+      ctx.beginPath();
+      trail.forEach(([y, z], i) => { const [px, py] = boxToCanvas(y, z);
+        if (i) ctx.lineTo(px, py); else ctx.moveTo(px, py); });
+      ctx.strokeStyle = "rgba(200,200,200,0.5)"; ctx.lineWidth = 1.5 * dpr; ctx.stroke();
+    }
+    const L = app.latest;
+    if (L && L.hand) {
+      const [px, py] = boxToCanvas(L.hand[1], L.hand[2]);
+      ctx.beginPath(); ctx.arc(px, py, 9 * dpr, 0, 7);
+      ctx.fillStyle = app.nearEdge ? "#ffd400" : (app.colours[L.state] || "#fff");
+      ctx.fill(); ctx.strokeStyle = "#fff"; ctx.lineWidth = 2 * dpr; ctx.stroke();
+    }
+    if (app.source === "pen") {
+      const px = app.pen.u * w, py = app.pen.v * h;
+      ctx.strokeStyle = app.pen.down ? "#7cf" : "#5a7d99"; ctx.lineWidth = 1.5 * dpr;
+      ctx.beginPath(); ctx.moveTo(px - 12 * dpr, py); ctx.lineTo(px + 12 * dpr, py);
+      ctx.moveTo(px, py - 12 * dpr); ctx.lineTo(px, py + 12 * dpr); ctx.stroke();
+    }
+  }
+
+  // ---- audible edge warning (Web Audio) --------------------------------------------------
+  const sound = { ctx: null, enabled: false, lastBeep: 0 };
+  function ensureAudio() {
+    if (!sound.ctx) {
+      const Ctx = window.AudioContext || window.webkitAudioContext;
+      if (!Ctx) return;
+      sound.ctx = new Ctx();
+    }
+    if (sound.ctx.state === "suspended") sound.ctx.resume();
+  }
+  function setSound(on) {
+    sound.enabled = on;
+    if (on) ensureAudio();
+    $("sound").textContent = on ? "sound ON" : "sound off";
+  }
+  function beep(freq, ms) {
+    if (!sound.enabled || !sound.ctx) return;
+    app.beeps++;
+    const ctx = sound.ctx, osc = ctx.createOscillator(), gain = ctx.createGain();
+    osc.type = "square"; osc.frequency.value = freq;
+    gain.gain.setValueAtTime(0.0001, ctx.currentTime);
+    gain.gain.exponentialRampToValueAtTime(0.15, ctx.currentTime + 0.01);
+    gain.gain.exponentialRampToValueAtTime(0.0001, ctx.currentTime + ms / 1000);
+    osc.connect(gain).connect(ctx.destination);
+    osc.start(); osc.stop(ctx.currentTime + ms / 1000 + 0.02);
+  }
+  // Like a parking sensor: the closer to the wall, the faster the beeps.
+  setInterval(() => {
+    if (!app.nearEdge || app.stale) return;
+    const m = app.box.warning_margin_mm || 30;
+    const frac = Math.max(0, Math.min(1, (app.margin ?? 0) / m));
+    const interval = 120 + 600 * frac, now = performance.now();
+    if (now - sound.lastBeep >= interval) { sound.lastBeep = now; beep(frac < 0.2 ? 1320 : 880, 70); }
+  }, 30);
+
+  // ---- incoming messages -------------------------------------------------------------------
+  const fmt = (v, d = 1) => (v == null || !isFinite(v) ? "—" : Number(v).toFixed(d));
+
+  function showState(state) {
+    const banner = $("state-banner");
+    banner.dataset.state = state || "";
+    banner.style.backgroundColor = app.stale ? "#333" : (app.colours[state] || "#333");
+    $("state").textContent = app.stale ? "no telemetry" : (state || "—");
+  }
+
+  function showFit(fit) {
+    if (!fit) return;
+    $("fit-mode").textContent = fit.mode ?? "—";
+    $("fit-period").textContent = fit.period_s == null ? "—" : fmt(fit.period_s, 3) + " s";
+    $("fit-width").textContent = fit.width_mm == null ? "—" : fmt(fit.width_mm, 1) + " mm";
+    $("fit-confidence").textContent = fit.confidence == null ? "—" : fmt(fit.confidence, 2);
+    $("fit-t").textContent = fmt(fit.t, 2) + " s" + (fit.method ? ` (${fit.method})` : "");
+  }
+
+  function showRefusal(refusal) {
+    const el = $("refusal");
+    if (!refusal) { el.hidden = true; return; }
+    el.hidden = false;
+    el.textContent = `refused at ${fmt(refusal.t, 2)} s: ${refusal.message}`;
+  }
+
+  let alarmCount = 0;
+  function addAlarm(a) {
+    alarmCount++;
+    const row = document.createElement("tr");
+    row.innerHTML = "<td></td><td></td><td></td>";
+    row.children[0].textContent = fmt(a.t, 2);
+    row.children[1].textContent = a.kind ?? "";
+    row.children[2].textContent = a.message ?? "";
+    const body = $("alarms");
+    body.prepend(row);
+    while (body.children.length > 200) body.lastChild.remove();
+    $("alarm-count").textContent = `(${alarmCount})`;
+  }
+
+  function addEvent(e) {
+    const li = document.createElement("li");
+    li.innerHTML = '<span class="t"></span> <span class="m"></span>';
+    li.children[0].textContent = fmt(e.t, 2) + " s";
+    li.children[1].textContent = `${e.kind}: ${e.message ?? ""}`;
+    const log = $("events");
+    log.prepend(li);
+    while (log.children.length > 50) log.lastChild.remove();
+  }
+
+  function setSource(source) {
+    app.source = source;
+    document.querySelectorAll(".src").forEach((b) =>
+      b.classList.toggle("active", b.dataset.source === source));
+    canvas.style.cursor = source === "pen" ? "crosshair" : "default";
+    app.dirty = true;
+  }
+
+  function onFrame(f) {
+    app.latest = f;
+    app.stale = false;
+    for (const p of f.points) addPoint(p);
+    trimBuffers();
+    for (const e of f.events) addEvent(e);
+    for (const a of f.alarms) addAlarm(a);
+    if (f.box) app.box = f.box;
+    if (f.hand) { trail.push([f.hand[1], f.hand[2]]); if (trail.length > 90) trail.shift(); }
+    app.nearEdge = !!f.near_edge;
+    app.margin = f.margin_mm;
+    app.merged = f.merged || 0;
+    showState(f.state);
+    showFit(f.fit);
+    showRefusal(f.refusal);
+    $("edge-warning").hidden = !app.nearEdge;
+    $("box-frame").classList.toggle("near-edge", app.nearEdge);
+    $("margin").textContent = fmt(f.margin_mm, 1);
+    $("hand-y").textContent = f.hand ? fmt(f.hand[1]) : "—";
+    $("hand-z").textContent = f.hand ? fmt(f.hand[2]) : "—";
+    $("cmd-y").textContent = fmt(f.command[1]);
+    $("cmd-z").textContent = fmt(f.command[2]);
+    $("clock").textContent = `t = ${fmt(f.t, 2)} s · cycle ${f.cycle}`;
+    const L = f.link || {};
+    $("link").textContent = `robot link: ${L.packets ?? "—"} packets, ${L.late ?? "—"} late, ` +
+      `${L.malformed ?? "—"} malformed, watchdog ${L.watchdog ? "TRIPPED" : "ok"}` +
+      ` · frames merged for this page: ${app.merged}`;
+    app.dirty = true;
+  }
+
+  function onStatus(s) {
+    const age = s.telemetry_age_s;
+    app.stale = age == null || age > 1.0;
+    const health = $("telemetry-health");
+    health.classList.toggle("stale", app.stale);
+    const dropped = Object.values(s.telemetry.dropped || {}).reduce((a, b) => a + b, 0);
+    health.textContent = app.stale
+      ? (age == null ? "waiting for telemetry…" : `telemetry lost ${fmt(age, 1)} s ago`)
+      : `telemetry ok · ${s.telemetry.accepted} received, ${dropped} dropped`;
+    if (s.pose_source && s.pose_source !== app.source) setSource(s.pose_source);
+    if (app.stale) showState(app.latest && app.latest.state);
+  }
+
+  function onHello(h) {
+    const changed = h.state_colours && STATES.some((s) => h.state_colours[s] !== app.colours[s]);
+    if (h.state_colours) app.colours = h.state_colours;
+    for (const s of STATES) document.documentElement.style.setProperty("--" + s, app.colours[s]);
+    if (h.box) app.box = h.box;
+    app.historyS = h.history_s || app.historyS;
+    if (changed || !plotYZ) remakePlots();
+    clearBuffers();
+    for (const p of h.history || []) addPoint(p);
+    $("alarms").innerHTML = ""; alarmCount = 0;
+    for (const a of h.alarms || []) addAlarm(a);
+    showFit(h.fit);
+    showRefusal(h.refusal);
+    setSource(h.pose_source || "welder-sim");
+    if (h.latest) onFrame({ ...h.latest, points: [], events: [], alarms: [] });
+    app.dirty = true;
+  }
+
+  function onFootswitchEcho() {
+    const b = $("footswitch");
+    b.classList.add("pressed");
+    setTimeout(() => b.classList.remove("pressed"), 250);
+  }
+
+  // ---- websocket ---------------------------------------------------------------------------
+  let retry = 250;
+  function connect() {
+    const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
+    app.ws = ws;
+    ws.onopen = () => { retry = 250; $("conn").textContent = "connected"; $("conn").className = "conn on"; };
+    ws.onclose = () => {
+      $("conn").textContent = "disconnected"; $("conn").className = "conn off";
+      app.stale = true; showState(null);
+      setTimeout(connect, retry); retry = Math.min(4000, retry * 2);
+    };
+    ws.onmessage = (ev) => {
+      const m = JSON.parse(ev.data);
+      if (m.type === "frame") onFrame(m);
+      else if (m.type === "status") onStatus(m);
+      else if (m.type === "hello") onHello(m);
+      else if (m.type === "footswitch") onFootswitchEcho(m);
+    };
+  }
+  function send(message) {
+    if (app.ws && app.ws.readyState === WebSocket.OPEN) app.ws.send(JSON.stringify(message));
+  }
+
+  // ---- footswitch ----------------------------------------------------------------------
+  function press() { ensureAudio(); send({ type: "footswitch" }); }
+  $("footswitch").addEventListener("click", (e) => { e.preventDefault(); press(); });
+  window.addEventListener("keydown", (e) => {
+    if (!footswitchCodes.has(e.code)) return;
+    e.preventDefault(); // space must not also click a focused button
+    if (!e.repeat) press();
+  });
+  window.addEventListener("keyup", (e) => { if (footswitchCodes.has(e.code)) e.preventDefault(); });
+  $("sound").addEventListener("click", () => setSound(!sound.enabled));
+  document.querySelectorAll(".src").forEach((b) => b.addEventListener("click", () => {
+    send({ type: "source", source: b.dataset.source });
+    setSource(b.dataset.source);
+  }));
+
+  // ---- pen, touch or mouse as the hand -----------------------------------------------------
+  // The canvas is the box's y-z face: u along +y (left to right), v along -z (top to bottom).
+  function penAt(e) {
+    const r = canvas.getBoundingClientRect();
+    app.pen.u = Math.max(0, Math.min(1, (e.clientX - r.left) / r.width));
+    app.pen.v = Math.max(0, Math.min(1, (e.clientY - r.top) / r.height));
+  }
+  function sendPen() {
+    if (app.source !== "pen") return;
+    app.pen.lastSent = performance.now();
+    send({ type: "pen", u: app.pen.u, v: app.pen.v, t: app.pen.lastSent / 1000 });
+  }
+  canvas.addEventListener("pointerdown", (e) => {
+    if (app.source !== "pen") return;
+    canvas.setPointerCapture(e.pointerId);
+    app.pen.down = true; penAt(e); sendPen(); app.dirty = true;
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    if (app.source !== "pen" || !app.pen.down) return;
+    penAt(e);
+    if (performance.now() - app.pen.lastSent >= 15) sendPen();
+    app.dirty = true;
+  });
+  const lift = () => { app.pen.down = false; app.dirty = true; };
+  canvas.addEventListener("pointerup", lift);
+  canvas.addEventListener("pointercancel", lift);
+  // The hand rests where the pen left it: keep the 50 Hz stream going, like a camera would.
+  setInterval(() => { if (performance.now() - app.pen.lastSent >= 20) sendPen(); }, 20);
+
+  // ---- render loop ---------------------------------------------------------------------
+  function render() {
+    if (app.dirty && plotYZ) { app.dirty = false; renderPlots(); drawBox(); }
+    requestAnimationFrame(render);
+  }
+  makePlots();
+  drawBox();
+  connect();
+  requestAnimationFrame(render);
+})();
