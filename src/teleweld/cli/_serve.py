@@ -1,0 +1,76 @@
+"""``teleweld serve``: the cell's real-time service (RSI to the robot, poses in, telemetry out)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from teleweld.cli._app import app, fail
+from teleweld.robot import RsiConfigError
+from teleweld.service import (
+    ConfigError,
+    ServiceConfig,
+    describe_config,
+    load_config,
+    run_service,
+)
+
+__all__ = ["serve"]
+
+_HELP = (
+    "Run the real-time service of the cell: the robot controller is the clock. For every "
+    "KUKA RSI <Rob> packet (UDP, default port 49152) it reads the pose source (49153) and the "
+    "footswitch (49154), steps the input filter and the handover controller once, answers "
+    "with the <Sen> correction (IPOC echoed) and sends one telemetry datagram to the GUI "
+    "(127.0.0.1:49155). Runs until SIGINT/SIGTERM or --duration, then prints a summary. "
+    "--check validates the configuration and prints what it would do."
+)
+
+
+@app.command("serve", help=_HELP)
+def serve(
+    config: Annotated[
+        Path | None,
+        typer.Option("--config", "-c", help="TOML configuration (default: built-in defaults)."),
+    ] = None,
+    check: Annotated[
+        bool, typer.Option("--check", help="Validate the configuration, print it, exit.")
+    ] = False,
+    duration: Annotated[
+        float | None,
+        typer.Option("--duration", "-d", help="Seconds to serve (default: until a signal)."),
+    ] = None,
+    summary_json: Annotated[
+        Path | None, typer.Option("--summary-json", help="Also write the summary as JSON here.")
+    ] = None,
+) -> None:
+    """Run the service (see the help text above)."""
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        fail(f"--duration {duration:g} must be a finite number of seconds > 0")
+    try:
+        settings = load_config(config) if config is not None else ServiceConfig()
+        lines = describe_config(settings)
+    except (ConfigError, RsiConfigError) as exc:
+        fail(str(exc))
+    if check:
+        for line in lines:
+            typer.echo(line)
+        typer.echo("configuration OK")
+        return
+    try:
+        summary = run_service(settings, duration)
+    except OSError as exc:
+        link = settings.link
+        fail(
+            f"cannot open the service's sockets (RSI {link.rsi_host}:{link.rsi_port}, pose "
+            f"{link.pose_host}:{link.pose_port}, footswitch {link.footswitch_host}:"
+            f"{link.footswitch_port}): {exc}; is another service running?"
+        )
+    for line in summary.lines():
+        typer.echo(line)
+    if summary_json is not None:
+        summary_json.write_text(json.dumps(summary.to_dict(), indent=2, default=str) + "\n")

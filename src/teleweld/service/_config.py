@@ -1,0 +1,656 @@
+"""The service's configuration: one TOML file into frozen dataclasses.
+
+Sections (every key optional, an unknown key is an error naming the key and its section):
+
+``[link]``
+    Sockets and the watchdog (:class:`LinkConfig`).
+``[rsi]``
+    The robot's RSI configuration, correction limits and mode (:class:`RsiSettings`).
+``[mapping]``
+    How the hand's angles map onto the robot's (:class:`MappingConfig`).
+``[process]``
+    Garbage collector, CPU affinity and priority of the service process
+    (:class:`ProcessConfig`).
+``[filter]``
+    :class:`teleweld.filtering.FilterParams`, key by key.
+``[extrapolation]``
+    :class:`teleweld.extrapolation.ExtrapolationParams`, key by key.
+``[controller]``
+    The scalar fields of :class:`teleweld.control.ControllerParams` (method, blends, ...).
+``[limits]``
+    :class:`teleweld.control.MotionLimits`, key by key.
+``[box]``
+    :class:`teleweld.control.InputBox`, key by key.
+
+The keys of the last five sections are read from the dataclasses themselves, so a new
+parameter of the algorithm, the filter or the controller is configurable without a change
+here. ``src/teleweld/service/data/cell.toml`` lists every key with its default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from teleweld.control import ControllerParams, InputBox, MotionLimits
+from teleweld.extrapolation import ExtrapolationParams
+from teleweld.filtering import FilterParams
+from teleweld.robot import (
+    CorrectionLimits,
+    RsiConfig,
+    RsiConfigError,
+    RsiResponder,
+    default_rsi_config,
+    read_rsi_config,
+)
+
+__all__ = [
+    "BUILT_IN",
+    "ConfigError",
+    "LinkConfig",
+    "MappingConfig",
+    "ProcessConfig",
+    "RsiSettings",
+    "ServiceConfig",
+    "describe_config",
+    "example_config_path",
+    "load_config",
+    "parse_config",
+]
+
+BUILT_IN = "built-in"
+"""``[rsi] config`` value for teleweld's own ``RSI_EthernetConfig.xml``."""
+
+FIRST_PACKET = "first-packet"
+"""``[rsi] start_pose`` value: take the robot's start pose from its first ``<RIst>``."""
+
+_MAX_UDP = 65507
+
+
+def _service_controller(**given: Any) -> ControllerParams:
+    """ControllerParams with the service's own defaults (the fit in a worker process)."""
+    names = {f.name for f in dataclasses.fields(ControllerParams)}
+    defaults = {k: v for k, v in _SERVICE_CONTROLLER_DEFAULTS.items() if k in names}
+    return ControllerParams(**{**defaults, **given})
+
+
+_SERVICE_CONTROLLER_DEFAULTS: dict[str, Any] = {"fit_worker": "process"}
+"""Where the service's defaults differ from the offline controller's: the fit runs in a
+worker process, off the real-time process (the controller's own advice for the service)."""
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the file, section and key."""
+
+
+def _port(name: str, value: int, *, allow_zero: bool) -> None:
+    low = 0 if allow_zero else 1
+    if not (isinstance(value, int) and not isinstance(value, bool) and low <= value <= 65535):
+        raise ValueError(f"{name} must be an integer port in {low}..65535, got {value!r}")
+
+
+def _host(name: str, value: str) -> None:
+    if not (isinstance(value, str) and value.strip()):
+        raise ValueError(f"{name} must be a host name or address, got {value!r}")
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """The service's sockets and its watchdog.
+
+    Parameters
+    ----------
+    rsi_host, rsi_port : str, int
+        Where the service listens for the robot's ``<Rob>`` packets (port 0: ephemeral).
+    pose_host, pose_port : str, int
+        Where it listens for ``pose`` datagrams (port 0: ephemeral).
+    footswitch_host, footswitch_port : str, int
+        Where it listens for ``footswitch`` datagrams (port 0: ephemeral).
+    telemetry_host, telemetry_port : str, int
+        Where every cycle's ``telemetry`` datagram goes (the GUI server).
+    telemetry : bool
+        Send telemetry at all.
+    watchdog_timeout_s : float
+        No pose frame for longer than this raises the watchdog alarm and the robot holds
+        (s, in (0, 10]).
+    max_late : int
+        The robot's late-reply limit (its RSI setting): when the robot's ``<Delay D>``
+        reaches it, the robot has stopped, and the service says so (>= 1).
+    max_packet_bytes : int
+        Largest ``<Rob>`` packet accepted, in bytes (64..65507).
+    """
+
+    rsi_host: str = "127.0.0.1"
+    rsi_port: int = 49152
+    pose_host: str = "127.0.0.1"
+    pose_port: int = 49153
+    footswitch_host: str = "127.0.0.1"
+    footswitch_port: int = 49154
+    telemetry_host: str = "127.0.0.1"
+    telemetry_port: int = 49155
+    telemetry: bool = True
+    watchdog_timeout_s: float = 0.1
+    max_late: int = 100
+    max_packet_bytes: int = 4096
+
+    def __post_init__(self) -> None:
+        for name in ("rsi", "pose", "footswitch", "telemetry"):
+            _host(f"{name}_host", getattr(self, f"{name}_host"))
+            _port(f"{name}_port", getattr(self, f"{name}_port"), allow_zero=name != "telemetry")
+        if not isinstance(self.telemetry, bool):
+            raise ValueError(f"telemetry must be true or false, got {self.telemetry!r}")
+        w = self.watchdog_timeout_s
+        if not (isinstance(w, int | float) and math.isfinite(w) and 0 < w <= 10):
+            raise ValueError(f"watchdog_timeout_s must be in (0, 10] s, got {w!r}")
+        if not (isinstance(self.max_late, int) and self.max_late >= 1):
+            raise ValueError(f"max_late must be an integer >= 1, got {self.max_late!r}")
+        if not (isinstance(self.max_packet_bytes, int) and 64 <= self.max_packet_bytes <= _MAX_UDP):
+            raise ValueError(
+                f"max_packet_bytes must be an integer in 64..{_MAX_UDP}, "
+                f"got {self.max_packet_bytes!r}"
+            )
+
+
+@dataclass(frozen=True)
+class RsiSettings:
+    """How the service talks RSI to this robot.
+
+    Parameters
+    ----------
+    config : str
+        Path of the robot's ``RSI_EthernetConfig.xml`` (relative to the TOML file), or
+        ``"built-in"`` for teleweld's example.
+    mode : {"absolute", "relative"}
+        How the robot reads RKorr: total offset from the start pose (absolute, the usual
+        set-up) or change since the last cycle.
+    precision : int
+        Digits after the decimal point on the wire (1..9).
+    correction_total : tuple of 6 floats
+        Largest total correction per axis X Y Z (mm) A B C (deg); set it at or below the
+        robot's own correction limit.
+    correction_step : tuple of 6 floats
+        Largest change of the correction per 4 ms cycle per axis.
+    start_pose : str or tuple of 6 floats
+        The robot's pose with zero correction: ``"first-packet"`` (its first ``<RIst>``, or
+        ``<RSol>`` when it sends no RIst) or 6 numbers.
+    values : tuple of (tag, value) pairs
+        Fixed values of the other RECEIVE tags of the reply (``DiO``, ``DEF_EStr``, ...);
+        tags not given are sent with their type's default, and ``--check`` lists them.
+    """
+
+    config: str = BUILT_IN
+    mode: str = "absolute"
+    precision: int = 4
+    correction_total: tuple[float, ...] = (300.0, 300.0, 300.0, 15.0, 15.0, 15.0)
+    correction_step: tuple[float, ...] = (1.0, 1.0, 1.0, 0.5, 0.5, 0.5)
+    start_pose: str | tuple[float, ...] = FIRST_PACKET
+    values: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("absolute", "relative"):
+            raise ValueError(f"mode must be 'absolute' or 'relative', got {self.mode!r}")
+        if not (isinstance(self.precision, int) and 1 <= self.precision <= 9):
+            raise ValueError(f"precision must be an integer 1..9, got {self.precision!r}")
+        if not (isinstance(self.config, str) and self.config):
+            raise ValueError(f"config must be a path or 'built-in', got {self.config!r}")
+        CorrectionLimits(self.correction_total, self.correction_step)  # checks both
+        if isinstance(self.start_pose, str):
+            if self.start_pose != FIRST_PACKET:
+                raise ValueError(
+                    f"start_pose must be 'first-packet' or 6 numbers, got {self.start_pose!r}"
+                )
+        elif len(self.start_pose) != 6 or not all(math.isfinite(v) for v in self.start_pose):
+            raise ValueError(f"start_pose must be 6 finite numbers, got {self.start_pose!r}")
+
+    @property
+    def limits(self) -> CorrectionLimits:
+        """The correction limits."""
+        return CorrectionLimits(self.correction_total, self.correction_step)
+
+    def load(self) -> RsiConfig:
+        """The robot's RSI configuration (raises :class:`RsiConfigError`)."""
+        if self.config == BUILT_IN:
+            return default_rsi_config()
+        return read_rsi_config(self.config)
+
+
+@dataclass(frozen=True)
+class MappingConfig:
+    """From the input-device frame to the robot frame.
+
+    Translation needs no setting: the controller follows the hand relative to where the
+    robot stands when tracking starts. Angles:
+
+    Parameters
+    ----------
+    angles : {"relative", "absolute"}
+        ``relative`` (default): robot angles = robot start angles + (hand angles − hand
+        angles at the first usable frame), so the torch turns as the hand turns whatever the
+        two frames' zero; ``absolute``: the hand's angles are the robot's (a calibrated cell).
+    """
+
+    angles: str = "relative"
+
+    def __post_init__(self) -> None:
+        if self.angles not in ("relative", "absolute"):
+            raise ValueError(f"angles must be 'relative' or 'absolute', got {self.angles!r}")
+
+
+@dataclass(frozen=True)
+class ProcessConfig:
+    """The service process itself.
+
+    Parameters
+    ----------
+    gc_disable : bool
+        Freeze the start-up heap (``gc.freeze``) and switch the cyclic collector off during
+        the loop; reference counting still frees everything that is not a cycle.
+    gc_collect_interval_s : float
+        With ``gc_disable``, collect the youngest generation in the slack right after a
+        reply every this many seconds (0: never).
+    cpu_affinity : tuple of int
+        CPUs to pin the process to (empty: leave it to the OS).
+    realtime_priority : int
+        SCHED_FIFO priority 1..99 (needs the privilege; a warning if refused), 0 for none.
+    """
+
+    gc_disable: bool = True
+    gc_collect_interval_s: float = 1.0
+    cpu_affinity: tuple[int, ...] = ()
+    realtime_priority: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gc_disable, bool):
+            raise ValueError(f"gc_disable must be true or false, got {self.gc_disable!r}")
+        g = self.gc_collect_interval_s
+        if not (isinstance(g, int | float) and math.isfinite(g) and 0 <= g <= 3600):
+            raise ValueError(f"gc_collect_interval_s must be in [0, 3600] s, got {g!r}")
+        if not all(isinstance(c, int) and c >= 0 for c in self.cpu_affinity):
+            raise ValueError(f"cpu_affinity must be CPU numbers >= 0, got {self.cpu_affinity!r}")
+        if not (isinstance(self.realtime_priority, int) and 0 <= self.realtime_priority <= 99):
+            raise ValueError(
+                f"realtime_priority must be an integer 0..99, got {self.realtime_priority!r}"
+            )
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """Everything ``teleweld serve`` needs.
+
+    Attributes
+    ----------
+    link, rsi, mapping, process : see their classes
+    filter : FilterParams
+    controller : ControllerParams
+        Holds the extrapolation parameters and the motion limits. The service's default
+        differs from the offline one in one place: ``fit_worker = "process"``.
+    box : InputBox
+    source : str
+        Where it was read from (``"built-in defaults"`` or the file).
+    """
+
+    link: LinkConfig = field(default_factory=LinkConfig)
+    rsi: RsiSettings = field(default_factory=RsiSettings)
+    mapping: MappingConfig = field(default_factory=MappingConfig)
+    process: ProcessConfig = field(default_factory=ProcessConfig)
+    filter: FilterParams = field(default_factory=FilterParams)
+    controller: ControllerParams = field(default_factory=_service_controller)
+    box: InputBox = field(default_factory=InputBox)
+    source: str = field(default="built-in defaults", compare=False)
+
+    def __post_init__(self) -> None:
+        cycle = self.controller.extrapolation.sample_time
+        if not math.isclose(self.filter.cycle_time_s, cycle, rel_tol=1e-9):
+            raise ConfigError(
+                f"{self.source}: [filter] cycle_time_s {self.filter.cycle_time_s:g} must equal "
+                f"[extrapolation] sample_time {cycle:g} (both are the robot's cycle)"
+            )
+
+    @property
+    def cycle_time(self) -> float:
+        """The robot's cycle time (s)."""
+        return self.controller.extrapolation.sample_time
+
+    def with_ports(self, **ports: int | str | bool) -> ServiceConfig:
+        """A copy with some ``[link]`` fields replaced (e.g. ``rsi_port=0`` for tests)."""
+        return dataclasses.replace(self, link=dataclasses.replace(self.link, **ports))
+
+
+# -- reading --------------------------------------------------------------------------------
+
+_SECTIONS = (
+    "link",
+    "rsi",
+    "mapping",
+    "process",
+    "filter",
+    "extrapolation",
+    "controller",
+    "limits",
+    "box",
+)
+_NESTED_CONTROLLER = ("extrapolation", "limits")
+
+
+def _kind(default: object) -> str:
+    if isinstance(default, bool):
+        return "bool"
+    if isinstance(default, int):
+        return "int"
+    if isinstance(default, float):
+        return "float"
+    if isinstance(default, str):
+        return "str"
+    if isinstance(default, tuple):
+        return "tuple"
+    return "other"
+
+
+def _coerce(value: object, default: object, where: str) -> object:
+    """Check a TOML value against the kind of the field's default, and convert it."""
+    kind = _kind(default)
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
+        return value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer, got {value!r}")
+        return value
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where} must be a number, got {value!r}")
+        return float(value)
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string, got {value!r}")
+        return value
+    if kind == "tuple":
+        if not isinstance(value, list):
+            raise ConfigError(f"{where} must be a list, got {value!r}")
+        items = list(default)  # type: ignore[call-overload]
+        integers = bool(items) and all(isinstance(v, int) for v in items)
+        if default and len(value) != len(items):
+            raise ConfigError(f"{where} must have {len(items)} values, got {len(value)}")
+        out = []
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ConfigError(f"{where} must be a list of numbers, got {value!r}")
+            out.append(v if integers or not default else float(v))
+        return tuple(out)
+    raise ConfigError(f"{where} cannot be set from the configuration")  # pragma: no cover
+
+
+def _section_kwargs(
+    table: Mapping[str, Any], section: str, cls: type, source: str, *, skip: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    defaults = cls()
+    known = [f.name for f in dataclasses.fields(cls) if f.name not in skip and f.init]
+    kwargs: dict[str, Any] = {}
+    for key, value in table.items():
+        where = f"{source}: [{section}] {key}"
+        if key not in known:
+            raise ConfigError(
+                f"{source}: [{section}] unknown key {key!r} (known: {', '.join(known)})"
+            )
+        if isinstance(value, dict):
+            raise ConfigError(f"{where} must be a value, not a table")
+        kwargs[key] = _coerce(value, getattr(defaults, key), where)
+    return kwargs
+
+
+def _build(cls: type, kwargs: dict[str, Any], section: str, source: str) -> Any:
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"{source}: [{section}] {exc}") from None
+
+
+def _rsi_section(table: Mapping[str, Any], source: str, base: Path | None) -> RsiSettings:
+    table = dict(table)
+    raw_values = table.pop("values", {})
+    start = table.pop("start_pose", FIRST_PACKET)
+    total = table.pop("correction_total", None)
+    step = table.pop("correction_step", None)
+    kwargs = _section_kwargs(
+        table,
+        "rsi",
+        RsiSettings,
+        source,
+        skip=("values", "start_pose", "correction_total", "correction_step"),
+    )
+    for name, raw in (("correction_total", total), ("correction_step", step)):
+        if raw is None:
+            continue
+        where = f"{source}: [rsi] {name}"
+        if isinstance(raw, int | float) and not isinstance(raw, bool):
+            raw = [raw] * 6
+        kwargs[name] = _coerce(raw, getattr(RsiSettings(), name), where)
+    if isinstance(start, str):
+        kwargs["start_pose"] = start
+    else:
+        kwargs["start_pose"] = _coerce(start, (0.0,) * 6, f"{source}: [rsi] start_pose")
+    if not isinstance(raw_values, dict):
+        raise ConfigError(f"{source}: [rsi] values must be a table of tag = value")
+    for tag, value in raw_values.items():
+        if isinstance(value, dict | list):
+            raise ConfigError(f"{source}: [rsi] values.{tag} must be a number, bool or string")
+    kwargs["values"] = tuple(raw_values.items())
+    path = kwargs.get("config", BUILT_IN)
+    if path != BUILT_IN and base is not None and not Path(path).is_absolute():
+        kwargs["config"] = str((base / path).resolve())
+    settings = _build(RsiSettings, kwargs, "rsi", source)
+    try:
+        rsi_config = settings.load()
+        RsiResponder(
+            rsi_config,
+            limits=settings.limits,
+            mode=settings.mode,  # type: ignore[arg-type]
+            precision=settings.precision,
+            values=dict(settings.values),
+        )
+    except (RsiConfigError, OSError) as exc:
+        raise ConfigError(f"{source}: [rsi] config: {exc}") from None
+    except ValueError as exc:
+        raise ConfigError(f"{source}: [rsi] {exc}") from None
+    if rsi_config.onlysend:
+        raise ConfigError(
+            f"{source}: [rsi] config: {rsi_config.source} has ONLYSEND TRUE, so the robot "
+            "would read no corrections"
+        )
+    return settings
+
+
+def parse_config(
+    text: str | Mapping[str, Any], *, source: str = "<config>", base_dir: Path | None = None
+) -> ServiceConfig:
+    """Build a :class:`ServiceConfig` from TOML text (or an already parsed table).
+
+    Parameters
+    ----------
+    text : str or mapping
+        The TOML document, or its parsed table.
+    source : str
+        Name of the document in error messages.
+    base_dir : Path, optional
+        Directory that a relative ``[rsi] config`` path is relative to.
+
+    Returns
+    -------
+    ServiceConfig
+        The configuration; every key not given keeps its default.
+
+    Raises
+    ------
+    ConfigError
+        For a TOML syntax error, an unknown section or key, or a bad value; the message
+        names the section and key.
+    """
+    if isinstance(text, str):
+        try:
+            table: Mapping[str, Any] = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+    else:
+        table = text
+    for name, value in table.items():
+        if name not in _SECTIONS:
+            raise ConfigError(f"{source}: unknown section [{name}] (known: {', '.join(_SECTIONS)})")
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: {name} must be a section [{name}], not a value")
+
+    def sub(name: str) -> Mapping[str, Any]:
+        return table.get(name, {})
+
+    link = _build(
+        LinkConfig, _section_kwargs(sub("link"), "link", LinkConfig, source), "link", source
+    )
+    rsi = _rsi_section(sub("rsi"), source, base_dir)
+    mapping = _build(
+        MappingConfig,
+        _section_kwargs(sub("mapping"), "mapping", MappingConfig, source),
+        "mapping",
+        source,
+    )
+    process = _build(
+        ProcessConfig,
+        _section_kwargs(sub("process"), "process", ProcessConfig, source),
+        "process",
+        source,
+    )
+    filter_params = _build(
+        FilterParams,
+        _section_kwargs(sub("filter"), "filter", FilterParams, source),
+        "filter",
+        source,
+    )
+    extrapolation = _build(
+        ExtrapolationParams,
+        _section_kwargs(sub("extrapolation"), "extrapolation", ExtrapolationParams, source),
+        "extrapolation",
+        source,
+    )
+    limits = _build(
+        MotionLimits,
+        _section_kwargs(sub("limits"), "limits", MotionLimits, source),
+        "limits",
+        source,
+    )
+    controller_kwargs = _section_kwargs(
+        sub("controller"), "controller", ControllerParams, source, skip=_NESTED_CONTROLLER
+    )
+    controller = _build(
+        _service_controller,  # type: ignore[arg-type]
+        {**controller_kwargs, "extrapolation": extrapolation, "limits": limits},
+        "controller",
+        source,
+    )
+    box = _build(InputBox, _section_kwargs(sub("box"), "box", InputBox, source), "box", source)
+    return ServiceConfig(
+        link=link,
+        rsi=rsi,
+        mapping=mapping,
+        process=process,
+        filter=filter_params,
+        controller=controller,
+        box=box,
+        source=source,
+    )
+
+
+def load_config(path: str | Path) -> ServiceConfig:
+    """Read a TOML configuration file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (see ``src/teleweld/service/data/cell.toml`` for every key).
+
+    Returns
+    -------
+    ServiceConfig
+        The configuration.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read or holds a bad key or value.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise ConfigError(f"cannot read the configuration {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not UTF-8 text") from None
+    return parse_config(text, source=str(path), base_dir=path.parent)
+
+
+def example_config_path() -> Path:
+    """The example configuration shipped with teleweld (every key at its default)."""
+    return Path(str(resources.files("teleweld.service").joinpath("data/cell.toml")))
+
+
+def _fmt(values: tuple[float, ...]) -> str:
+    return ", ".join(f"{v:g}" for v in values)
+
+
+def describe_config(config: ServiceConfig) -> list[str]:
+    """What a service with this configuration would do, one line per fact (``--check``)."""
+    link, rsi, c = config.link, config.rsi, config.controller
+    rsi_config = rsi.load()
+    responder = RsiResponder(
+        rsi_config,
+        limits=rsi.limits,
+        mode=rsi.mode,  # type: ignore[arg-type]
+        precision=rsi.precision,
+        values=dict(rsi.values),
+    )
+    p = c.extrapolation
+    start = rsi.start_pose if isinstance(rsi.start_pose, str) else _fmt(rsi.start_pose)
+    lines = [
+        f"config: {config.source}",
+        f"RSI: listen on {link.rsi_host}:{link.rsi_port} (UDP), robot config {rsi_config.source}, "
+        f"reply Type={rsi_config.sentype!r}, mode {rsi.mode}, precision {rsi.precision}, "
+        f"cycle {config.cycle_time * 1e3:g} ms, max packet {link.max_packet_bytes} bytes",
+        f"RSI start pose: {start}",
+        f"correction limits: total {_fmt(rsi.correction_total)}, per cycle "
+        f"{_fmt(rsi.correction_step)} (X Y Z mm, A B C deg)",
+        "RSI reply elements defaulted: "
+        + (", ".join(responder.builder.defaulted) if responder.builder.defaulted else "none"),
+        f"pose source: listen on {link.pose_host}:{link.pose_port} (UDP, 'pose'); "
+        f"watchdog after {link.watchdog_timeout_s * 1e3:g} ms without a frame",
+        f"footswitch: listen on {link.footswitch_host}:{link.footswitch_port} (UDP, 'footswitch')",
+        "telemetry: "
+        + (
+            f"every cycle to {link.telemetry_host}:{link.telemetry_port} (UDP, non-blocking)"
+            if link.telemetry
+            else "off"
+        ),
+        f"robot late limit: {link.max_late}",
+        f"method: {c.method}; fit window {p.fit_window_s:g} s, tremor threshold "
+        f"{p.tremor_threshold_mm:g} mm, n = {p.support_points}, ACF horizon {p.acf_horizon}",
+        f"motion limits: {c.limits.max_speed_mm_s:g} mm/s, {c.limits.max_acceleration_mm_s2:g} "
+        f"mm/s², {c.limits.max_angular_speed_deg_s:g} deg/s, workspace "
+        f"{_fmt(c.limits.workspace_min)} .. {_fmt(c.limits.workspace_max)} mm",
+        f"filter: Kalman {config.filter.kalman_states} states + PT-2 observer at "
+        f"{config.filter.observer_frequency_hz:g} Hz, stale after "
+        f"{config.filter.max_dropout_s * 1e3:g} ms",
+        f"angles: {config.mapping.angles}; input box centre {_fmt(config.box.center)}, size "
+        f"{_fmt(config.box.size)} mm",
+    ]
+    per_cycle = c.limits.max_speed_mm_s * config.cycle_time
+    if min(rsi.correction_step[:3]) < per_cycle:
+        lines.append(
+            f"warning: correction_step {min(rsi.correction_step[:3]):g} mm is below what the "
+            f"motion limits allow per cycle ({per_cycle:g} mm): fast moves will be cut"
+        )
+    return lines

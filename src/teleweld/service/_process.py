@@ -1,0 +1,424 @@
+"""The whole cell as processes: service, robot simulator and pose simulator.
+
+Each part runs in its own OS process (``multiprocessing`` with the ``spawn`` context, so a
+child starts from a fresh interpreter and shares no locks or threads with its parent). The
+service binds and warms up first and reports its addresses; then the robot simulator and
+the pose simulator are started, prepare everything, report ready, and are released together.
+The results come back through one queue per process.
+
+:func:`run_cell` runs a cell for a given time and returns a :class:`CellResult`;
+:class:`Cell` does the same step by step (a context manager), for tests that must act in
+the middle (kill the pose source) and for ``teleweld demo``.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import signal
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from queue import Empty
+from typing import Any
+
+from teleweld.robot import SimulationResult
+from teleweld.service._config import ServiceConfig
+from teleweld.service._loop import ServiceSummary, run_service
+from teleweld.service._posesim import PoseSimResult, PoseSimulator
+
+__all__ = ["Cell", "CellError", "CellResult", "ServiceProcess", "run_cell"]
+
+_log = logging.getLogger("teleweld.service.cell")
+
+_CONTEXT = multiprocessing.get_context("spawn")
+_WILDCARD = {"0.0.0.0": "127.0.0.1", "::": "::1", "": "127.0.0.1"}
+
+
+class CellError(RuntimeError):
+    """A process of the cell failed to start or to report; the message says which and why."""
+
+
+def _logging(level: int) -> None:
+    logging.basicConfig(
+        level=level, format="%(levelname)s %(name)s[%(process)d]: %(message)s", stream=sys.stderr
+    )
+
+
+def _service_main(config: ServiceConfig, duration: float | None, queue: Any, level: int) -> None:
+    _logging(level)
+    try:
+        summary = run_service(
+            config, duration, on_ready=lambda addresses: queue.put(("ready", addresses))
+        )
+    except BaseException as exc:  # report anything; the parent raises it as CellError
+        queue.put(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    queue.put(("done", summary))
+
+
+def _robot_main(options: dict[str, Any], queue: Any, go: Any, level: int) -> None:
+    _logging(level)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the cell
+    try:
+        from teleweld.robot import RobotSimulator
+
+        simulator = RobotSimulator(**options)
+        queue.put(("ready", None))
+        go.wait()
+        result = simulator.run()
+    except BaseException as exc:
+        queue.put(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    queue.put(("done", result))
+
+
+def _posesim_main(options: dict[str, Any], queue: Any, go: Any, level: int) -> None:
+    _logging(level)
+    try:
+        simulator = PoseSimulator(**options)
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda *_: simulator.stop())
+        queue.put(("ready", None))
+        go.wait()
+        result = simulator.run()
+    except BaseException as exc:
+        queue.put(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    queue.put(("done", result))
+
+
+def _expect(queue: Any, what: str, name: str, timeout: float, process: Any) -> Any:
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            kind, value = queue.get(timeout=0.2)
+        except Empty:
+            if not process.is_alive() and queue.empty():
+                raise CellError(
+                    f"the {name} process ended (exit code {process.exitcode}) before it "
+                    f"reported {what}"
+                ) from None
+            if time.monotonic() > deadline:
+                raise CellError(
+                    f"the {name} process did not report {what} within {timeout:g} s"
+                ) from None
+            continue
+        if kind == "error":
+            raise CellError(f"the {name} process failed: {value}")
+        if kind != what:
+            raise CellError(f"the {name} process reported {kind!r}, expected {what!r}")
+        return value
+
+
+class ServiceProcess:
+    """``teleweld serve`` in a child process.
+
+    Parameters
+    ----------
+    config : ServiceConfig
+        The configuration (ports 0 bind ephemeral ports; see :attr:`addresses`).
+    duration : float, optional
+        Seconds to serve; without it, until :meth:`stop`.
+    log_level : int
+        Logging level in the child (its log goes to stderr).
+    """
+
+    def __init__(
+        self,
+        config: ServiceConfig,
+        *,
+        duration: float | None = None,
+        log_level: int = logging.WARNING,
+    ) -> None:
+        self.config = config
+        self._queue = _CONTEXT.Queue()
+        self.process = _CONTEXT.Process(
+            target=_service_main,
+            args=(config, duration, self._queue, log_level),
+            name="teleweld-serve",
+            daemon=False,  # its controller may start a fit worker process of its own
+        )
+        self.addresses: dict[str, tuple[str, int]] = {}
+        self.summary: ServiceSummary | None = None
+
+    def start(self, timeout: float = 60.0) -> dict[str, tuple[str, int]]:
+        """Start the child and wait until it serves; return its bound addresses."""
+        self.process.start()
+        self.addresses = _expect(self._queue, "ready", "service", timeout, self.process)
+        return self.addresses
+
+    def stop(self, timeout: float = 30.0) -> ServiceSummary:
+        """SIGTERM the child (it ends its loop cleanly) and return its summary."""
+        if self.summary is not None:
+            return self.summary
+        if self.process.is_alive():
+            self.process.terminate()
+        self.summary = _expect(self._queue, "done", "service", timeout, self.process)
+        self.process.join(timeout)
+        return self.summary
+
+    def kill(self) -> None:
+        """End the child at once if it is still running."""
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(5.0)
+
+
+@dataclass(frozen=True)
+class CellResult:
+    """What a cell run produced.
+
+    Attributes
+    ----------
+    service : ServiceSummary
+        The service's counters and timing.
+    robot : SimulationResult or None
+        The robot simulator's result (its executed trajectory, late count, latencies).
+    pose_source : PoseSimResult or None
+        The pose simulator's result (None if it was killed or not started).
+    addresses : dict
+        The service's bound addresses.
+    """
+
+    service: ServiceSummary
+    robot: SimulationResult | None
+    pose_source: PoseSimResult | None
+    addresses: dict[str, tuple[str, int]]
+
+
+class Cell:
+    """Service + robot simulator + pose simulator, each in its own process.
+
+    Use as a context manager (``with Cell(config, duration=5) as cell: result =
+    cell.wait()``) or call :meth:`start`, :meth:`wait` and :meth:`close`.
+
+    Parameters
+    ----------
+    config : ServiceConfig, optional
+        The service's configuration (default: built-in defaults, fixed ports).
+    duration : float
+        Seconds the robot simulator runs (it is the clock); the pose source streams a
+        little longer, and the service is stopped when the robot has finished.
+    presses : sequence of float
+        Footswitch press times (s from the release of the simulators), sent by the pose
+        simulator over UDP; the odd presses hand over to the extrapolation.
+    pattern : str
+        The welder's weave pattern.
+    seed : int
+        Seed of the welder and camera.
+    robot : bool
+        Start the robot simulator (False: bring your own robot, e.g. a test client).
+    pose_source : bool
+        Start the pose simulator.
+    robot_options : mapping, optional
+        Extra :class:`~teleweld.robot.RobotSimulator` arguments (``start_pose``,
+        ``max_late``, ``cycle_time``, ...). By default the robot's correction limit and mode
+        are the service's.
+    pose_options : mapping, optional
+        Extra :class:`PoseSimulator` arguments (``wobble_mm``, ``camera``, ...).
+    kill_pose_source_after : float, optional
+        :meth:`wait` kills the pose simulator this many seconds after the release.
+    log_level : int
+        Logging level of the children.
+    start_timeout : float
+        Seconds each child may take to report ready.
+    """
+
+    def __init__(
+        self,
+        config: ServiceConfig | None = None,
+        *,
+        duration: float = 10.0,
+        presses: Sequence[float] = (),
+        pattern: str = "christmas-tree",
+        seed: int = 0,
+        robot: bool = True,
+        pose_source: bool = True,
+        robot_options: Mapping[str, Any] | None = None,
+        pose_options: Mapping[str, Any] | None = None,
+        kill_pose_source_after: float | None = None,
+        log_level: int = logging.WARNING,
+        start_timeout: float = 60.0,
+    ) -> None:
+        if not (duration > 0 and duration < float("inf")):
+            raise ValueError(f"duration must be finite and > 0 seconds, got {duration!r}")
+        self.config = config if config is not None else ServiceConfig()
+        self.duration = float(duration)
+        self.presses = tuple(presses)
+        self.pattern, self.seed = pattern, seed
+        self.use_robot, self.use_pose = robot, pose_source
+        self.robot_options = dict(robot_options or {})
+        self.pose_options = dict(pose_options or {})
+        self.kill_after = kill_pose_source_after
+        self.log_level = log_level
+        self.start_timeout = start_timeout
+        self.service = ServiceProcess(self.config, log_level=log_level)
+        self._go = _CONTEXT.Event()
+        self._robot: tuple[Any, Any] | None = None
+        self._pose: tuple[Any, Any] | None = None
+        self._released = 0.0
+        self._pose_killed = False
+        self.result: CellResult | None = None
+
+    @property
+    def addresses(self) -> dict[str, tuple[str, int]]:
+        """The service's bound addresses (after :meth:`start`)."""
+        return self.service.addresses
+
+    def _target(self, name: str) -> tuple[str, int]:
+        host, port = self.service.addresses[name]
+        return _WILDCARD.get(host, host), port
+
+    def _spawn(self, target: Any, options: dict[str, Any], name: str) -> tuple[Any, Any]:
+        queue = _CONTEXT.Queue()
+        process = _CONTEXT.Process(
+            target=target,
+            args=(options, queue, self._go, self.log_level),
+            name=f"teleweld-{name}",
+            daemon=True,
+        )
+        process.start()
+        return process, queue
+
+    def start(self) -> Cell:
+        """Start the service, then the simulators; release them together."""
+        try:
+            self.service.start(self.start_timeout)
+            if self.use_robot:
+                host, port = self._target("rsi")
+                rsi = self.config.rsi
+                options: dict[str, Any] = {
+                    "config": rsi.load(),
+                    "host": host,
+                    "port": port,
+                    "duration": self.duration,
+                    "correction_limit": rsi.correction_total,
+                    "mode": rsi.mode,
+                    "max_late": self.config.link.max_late,
+                    "cycle_time": self.config.cycle_time,
+                }
+                if not isinstance(rsi.start_pose, str):
+                    options["start_pose"] = rsi.start_pose
+                options.update(self.robot_options)
+                self._robot = self._spawn(_robot_main, options, "robot-sim")
+            if self.use_pose:
+                host, port = self._target("pose")
+                _, foot_port = self._target("footswitch")
+                pose_options: dict[str, Any] = {
+                    "host": host,
+                    "port": port,
+                    "footswitch_port": foot_port,
+                    "duration": self.duration + 1.0,
+                    "presses": self.presses,
+                    "pattern": self.pattern,
+                    "seed": self.seed,
+                    "box": self.config.box,
+                }
+                pose_options.update(self.pose_options)
+                self._pose = self._spawn(_posesim_main, pose_options, "pose-sim")
+            for part, name in ((self._robot, "robot simulator"), (self._pose, "pose simulator")):
+                if part is not None:
+                    _expect(part[1], "ready", name, self.start_timeout, part[0])
+        except BaseException:
+            self.close()
+            raise
+        self._released = time.monotonic()
+        self._go.set()
+        return self
+
+    def kill_pose_source(self) -> None:
+        """Kill the pose simulator at once (SIGKILL), as a crashed camera PC would go."""
+        if self._pose is not None and self._pose[0].is_alive():
+            self._pose[0].kill()
+            self._pose[0].join(5.0)
+        self._pose_killed = True
+
+    def wait(self, timeout: float | None = None) -> CellResult:
+        """Wait for the robot simulator to finish, stop the rest, return the results.
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait beyond the duration (default: 30 + the duration).
+
+        Returns
+        -------
+        CellResult
+            The results of every part.
+        """
+        if self.result is not None:
+            return self.result
+        slack = 30.0 + self.duration if timeout is None else timeout
+        if self.kill_after is not None and not self._pose_killed:
+            remaining = self._released + self.kill_after - time.monotonic()
+            if remaining > 0:
+                time.sleep(remaining)
+            self.kill_pose_source()
+        robot_result = None
+        if self._robot is not None:
+            robot_result = _expect(
+                self._robot[1], "done", "robot simulator", self.duration + slack, self._robot[0]
+            )
+            self._robot[0].join(10.0)
+        else:
+            remaining = self._released + self.duration - time.monotonic()
+            if remaining > 0:
+                time.sleep(remaining)
+        pose_result = None
+        if self._pose is not None and not self._pose_killed:
+            process, queue = self._pose
+            if process.is_alive():
+                process.terminate()
+            pose_result = _expect(queue, "done", "pose simulator", slack, process)
+            process.join(10.0)
+        summary = self.service.stop()
+        self.result = CellResult(
+            service=summary,
+            robot=robot_result,
+            pose_source=pose_result,
+            addresses=dict(self.service.addresses),
+        )
+        return self.result
+
+    def close(self) -> None:
+        """Stop every process that still runs (their results are lost)."""
+        self._go.set()
+        for part in (self._robot, self._pose):
+            if part is not None and part[0].is_alive():
+                part[0].kill()
+                part[0].join(5.0)
+        self.service.kill()
+
+    def __enter__(self) -> Cell:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def run_cell(
+    config: ServiceConfig | None = None,
+    duration: float = 10.0,
+    **options: Any,
+) -> CellResult:
+    """Run a whole cell for ``duration`` seconds and return what every part did.
+
+    Parameters
+    ----------
+    config : ServiceConfig, optional
+        The service's configuration (default: built-in defaults).
+    duration : float
+        Seconds the robot simulator runs.
+    **options
+        Any keyword of :class:`Cell` (``presses``, ``pattern``, ``seed``, ``robot_options``,
+        ``pose_options``, ``kill_pose_source_after``, ``log_level``, ...).
+
+    Returns
+    -------
+    CellResult
+        The service summary, the robot simulator's result and the pose simulator's result.
+    """
+    with Cell(config, duration=duration, **options) as cell:
+        return cell.wait()
