@@ -7,7 +7,9 @@ from teleweld.cli import (
     _demo,  # noqa: F401
     _evaluate,  # noqa: F401
     _extrapolate,  # noqa: F401  (registers the command)
+    _pose_sim,  # noqa: F401
     _robot_sim,  # noqa: F401
+    _serve,  # noqa: F401
     _session,  # noqa: F401
     _simulate,  # noqa: F401
 )
