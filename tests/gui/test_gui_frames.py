@@ -234,3 +234,35 @@ def test_pose_switch_relays_the_welder_then_pauses_then_forwards_the_pen(fake_se
     assert received[3]["t"] == pytest.approx(100.6)
     assert received[4]["t"] - received[3]["t"] == pytest.approx(0.02)
     assert received[4]["pose"][1] == pytest.approx(131.75)
+
+
+def test_the_plotted_hand_is_in_the_robot_frame_and_re_anchored_at_the_resumption():
+    hub = TelemetryHub(GuiConfig(point_rate_hz=250.0))
+    messages = []
+    for cycle in range(1, 301):
+        m = telemetry_message(cycle)  # command = hand + (5, 100) in y, z
+        if cycle > 100:  # extrapolating: the robot goes on, the hand moves back by 50 mm
+            m["state"] = "extrapolating"
+            m["hand"][1] -= 50.0
+        if cycle > 200:  # resumed: the robot follows the hand + a new offset (−20, 100)
+            m["state"] = "resuming"
+            m["command"][1] = m["hand"][1] - 20.0
+        if cycle == 201:
+            m["events"] = [
+                {
+                    "t": m["t"],
+                    "kind": "state",
+                    "message": "x",
+                    "details": {"from": "extrapolating", "to": "resuming"},
+                }
+            ]
+        messages.append(m)
+        hub.datagram_received(json.dumps(m).encode())
+    history = {round(p[0] / DT): p for p in hub.snapshot()["history"]}
+    for cycle in (1, 100, 150, 250, 300):
+        m = messages[cycle - 1]
+        expected_y = m["hand"][1] + (5.0 if cycle <= 200 else -20.0)
+        assert history[cycle][1] == pytest.approx(expected_y, abs=1e-3)
+        assert history[cycle][2] == pytest.approx(m["hand"][2] + 100.0, abs=1e-3)
+    # while extrapolating the plotted hand is 50 mm behind the robot
+    assert history[150][3] - history[150][1] == pytest.approx(50.0, abs=1e-3)

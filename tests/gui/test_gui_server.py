@@ -116,7 +116,9 @@ def test_a_new_page_receives_the_recent_path_and_alarms(client):
         hello = ws.receive_json()
     assert hello["alarms"] == [{"t": 0.2, "kind": "velocity-limit", "message": "clamped"}]
     assert len(hello["history"]) == 20  # 0.4 s at 50 Hz
-    assert hello["history"][0][:3] == [0.004, *telemetry_message(1)["hand"][1:3]]
+    # the hand is drawn in the robot's frame: the fake commands hand + (5, 100) mm in y, z
+    y, z = telemetry_message(1)["hand"][1:3]
+    assert hello["history"][0] == pytest.approx([0.004, y + 5, z + 100, y + 5, z + 100, 0])
     assert hello["latest"]["cycle"] >= 92  # the last frame (30 fps: every 8-9 cycles)
 
 

@@ -37,6 +37,7 @@ from teleweld.gui._protocol import (
     parse_pose,
     parse_telemetry,
 )
+from teleweld.gui._record import RecordedSession, TelemetryRecorder, session_from_telemetry
 
 __all__ = [
     "DEFAULT_FOOTSWITCH_PORT",
@@ -54,8 +55,10 @@ __all__ = [
     "GuiConfig",
     "GuiServer",
     "PoseSwitch",
+    "RecordedSession",
     "TelemetryError",
     "TelemetryHub",
+    "TelemetryRecorder",
     "create_app",
     "encode_footswitch",
     "encode_pose",
@@ -64,4 +67,5 @@ __all__ = [
     "parse_pose",
     "parse_telemetry",
     "pen_pose",
+    "session_from_telemetry",
 ]

@@ -90,8 +90,9 @@ def create_app(
     FastAPI
         ``app.state.hub`` (:class:`TelemetryHub`), ``app.state.footswitch``
         (:class:`FootswitchSender`), ``app.state.poses`` (:class:`PoseSwitch`); after start-up
-        ``app.state.telemetry_address`` and ``app.state.relay_address`` hold the bound UDP
-        addresses (useful with port 0).
+        ``app.state.telemetry_address``, ``app.state.relay_address`` and
+        ``app.state.footswitch_relay_address`` hold the bound UDP addresses (useful with
+        port 0).
     """
     config = config if config is not None else GuiConfig()
     hub = TelemetryHub(config, on_message=on_message)
@@ -120,6 +121,7 @@ def create_app(
             "pen_forwarded": poses.forwarded["pen"],
             "welder_forwarded": poses.forwarded["welder-sim"],
             "footswitch_presses": footswitch.presses,
+            "footswitch_relayed": footswitch.relayed,
         }
 
     def press(source: str = "gui") -> int:
@@ -148,6 +150,18 @@ def create_app(
             )
             transports.append(relay)
             app.state.relay_address = relay.get_extra_info("sockname")
+        if config.footswitch_relay_port is not None:
+
+            def relay_press(data: bytes, addr: Any) -> None:
+                if poses.source == "welder-sim":
+                    footswitch.relay(data)
+
+            foot, _ = await loop.create_datagram_endpoint(
+                lambda: _Udp(relay_press),
+                sock=_udp_socket(config.telemetry_host, config.footswitch_relay_port),
+            )
+            transports.append(foot)
+            app.state.footswitch_relay_address = foot.get_extra_info("sockname")
 
         async def tick() -> None:
             while True:
@@ -171,6 +185,7 @@ def create_app(
     app.state.poses = poses
     app.state.config = config
     app.state.relay_address = None
+    app.state.footswitch_relay_address = None
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
     @app.get("/")

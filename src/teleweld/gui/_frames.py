@@ -26,15 +26,19 @@ _LATEST = ("cycle", "t", "state", "hand", "command", "margin_mm", "near_edge", "
 def frame_point(message: dict[str, Any]) -> list[Any]:
     """One plotted sample: ``[t, hand_y, hand_z, command_y, command_z, state_index]``.
 
-    ``hand_y`` and ``hand_z`` are None when the message has no hand pose; ``state_index`` is
-    the position of the state in :data:`teleweld.gui.STATES`.
+    The hand is ``message["hand_plot"]`` (y, z) when the hub put it there (the hand shifted
+    into the robot's frame, see :class:`~teleweld.gui.TelemetryHub`), else the hand's own
+    y, z; None when the message has no hand pose. ``state_index`` is the position of the
+    state in :data:`teleweld.gui.STATES`.
     """
-    hand = message["hand"]
+    hand = message.get("hand_plot")
+    if hand is None and message["hand"] is not None:
+        hand = message["hand"][1:3]
     command = message["command"]
     return [
         round(message["t"], 4),
+        None if hand is None else round(hand[0], 3),
         None if hand is None else round(hand[1], 3),
-        None if hand is None else round(hand[2], 3),
         round(command[1], 3),
         round(command[2], 3),
         STATES.index(message["state"]),

@@ -72,6 +72,10 @@ class GuiConfig:
         datagrams and forwards them to ``pose_port`` while the welder is the selected
         source (the demo does this, so that the page can switch to the pen). None: only pen
         poses are sent, straight to the service.
+    footswitch_relay_port : int or None
+        When set, the GUI server also listens there for the synthetic welder's own
+        ``footswitch`` datagrams and forwards them unchanged to ``footswitch_port`` while
+        the welder is the selected source (with the pen, only the operator presses).
     initial_source : str
         ``"welder-sim"`` or ``"pen"``.
     switch_gap_s : float
@@ -99,6 +103,7 @@ class GuiConfig:
     footswitch_port: int = DEFAULT_FOOTSWITCH_PORT
     pose_port: int = DEFAULT_POSE_PORT
     relay_port: int | None = None
+    footswitch_relay_port: int | None = None
     initial_source: str = "welder-sim"
     switch_gap_s: float = 0.5
     frame_rate_hz: float = 30.0
@@ -114,8 +119,10 @@ class GuiConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 65535:
                 raise ValueError(f"{name} must be an integer in [0, 65535], got {value!r}")
-        if self.relay_port is not None and not 0 <= self.relay_port <= 65535:
-            raise ValueError(f"relay_port must be in [0, 65535] or None, got {self.relay_port!r}")
+        for name in ("relay_port", "footswitch_relay_port"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, int) and 0 <= value <= 65535):
+                raise ValueError(f"{name} must be an integer in [0, 65535] or None, got {value!r}")
         if self.initial_source not in POSE_SOURCES:
             raise ValueError(
                 f"initial_source must be one of {', '.join(POSE_SOURCES)}, "
@@ -233,6 +240,7 @@ class FootswitchSender:
         # wall clock in ms so that a restarted GUI server never repeats an earlier seq.
         self.seq = int(time.time() * 1000)
         self.presses = 0
+        self.relayed = 0
         self.sent = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
@@ -261,6 +269,11 @@ class FootswitchSender:
                 self._send(data)
         log.info("footswitch press %d from %s", self.seq, source)
         return self.seq
+
+    def relay(self, data: bytes) -> None:
+        """Forward another sender's ``footswitch`` datagram unchanged (its seq is its own)."""
+        self.relayed += 1
+        self._send(data)
 
     def close(self) -> None:
         """Close the socket."""
@@ -398,6 +411,13 @@ class PoseSwitch:
 class TelemetryHub:
     """Receives telemetry, keeps what a new page needs, fans frames out to the pages.
 
+    The plotted hand is drawn where the robot would be if it followed the hand: the hand
+    plus the offset robot − hand (y, z) taken at the first sample with both, and again at
+    the first sample after every change to ``resuming`` (the controller takes up the hand
+    relative to where the robot is then, Eq. 21-22). So while tracking the hand's trace
+    lies on the robot's, and while extrapolating it shows the hand moving back. The box
+    canvas and the frames' ``hand`` keep the hand's own coordinates.
+
     Parameters
     ----------
     config : GuiConfig
@@ -435,6 +455,8 @@ class TelemetryHub:
         self._last_arrival: float | None = None
         self._link: dict[str, Any] = {}
         self._last_late_alarm = -math.inf
+        self._hand_offset: tuple[float, float] | None = None
+        self._reanchor = False
 
     # -- telemetry in -------------------------------------------------------------------------
 
@@ -449,6 +471,7 @@ class TelemetryHub:
         self.counter.accepted += 1
         self._last_arrival = self.clock()
         message["alarms"] = list(message["alarms"]) + self._link_alarms(message)
+        self._plot_hand(message)
         if self.on_message is not None:
             self.on_message(message)
         self._remember(message)
@@ -457,6 +480,23 @@ class TelemetryHub:
             self.frames += 1
             self.latest = frame
             self.broadcast(frame)
+
+    def _plot_hand(self, message: dict[str, Any]) -> None:
+        """Put the hand in the robot's frame into ``message["hand_plot"]`` (see the class)."""
+        if any(
+            e.get("kind") == "state"
+            and isinstance(e.get("details"), dict)
+            and e["details"].get("to") == "resuming"
+            for e in message["events"]
+        ):
+            self._reanchor = True
+        hand, command = message["hand"], message["command"]
+        if hand is None:
+            return
+        if self._hand_offset is None or (self._reanchor and message["state"] != "extrapolating"):
+            self._hand_offset = (command[1] - hand[1], command[2] - hand[2])
+            self._reanchor = False
+        message["hand_plot"] = [hand[1] + self._hand_offset[0], hand[2] + self._hand_offset[1]]
 
     def _link_alarms(self, message: dict[str, Any]) -> list[dict[str, Any]]:
         """Alarms for the robot link: watchdog tripped, late or malformed packets."""

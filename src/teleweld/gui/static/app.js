@@ -124,7 +124,8 @@
     plotY = timePlot($("plot-y"), "y");
     plotZ = timePlot($("plot-z"), "z");
     app.plots = { yz: plotYZ, y: plotY, z: plotZ };
-    $("legend-yz").innerHTML = '<span><i style="background:#8a8f96"></i>hand</span>' +
+    $("legend-yz").innerHTML =
+      '<span title="shifted by the robot\'s offset"><i style="background:#8a8f96"></i>hand</span>' +
       STATES.map((s) => `<span><i style="background:${app.colours[s]}"></i>robot ${s}</span>`)
         .join("");
   }
@@ -275,12 +276,23 @@
   let alarmCount = 0;
   function addAlarm(a) {
     alarmCount++;
+    const body = $("alarms");
+    // a repeat of the newest alarm (same kind and message) is counted in its row
+    const key = `${a.kind}\u0000${a.message}`, top = body.firstElementChild;
+    if (top && top.dataset.key === key) {
+      top.dataset.count = String(Number(top.dataset.count) + 1);
+      top.children[0].textContent = fmt(a.t, 2);
+      top.children[2].textContent = `${a.message ?? ""} (×${top.dataset.count} since ` +
+        `${top.dataset.first} s)`;
+      $("alarm-count").textContent = `(${alarmCount})`;
+      return;
+    }
     const row = document.createElement("tr");
+    row.dataset.key = key; row.dataset.count = "1"; row.dataset.first = fmt(a.t, 2);
     row.innerHTML = "<td></td><td></td><td></td>";
     row.children[0].textContent = fmt(a.t, 2);
     row.children[1].textContent = a.kind ?? "";
     row.children[2].textContent = a.message ?? "";
-    const body = $("alarms");
     body.prepend(row);
     while (body.children.length > 200) body.lastChild.remove();
     $("alarm-count").textContent = `(${alarmCount})`;
