@@ -306,3 +306,33 @@ def test_port_and_host_rules():
     assert parse_config({"link": {"rsi_port": 0}}).link.rsi_port == 0
     with pytest.raises(ConfigError, match=re.escape("[link] rsi_port")):
         parse_config({"link": {"rsi_port": 70000}})
+
+
+# -- the two commands, bad input and a short real run ----------------------------------------
+
+
+def test_serve_runs_for_its_duration_and_prints_the_summary(tmp_path):
+    path = tmp_path / "cell.toml"
+    path.write_text(
+        "[link]\nrsi_port = 0\npose_port = 0\nfootswitch_port = 0\ntelemetry = false\n"
+        '[extrapolation]\nfit_window_s = 2.0\n[controller]\nfit_worker = "thread"\n',
+        encoding="utf-8",
+    )
+    summary = tmp_path / "summary.json"
+    result = runner.invoke(
+        app,
+        ["serve", "--config", str(path), "--duration", "0.3", "--summary-json", str(summary)],
+    )
+    assert result.exit_code == 0, result.output
+    assert "stopped: duration" in result.output
+    assert "reply latency" in result.output and "per-cycle compute" in result.output
+    data = json.loads(summary.read_text(encoding="utf-8"))
+    assert data["packets"] == 0 and data["stop_reason"] == "duration"
+
+
+def test_serve_and_pose_sim_refuse_bad_input():
+    assert runner.invoke(app, ["serve", "--duration", "-1"]).exit_code == 2
+    bad = runner.invoke(app, ["pose-sim", "--duration", "2", "--press", "5"])
+    assert bad.exit_code == 2 and "--press 5" in bad.output
+    bad = runner.invoke(app, ["pose-sim", "--pattern", "spiral", "--duration", "1"])
+    assert bad.exit_code == 2 and "pattern must be one of" in bad.output

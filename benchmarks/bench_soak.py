@@ -1,0 +1,194 @@
+"""Loopback soak of the whole cell at 4 ms: service + robot simulator + pose simulator.
+
+Three processes (multiprocessing, spawn): ``teleweld serve`` (defaults, except correction
+and workspace limits wide enough for a long seam), the KUKA controller stand-in
+(teleweld.robot.RobotSimulator, the clock) and the streaming synthetic welder (50 Hz,
+Christmas tree, a handover to the extrapolation and back every 30 s, so the soak includes
+fits). A telemetry receiver in this process drains the GUI datagrams.
+
+Reported: late replies (target 0) and the reply latency p50/p99/max from the robot's side,
+the service's per-cycle compute and reply latency from its own side, and the telemetry cost.
+Baseline, measured in the same run: the same robot simulator against the minimal RSI peer
+(teleweld.robot.RsiReferencePeer, no filter, no controller, no telemetry) in its own
+process; the ratio says what the service costs over answering at all.
+
+    python benchmarks/bench_soak.py --minutes 10
+    python benchmarks/bench_soak.py --minutes 2 --hog     # with a CPU hog on the other core
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import multiprocessing
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+from teleweld.robot import CorrectionLimits, RobotSimulator, RsiReferencePeer
+from teleweld.service import parse_config, run_cell
+
+
+def _peer_main(queue, duration):
+    limits = CorrectionLimits(total=100.0, step=100.0)
+    with RsiReferencePeer(limits=limits) as peer:
+        queue.put(peer.address[1])
+        peer.serve(idle_timeout=2.0 + duration)
+
+
+def baseline(duration_s: float) -> np.ndarray:
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    process = ctx.Process(target=_peer_main, args=(queue, duration_s), daemon=True)
+    process.start()
+    port = queue.get(timeout=60)
+    result = RobotSimulator(port=port, duration=duration_s).run()
+    process.terminate()
+    process.join(5)
+    return result
+
+
+def stats(ns: np.ndarray) -> str:
+    if ns.size == 0:
+        return "no samples"
+    p50, p99 = np.percentile(ns, [50, 99]) / 1e3
+    return f"p50 {p50:7.0f} us  p99 {p99:7.0f} us  max {ns.max() / 1e3:7.0f} us"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--minutes", type=float, default=10.0, help="soak length (default 10)")
+    parser.add_argument("--hog", action="store_true", help="run a CPU hog process meanwhile")
+    parser.add_argument("--baseline-s", type=float, default=30.0, help="baseline length (s)")
+    parser.add_argument("--json", help="write the figures to this file")
+    parser.add_argument(
+        "--realtime", type=int, default=0, help="SCHED_FIFO priority of the service (0: none)"
+    )
+    args = parser.parse_args()
+    duration = args.minutes * 60.0
+    logging.basicConfig(level=logging.ERROR)
+
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    receiver.settimeout(0.2)
+    received = [0]
+    stop = threading.Event()
+
+    def drain():
+        while not stop.is_set():
+            try:
+                receiver.recv(4096)
+                received[0] += 1
+            except TimeoutError:
+                pass
+
+    thread = threading.Thread(target=drain, daemon=True)
+    thread.start()
+
+    config = parse_config(
+        {
+            "link": {
+                "rsi_port": 0,
+                "pose_port": 0,
+                "footswitch_port": 0,
+                "telemetry_port": receiver.getsockname()[1],
+            },
+            "rsi": {"correction_total": [3000.0] * 3 + [15.0] * 3},
+            "limits": {"workspace_min": [-5000.0] * 3, "workspace_max": [5000.0] * 3},
+            "process": {"realtime_priority": args.realtime},
+        },
+        source="bench_soak",
+    )
+    presses = []
+    t = 20.0
+    while t + 15.0 < duration:
+        presses += [t, t + 12.0]
+        t += 30.0
+
+    hog = None
+    if args.hog:
+        hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        print(
+            f"soak: {args.minutes:g} min at 4 ms, {len(presses)} presses"
+            + (", CPU hog running" if hog else ""),
+            flush=True,
+        )
+        started = time.monotonic()
+        result = run_cell(
+            config,
+            duration,
+            presses=tuple(presses),
+            log_level=logging.ERROR,
+            # count every late reply instead of stopping at the robot's 100
+            robot_options={"max_late": 10**9},
+        )
+        wall = time.monotonic() - started
+        print(f"baseline: {args.baseline_s:g} s against RsiReferencePeer", flush=True)
+        base = baseline(args.baseline_s)
+    finally:
+        if hog is not None:
+            hog.kill()
+            hog.wait()
+        stop.set()
+        thread.join(2)
+
+    robot, service = result.robot, result.service
+    fits = [e for e in service.events if e["kind"] == "fit"]
+    refusals = [e for e in service.events if e["kind"] == "refused"]
+    print(f"cell ran {wall:.0f} s wall; robot: {robot.message}")
+    print(
+        f"late replies (robot's count): {robot.late}   [target 0]; stale {robot.stale}, "
+        f"malformed {robot.malformed}, capped {robot.capped}, own overruns {robot.overruns}"
+    )
+    print(f"reply latency, robot side:      {stats(robot.latencies_ns)}  (n={robot.on_time})")
+    print(f"  baseline RsiReferencePeer:    {stats(base.latencies_ns)}  (late {base.late})")
+    r50 = np.percentile(robot.latencies_ns, 50) / np.percentile(base.latencies_ns, 50)
+    r99 = np.percentile(robot.latencies_ns, 99) / np.percentile(base.latencies_ns, 99)
+    print(f"  ratio service/baseline:       p50 {r50:.2f}x  p99 {r99:.2f}x")
+    s = service
+    print(
+        f"service reply latency (own):    p50 {s.reply_latency.p50_us:7.0f} us  p99 "
+        f"{s.reply_latency.p99_us:7.0f} us  max {s.reply_latency.max_us:7.0f} us"
+    )
+    print(
+        f"service per-cycle compute:      p50 {s.compute.p50_us:7.0f} us  p99 "
+        f"{s.compute.p99_us:7.0f} us  max {s.compute.max_us:7.0f} us"
+    )
+    print(
+        f"telemetry cost (after reply):   p50 {s.telemetry_cost.p50_us:7.0f} us  p99 "
+        f"{s.telemetry_cost.p99_us:7.0f} us  max {s.telemetry_cost.max_us:7.0f} us; sent "
+        f"{s.telemetry['sent']}, dropped {s.telemetry['dropped']}, received {received[0]}"
+    )
+    print(
+        f"service: packets {s.packets}, late {s.late} (own {s.own_late}, superseded "
+        f"{s.superseded}), malformed {s.malformed}, watchdog alarms {s.watchdog_alarms}, "
+        f"fits {len(fits)}, refusals {len(refusals)}, footswitch presses "
+        f"{s.footswitch['presses']}; pose frames used {s.pose['accepted']}"
+    )
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(
+                {
+                    "minutes": args.minutes,
+                    "hog": args.hog,
+                    "late": robot.late,
+                    "latency_us": [
+                        *(np.percentile(robot.latencies_ns, [50, 99]) / 1e3).tolist(),
+                        robot.latencies_ns.max() / 1e3,
+                    ],
+                    "service": s.to_dict(),
+                },
+                handle,
+                indent=2,
+                default=str,
+            )
+
+
+if __name__ == "__main__":
+    main()
