@@ -95,6 +95,8 @@ class FakeService:
         self.presses_taken: set[tuple[str, int]] = set()
         self.state = "tracking"
         self.hand_override: list[float] | None = None
+        self.pending_alarms: list[tuple[str, str]] = []
+        self.alarms_sent: list[dict] = []
         self.cycle = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -117,6 +119,11 @@ class FakeService:
             self._thread.join(timeout=5)
         for s in (self.footswitch_sock, self.pose_sock, self.out):
             s.close()
+
+    def raise_alarm(self, kind: str, message: str) -> None:
+        """Send an alarm in the next cycle's telemetry (its t is that cycle's)."""
+        with self.lock:
+            self.pending_alarms.append((kind, message))
 
     def set_hand(self, pose: list[float] | None) -> None:
         with self.lock:
@@ -174,7 +181,14 @@ class FakeService:
             t = self.cycle * 0.004
             events: list[dict] = []
             self._drain(t, events)
-            data = json.dumps(self.message(self.cycle, events)).encode()
+            message = self.message(self.cycle, events)
+            with self.lock:
+                for kind, text in self.pending_alarms:
+                    alarm = {"t": message["t"], "kind": kind, "message": text}
+                    message["alarms"].append(alarm)
+                    self.alarms_sent.append(alarm)
+                self.pending_alarms.clear()
+            data = json.dumps(message).encode()
             self.out.sendto(data, self.telemetry_address)
             delay = start + t - time.monotonic()
             if delay > 0:

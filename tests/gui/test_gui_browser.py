@@ -46,7 +46,7 @@ def _wait_for(predicate, what: str):
 
 
 def test_the_page_shows_live_telemetry(cell, page: Page, tmp_path):
-    server, _ = cell
+    server, fake = cell
     errors = []
     page.on("pageerror", lambda exc: errors.append(str(exc)))
     page.goto(server.url)
@@ -62,6 +62,13 @@ def test_the_page_shows_live_telemetry(cell, page: Page, tmp_path):
     # the plots hold the streamed samples
     _wait_for(lambda: page.evaluate("teleweld.plots.y.data[0].length") > 50, "plotted samples")
     expect(page.locator("#plot-yz canvas")).to_have_count(1)
+    # alarms are listed with their time, newest first
+    fake.raise_alarm("velocity-limit", "velocity limit acted; the command was clamped")
+    row = page.locator("#alarms tr").first
+    expect(row).to_contain_text("velocity-limit", timeout=WAIT_MS)
+    (alarm,) = fake.alarms_sent
+    expect(row.locator("td").first).to_have_text(f"{alarm['t']:.2f}")
+    expect(page.locator("#alarm-count")).to_have_text("(1)")
     page.wait_for_timeout(500)
     page.screenshot(path=tmp_path / "teleweld-gui.png", full_page=True)
     assert not errors

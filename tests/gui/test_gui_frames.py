@@ -246,7 +246,11 @@ def test_the_plotted_hand_is_in_the_robot_frame_and_re_anchored_at_the_resumptio
             m["hand"][1] -= 50.0
         if cycle > 200:  # resumed: the robot follows the hand + a new offset (−20, 100)
             m["state"] = "resuming"
-            m["command"][1] = m["hand"][1] - 20.0
+            m["command"][1] = telemetry_message(cycle)["hand"][1] - 70.0
+        if 251 <= cycle < 260:  # the input is lost; it comes back 30 mm further in y
+            m["hand"] = None
+        if cycle >= 260:
+            m["hand"][1] += 30.0
         if cycle == 201:
             m["events"] = [
                 {
@@ -261,7 +265,7 @@ def test_the_plotted_hand_is_in_the_robot_frame_and_re_anchored_at_the_resumptio
     history = {round(p[0] / DT): p for p in hub.snapshot()["history"]}
     for cycle in (1, 100, 150, 250, 300):
         m = messages[cycle - 1]
-        expected_y = m["hand"][1] + (5.0 if cycle <= 200 else -20.0)
+        expected_y = m["hand"][1] + (5.0 if cycle <= 200 else -20.0 - 30.0 * (cycle >= 260))
         assert history[cycle][1] == pytest.approx(expected_y, abs=1e-3)
         assert history[cycle][2] == pytest.approx(m["hand"][2] + 100.0, abs=1e-3)
     # while extrapolating the plotted hand is 50 mm behind the robot

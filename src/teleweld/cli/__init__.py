@@ -7,6 +7,7 @@ from teleweld.cli import (
     _demo,  # noqa: F401
     _evaluate,  # noqa: F401
     _extrapolate,  # noqa: F401  (registers the command)
+    _gui,  # noqa: F401
     _pose_sim,  # noqa: F401
     _robot_sim,  # noqa: F401
     _serve,  # noqa: F401

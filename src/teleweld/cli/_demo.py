@@ -1,23 +1,112 @@
-"""``teleweld demo``: the main job — a whole simulated welding session on built-in defaults."""
+"""``teleweld demo``: the main job — the whole simulated cell in real time, with the GUI.
+
+Processes: the service (``teleweld serve``), the KUKA RSI robot simulator and the synthetic
+welder's pose simulator (50 Hz camera), each in its own process (:class:`teleweld.service.
+Cell`); in this process the GUI server (http://127.0.0.1:8000), which also relays the
+welder's poses and presses so that the page can switch the cell to the pen. The telemetry
+is recorded and becomes the report in ``out/demo/``.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import logging
+import math
+import time
+import webbrowser
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
+import numpy as np
 import typer
 
-from teleweld.cli._app import app
-from teleweld.control import ControllerParams
-from teleweld.session import (
-    SessionWelder,
-    plot_session,
-    simulate_welder_session,
-    write_session_csv,
-)
+from teleweld.cli._app import app, fail
+from teleweld.motion import PATTERNS
 
-__all__ = ["demo"]
+__all__ = ["demo", "demo_presses"]
+
+log = logging.getLogger(__name__)
+
+_FIT_WINDOW_S = 15.0
+_MAX_DURATION_S = 3600.0
+_ROBOT_START_Z_MM = 700.0
+"""Where the demo's robot starts in z: the seam climbs about 2 mm/s along +z, and from the
+robot simulator's default 890 mm it would reach the controller's default workspace wall
+(1000 mm) after 55 s, where the workspace limit stops it (as it should)."""
+
+
+def demo_presses(duration: float) -> tuple[float, ...]:
+    """When the demo's welder presses the footswitch, for a demo of ``duration`` seconds.
+
+    The paper's experiment on 90 s and more: hand over at 30 s, take over again at 72 s (the
+    robot continues for 42 s, the paper's 41.2 s). Shorter demos scale it down: the first
+    press once the 15 s fit window is full (at 17 s at the earliest), the second about 45 %
+    of the duration later but at least 3 s before the end; too short for a second press,
+    only the first; shorter than 18 s, none (nothing to extrapolate from).
+
+    Parameters
+    ----------
+    duration : float
+        Length of the demo (s), > 0.
+
+    Returns
+    -------
+    tuple of float
+        Press times (s from the start).
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be a finite number of seconds > 0, got {duration!r}")
+    if duration >= 90.0:
+        return (30.0, 72.0)
+    first = max(_FIT_WINDOW_S + 2.0, min(30.0, duration / 3.0))
+    if first > duration - 1.0:
+        return ()
+    second = min(first + min(42.0, 0.45 * duration), duration - 3.0)
+    if second < first + 2.0:
+        return (first,)
+    return (round(first, 3), round(second, 3))
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return _plain(dataclasses.asdict(value))
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return None  # arrays (trajectories, latencies) go to CSV files, not the summary
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _robot_start_pose() -> tuple[float, ...]:
+    from teleweld.robot import DEFAULT_START_POSE
+
+    pose = list(DEFAULT_START_POSE)
+    pose[2] = _ROBOT_START_Z_MM
+    return tuple(pose)
+
+
+def _local(address: tuple[str, int]) -> tuple[str, int]:
+    """A bound address as a destination (a wildcard host means this machine)."""
+    host, port = address[:2]
+    return ("127.0.0.1" if host in ("", "0.0.0.0") else host), port
+
+
+def _service_parts() -> Any:
+    try:
+        import teleweld.service as service
+    except ImportError as exc:  # pragma: no cover - the service ships with the package
+        fail(
+            f"the real-time service is not available ({exc}); "
+            "`teleweld session` runs the same experiment offline"
+        )
+    return service
 
 
 @app.command()
@@ -25,29 +114,217 @@ def demo(
     output_dir: Annotated[Path, typer.Option("--output-dir", help="Where the report goes.")] = Path(
         "out/demo"
     ),
-    seed: Annotated[int, typer.Option(help="Seed of the synthetic welder.")] = 0,
+    duration: Annotated[
+        float, typer.Option(help="Seconds the cell runs (the robot is the clock).")
+    ] = 90.0,
+    headless: Annotated[
+        bool, typer.Option("--headless", help="No GUI server (for CI); the report only.")
+    ] = False,
+    gui_host: Annotated[str, typer.Option(help="Address of the operator page.")] = "127.0.0.1",
+    gui_port: Annotated[int, typer.Option(help="Port of the operator page.")] = 8000,
+    open_browser: Annotated[
+        bool, typer.Option("--open", help="Open the operator page in the default browser.")
+    ] = False,
+    pattern: Annotated[str, typer.Option(help=f"Weave: {', '.join(PATTERNS)}.")] = (
+        "christmas-tree"
+    ),
+    seed: Annotated[int, typer.Option(help="Seed of the synthetic welder and camera.")] = 0,
 ) -> None:
-    """Weld a Christmas-tree seam, hand over to the extrapolation and back, write a report.
+    """Run the simulated cell in real time: weld, hand over to the extrapolation and back.
 
-    The synthetic welder welds for 30 s, presses the footswitch near the input box's wall,
-    moves the hand back to the middle while the robot continues for 42 s (the paper's 41.2 s),
-    takes up the pattern and presses again. The hand is filmed at 50 Hz and filtered, and the
-    handover controller runs every 4 ms. Writes session.csv, session.png (like the paper's
-    Fig. 8) and summary.json to the output folder.
+    Synthetic welder → 50 Hz camera → input filter → handover controller → KUKA RSI over
+    loopback UDP → robot simulator, with the operator page at http://127.0.0.1:8000 (space
+    bar or the button is the footswitch; the page can switch the pose source to a pen,
+    touch or mouse). The welder hands over near the box's wall and takes over again
+    (at 30 s and 72 s on the default 90 s). Writes session.csv, session.png (like the
+    paper's Fig. 8), executed.csv (the robot simulator's trajectory) and summary.json to
+    the output folder. The offline experiment is `teleweld session`.
     """
-    from teleweld.cli._session import _describe
+    if not (math.isfinite(duration) and 0 < duration <= _MAX_DURATION_S):
+        fail(f"--duration must be in (0, {_MAX_DURATION_S:g}] s, got {duration:g}")
+    if pattern not in PATTERNS:
+        fail(f"--pattern must be one of {', '.join(PATTERNS)}, got {pattern!r}")
+    if seed < 0:
+        fail(f"--seed must be >= 0, got {seed}")
+    if not 1 <= gui_port <= 65535:
+        fail(f"--gui-port must be in 1..65535, got {gui_port}")
+    service = _service_parts()
+    from teleweld.gui import GuiConfig, GuiServer, TelemetryRecorder
 
-    params = ControllerParams()
-    welder = SessionWelder(duration_s=90.0, handover_times=(30.0,), seed=seed)
-    result = simulate_welder_session(welder, (30.0, 72.0), params)
-    output_dir.mkdir(parents=True, exist_ok=True)
-    write_session_csv(result, output_dir / "session.csv")
-    plot_session(
-        result,
-        output_dir / "session.png",
-        title=f"Christmas-tree seam, method {params.method}: tracking → extrapolation → back",
+    presses = demo_presses(duration)
+    # Every UDP port of the cell is ephemeral, so a demo never collides with anything.
+    config = service.ServiceConfig().with_ports(rsi_port=0, pose_port=0, footswitch_port=0)
+    gui = None
+    pose_options: dict[str, Any] = {}
+    if headless:
+        recorder = TelemetryRecorder(port=0).start()
+        telemetry_port = recorder.address[1]
+    else:
+        recorder = TelemetryRecorder()
+        gui_config = GuiConfig(
+            host=gui_host,
+            http_port=gui_port,
+            telemetry_port=0,
+            relay_port=0,
+            footswitch_relay_port=0,
+            box=config.box,
+        )
+        try:
+            gui = GuiServer(gui_config, on_message=recorder.record).start()
+        except (OSError, RuntimeError) as exc:
+            fail(f"{exc} (or run with --headless)")
+        state = gui.app.state
+        telemetry_port = state.telemetry_address[1]
+        pose_options = {
+            "port": state.relay_address[1],
+            "footswitch_port": state.footswitch_relay_address[1],
+        }
+    config = config.with_ports(telemetry_port=telemetry_port)
+    quiet = logging.getLogger().getEffectiveLevel() > logging.DEBUG
+    cell = service.Cell(
+        config,
+        duration=duration,
+        presses=presses,
+        pattern=pattern,
+        seed=seed,
+        pose_options=pose_options,
+        robot_options={"start_pose": _robot_start_pose()},
+        # every alarm is in the page and the report; the children's log only with -v
+        log_level=logging.ERROR if quiet else logging.DEBUG,
     )
-    (output_dir / "summary.json").write_text(json.dumps(result.summary(), indent=2) + "\n")
-    typer.echo(f"demo: {result.t.size} cycles of 4 ms ({result.t[-1]:.1f} s) simulated")
-    typer.echo(_describe(result))
-    typer.echo(f"report: {output_dir}/session.csv, session.png, summary.json")
+    typer.echo(
+        f"demo: starting the cell ({duration:g} s, {pattern}, presses at "
+        f"{', '.join(f'{p:g} s' for p in presses) or 'none: too short to hand over'})"
+    )
+    result = None
+    interrupted = False
+    started = time.monotonic()
+    try:
+        try:
+            cell.start()
+        except service.CellError as exc:
+            fail(str(exc))
+        except KeyboardInterrupt:
+            fail("interrupted while the cell was starting; no report")
+        if gui is not None:
+            gui.app.state.footswitch.address = _local(cell.addresses["footswitch"])
+            gui.app.state.poses.address = _local(cell.addresses["pose"])
+            typer.echo(f"operator page: {gui.url}  (space bar = footswitch)")
+            if open_browser:
+                webbrowser.open(gui.url)
+        try:
+            result = cell.wait()
+        except KeyboardInterrupt:
+            interrupted = True
+            typer.echo(f"demo: interrupted after {time.monotonic() - started:.1f} s")
+        except service.CellError as exc:
+            typer.echo(f"demo: the cell failed: {exc}", err=True)
+    finally:
+        cell.close()
+        pen_used = gui is not None and gui.app.state.poses.forwarded["pen"] > 0
+        if gui is not None:
+            gui.stop()
+        messages = recorder.stop()
+    _report(output_dir, messages, result, config, presses, pattern, seed, duration, pen_used)
+    if interrupted or result is None:
+        raise typer.Exit(code=1)
+
+
+def _hand_in_robot_frame(session: Any) -> Any:
+    """The session with the hand shifted by the offset at which tracking started.
+
+    The hand lives in the input box's frame and the robot in its own, hundreds of mm apart;
+    the controller starts tracking relative to where the robot stands, so the hand plus
+    that first offset is where the robot would be had it followed the hand all along
+    (the offline session starts the robot at the hand, so its figure needs no shift).
+    """
+    both = np.flatnonzero(np.all(np.isfinite(session.hand[:, :3]), axis=1))
+    if both.size == 0:
+        return session
+    hand = session.hand.copy()
+    hand[:, :3] += session.command[both[0], :3] - session.hand[both[0], :3]
+    return dataclasses.replace(session, hand=hand)
+
+
+def _report(
+    output_dir: Path,
+    messages: list[dict[str, Any]],
+    result: Any,
+    config: Any,
+    presses: tuple[float, ...],
+    pattern: str,
+    seed: int,
+    duration: float,
+    pen_used: bool,
+) -> None:
+    """Write session.csv, session.png, executed.csv and summary.json; print the gist."""
+    from teleweld.cli._session import _describe
+    from teleweld.gui import session_from_telemetry
+    from teleweld.recording import write_recording
+    from teleweld.session import SessionWelder, plot_session, write_session_csv
+
+    dt = config.cycle_time
+    weld = None
+    if not pen_used:  # the welder's ground truth, as the pose simulator computed it
+        weld = SessionWelder(
+            pattern=pattern,
+            duration_s=duration + 1.0,
+            handover_times=presses[0::2],
+            seed=seed,
+            box=config.box,
+        ).weld(dt)
+    try:
+        recorded = session_from_telemetry(messages, dt, weld=weld)
+    except ValueError as exc:
+        fail(f"no report: {exc}")
+    session = recorded.result
+    output_dir.mkdir(parents=True, exist_ok=True)
+    (output_dir / "executed.csv").unlink(missing_ok=True)  # from an earlier run
+    write_session_csv(session, output_dir / "session.csv")
+    plot_session(
+        _hand_in_robot_frame(session),
+        output_dir / "session.png",
+        title=f"{pattern} seam in real time (teleweld demo, method "
+        f"{config.controller.method}): tracking → extrapolation → back",
+    )
+    summary = session.summary()
+    summary.pop("compute_us", None)
+    summary["alarms"] = recorded.alarms
+    summary["telemetry"] = {
+        "received": recorded.received,
+        "missing_cycles": recorded.missing,
+        "first_cycle": recorded.first_cycle,
+    }
+    summary["presses_scheduled_s"] = list(presses)
+    summary["pen_used"] = pen_used
+    if result is not None:
+        robot = result.robot
+        if robot is not None and len(robot.t):
+            write_recording(
+                output_dir / "executed.csv",
+                robot.t,
+                robot.poses,
+                comments=["teleweld demo: the robot simulator's commanded pose per packet"],
+            )
+        summary["service"] = _plain(result.service)
+        summary["robot"] = _plain(robot)
+        summary["pose_source"] = _plain(result.pose_source)
+    (output_dir / "summary.json").write_text(json.dumps(_plain(summary), indent=2) + "\n")
+    typer.echo(
+        f"demo: {recorded.received} cycles of telemetry ({session.t[-1]:.1f} s), "
+        f"{recorded.missing} missing"
+    )
+    lines = _describe(session).split("\n")[:-1]  # the last line is the offline compute time
+    typer.echo("\n".join(lines) if lines else "  no handover")
+    if result is not None:
+        compute = result.service.compute
+        robot = result.robot
+        typer.echo(
+            f"  service cycle: {compute.text()}; robot: "
+            f"{robot.on_time if robot else 0} on time, {robot.late if robot else 0} late; "
+            f"{len(recorded.alarms)} alarms"
+        )
+    files = ["session.csv", "session.png", "summary.json"]
+    if (output_dir / "executed.csv").exists():
+        files.insert(2, "executed.csv")
+    typer.echo(f"report: {output_dir}/{', '.join(files)}")

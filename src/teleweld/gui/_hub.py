@@ -413,10 +413,10 @@ class TelemetryHub:
 
     The plotted hand is drawn where the robot would be if it followed the hand: the hand
     plus the offset robot − hand (y, z) taken at the first sample with both, and again at
-    the first sample after every change to ``resuming`` (the controller takes up the hand
-    relative to where the robot is then, Eq. 21-22). So while tracking the hand's trace
-    lies on the robot's, and while extrapolating it shows the hand moving back. The box
-    canvas and the frames' ``hand`` keep the hand's own coordinates.
+    the first sample after every change to ``resuming`` or after the hand was missing (the
+    controller takes up the hand relative to where the robot is then, Eq. 21-22). So while
+    tracking the hand's trace lies on the robot's, and while extrapolating it shows the hand
+    moving back. The box canvas and the frames' ``hand`` keep the hand's own coordinates.
 
     Parameters
     ----------
@@ -491,7 +491,8 @@ class TelemetryHub:
         ):
             self._reanchor = True
         hand, command = message["hand"], message["command"]
-        if hand is None:
+        if hand is None:  # the input is lost: the controller takes it up anew, relative
+            self._reanchor = True
             return
         if self._hand_offset is None or (self._reanchor and message["state"] != "extrapolating"):
             self._hand_offset = (command[1] - hand[1], command[2] - hand[2])

@@ -277,17 +277,20 @@
   function addAlarm(a) {
     alarmCount++;
     const body = $("alarms");
-    // a repeat of the newest alarm (same kind and message) is counted in its row
-    const key = `${a.kind}\u0000${a.message}`, top = body.firstElementChild;
-    if (top && top.dataset.key === key) {
-      top.dataset.count = String(Number(top.dataset.count) + 1);
-      top.children[0].textContent = fmt(a.t, 2);
-      top.children[2].textContent = `${a.message ?? ""} (×${top.dataset.count} since ` +
-        `${top.dataset.first} s)`;
+    // a repeat of a recent alarm (same kind and message) is counted in its row, moved up
+    const key = `${a.kind}\u0000${a.message}`;
+    let row = body.firstElementChild;
+    for (let k = 0; row && k < 8 && row.dataset.key !== key; k++) row = row.nextElementSibling;
+    if (row && row.dataset.key === key) {
+      row.dataset.count = String(Number(row.dataset.count) + 1);
+      row.children[0].textContent = fmt(a.t, 2);
+      row.children[2].textContent = `${a.message ?? ""} (×${row.dataset.count} since ` +
+        `${row.dataset.first} s)`;
+      body.prepend(row);
       $("alarm-count").textContent = `(${alarmCount})`;
       return;
     }
-    const row = document.createElement("tr");
+    row = document.createElement("tr");
     row.dataset.key = key; row.dataset.count = "1"; row.dataset.first = fmt(a.t, 2);
     row.innerHTML = "<td></td><td></td><td></td>";
     row.children[0].textContent = fmt(a.t, 2);

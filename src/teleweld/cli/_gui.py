@@ -1,0 +1,52 @@
+"""``teleweld gui``: the operator page for a running ``teleweld serve``."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from teleweld.cli._app import app, fail
+
+__all__ = ["gui"]
+
+
+@app.command()
+def gui(
+    host: Annotated[str, typer.Option(help="Address of the operator page.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="Port of the operator page.")] = 8000,
+    telemetry_port: Annotated[
+        int, typer.Option(help="UDP port the service sends telemetry to.")
+    ] = 49155,
+    service_host: Annotated[str, typer.Option(help="Host of the service.")] = "127.0.0.1",
+    footswitch_port: Annotated[int, typer.Option(help="The service's footswitch port.")] = 49154,
+    pose_port: Annotated[
+        int, typer.Option(help="The service's pose port (for the pen as pose source).")
+    ] = 49153,
+) -> None:
+    """Serve the operator page for a running service until Ctrl+C.
+
+    Receives the service's telemetry over UDP, sends the footswitch (space bar, the button,
+    or a USB footswitch that types a key) and, when the page selects the pen, the pen's
+    poses. Ports as in docs/wire-formats.md.
+    """
+    import uvicorn
+
+    from teleweld.gui import GuiConfig, create_app
+
+    try:
+        config = GuiConfig(
+            host=host,
+            http_port=port,
+            telemetry_port=telemetry_port,
+            service_host=service_host,
+            footswitch_port=footswitch_port,
+            pose_port=pose_port,
+        )
+    except ValueError as exc:
+        fail(str(exc))
+    typer.echo(f"operator page: http://{host}:{port}/  (telemetry on udp {telemetry_port})")
+    try:
+        uvicorn.run(create_app(config), host=host, port=port, log_level="warning")
+    except OSError as exc:
+        fail(str(exc))

@@ -1,0 +1,80 @@
+"""``teleweld demo --headless``: the whole cell as processes, finished on its own, a report."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from teleweld.recording import read_recording
+
+pytestmark = pytest.mark.slow
+
+DURATION = 5.0
+
+
+def test_headless_demo_runs_the_cell_and_writes_the_report(tmp_path):
+    out = tmp_path / "demo"
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "teleweld",
+            "demo",
+            "--headless",
+            "--duration",
+            str(DURATION),
+            "--output-dir",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,  # a hang guard: the demo must end on its own
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    assert "presses at none" in run.stdout  # 5 s is too short to fill the 15 s fit window
+    summary = json.loads((out / "summary.json").read_text())
+    session = read_recording(out / "session.csv")
+    executed = read_recording(out / "executed.csv")
+    robot_cycles = summary["robot"]["cycles"]
+    # the robot simulator is the clock: 4 ms per packet for the duration
+    assert robot_cycles == pytest.approx(DURATION / 0.004, abs=2)
+    assert executed.t.size == robot_cycles
+    assert np.allclose(np.diff(executed.t), 0.004)
+    # one telemetry row per answered cycle; any lost datagram is counted and filled
+    telemetry = summary["telemetry"]
+    assert session.t.size == telemetry["received"] + telemetry["missing_cycles"]
+    assert session.t.size == summary["service"]["cycles"]
+    assert np.allclose(np.diff(session.t), 0.004)
+    assert [s["state"] for s in summary["sections"]] == ["tracking"]
+    assert (out / "session.png").stat().st_size > 10_000
+    # the robot moved as commanded: the executed path spans the commanded one
+    span = np.ptp(session.poses[:, 1:3], axis=0)
+    assert np.all(span > 1.0)
+    assert np.ptp(executed.poses[:, 1:3], axis=0) == pytest.approx(span, rel=0.05, abs=0.5)
+
+
+def test_demo_refuses_bad_options_with_a_clear_line(tmp_path):
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "teleweld",
+            "demo",
+            "--headless",
+            "--duration",
+            "-3",
+            "--output-dir",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert run.returncode == 2
+    assert run.stderr.strip().splitlines()[-1] == "error: --duration must be in (0, 3600] s, got -3"
