@@ -193,3 +193,13 @@ def test_a_bad_source_is_refused_with_the_choices(client):
 def test_bad_configuration_is_refused(field, value, match):
     with pytest.raises(ValueError, match=match):
         GuiConfig(**{field: value})
+
+
+def test_the_gui_command_refuses_a_bad_port():
+    from typer.testing import CliRunner
+
+    from teleweld.cli import app
+
+    result = CliRunner().invoke(app, ["gui", "--telemetry-port", "70000"])
+    assert result.exit_code == 2
+    assert "error: --telemetry-port must be in 1..65535, got 70000" in result.output

@@ -34,6 +34,14 @@ def gui(
 
     from teleweld.gui import GuiConfig, create_app
 
+    for name, value in (
+        ("--port", port),
+        ("--telemetry-port", telemetry_port),
+        ("--footswitch-port", footswitch_port),
+        ("--pose-port", pose_port),
+    ):
+        if not 1 <= value <= 65535:
+            fail(f"{name} must be in 1..65535, got {value}")
     try:
         config = GuiConfig(
             host=host,
