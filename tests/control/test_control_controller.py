@@ -169,7 +169,8 @@ def test_resumption_blends_the_velocity():
 def test_paper_resumption_jumps_in_velocity():
     params = ControllerParams(resume_velocity_blend=False)
     controller = HandoverController(START, params)
-    commands, _ = run(controller, weave, 4999, presses={3760})
+    run(controller, weave, 3760, presses={3760})
+    commands, _ = run(controller, lambda t: weave(0.0), 4999 - 3760, start=3760)  # hand still
     after, _ = run(controller, lambda t: weave(0.0), 5, presses={5000}, start=4999)
     robot_velocity = commands[-1].velocity[:3]
     # Without the blend, the command stops with the hand, as hard as the limiter lets it.

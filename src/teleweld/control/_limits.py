@@ -31,12 +31,20 @@ class MotionLimits:
         Largest acceleration of each angle.
     workspace_min, workspace_max : tuple of 3 floats
         The box (mm, robot frame) the commanded position must stay in.
+
+    Notes
+    -----
+    The default acceleration (20 m/s², about 2 g) lies above what the filtered hand itself
+    does — in the offline session its acceleration is 1.5 m/s² at the median, 7.3 m/s² at
+    the 99.9th percentile and 12 m/s² at most, tremor and camera frames included — so the
+    limiter acts on faults (a teleporting input, a bad model), not on the welder; at 5 m/s²
+    it clamped the tracking of a normal weld ~390 times a minute.
     """
 
     max_speed_mm_s: float = 250.0
-    max_acceleration_mm_s2: float = 5000.0
+    max_acceleration_mm_s2: float = 20000.0
     max_angular_speed_deg_s: float = 90.0
-    max_angular_acceleration_deg_s2: float = 2000.0
+    max_angular_acceleration_deg_s2: float = 5000.0
     workspace_min: tuple[float, float, float] = (-1000.0, -1000.0, -1000.0)
     workspace_max: tuple[float, float, float] = (1000.0, 1000.0, 1000.0)
 
