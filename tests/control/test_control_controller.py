@@ -75,12 +75,15 @@ def plain_weave(t):
 def test_full_session_extrapolates_and_resumes_without_jumps():
     controller = HandoverController(START)
     press, resume = 4000, 6000  # 16 s of tracking, 8 s of extrapolation
-    commands, hands = run(controller, plain_weave, 7500, presses={press, resume})
+    commands, hands = run(controller, plain_weave, 8000, presses={press, resume})
     states = [c.state for c in commands]
     assert commands[press - 1].events[0].kind is EventKind.FITTING  # the fit left the cycle
     assert states[press - 2 + D] is ControlState.TRACKING
     assert states[press - 1 + D] is ControlState.EXTRAPOLATING
-    assert states[resume - 1] is ControlState.RESUMING
+    # The press to take over waits at most one period for the holding position.
+    taken = states.index(ControlState.RESUMING)
+    assert resume - 1 <= taken <= resume - 1 + round(1.25 / T)
+    resume = taken + 1
     fit = next(e for e in commands[press - 1 + D].events if e.kind is EventKind.FIT)
     assert fit.details["mode"] == "pattern"
     assert abs(fit.details["axes"]["y"]["period_s"] - 1.25) <= 2 * T
@@ -104,6 +107,32 @@ def test_full_session_extrapolates_and_resumes_without_jumps():
     np.testing.assert_allclose(poses[late, :3] - hands[late][:3], offset, atol=1e-3)
 
 
+@pytest.mark.parametrize("holding", [True, False])
+def test_taking_over_at_the_holding_position_keeps_the_seam_in_place(holding):
+    # After the handover the welder's hand weaves a third of a period out of phase with the
+    # robot. Taken literally, the press freezes that phase difference into the lateral
+    # offset (up to the whole width); at the holding position it does not.
+    controller = HandoverController(START, ControllerParams(resume_at_holding_position=holding))
+    run(controller, plain_weave, 4000, presses={4000})
+
+    def shifted(t):
+        return weave(t + 1.25 / 3, back_step=0.0)
+
+    # At 22.29 s (cycle 5573) the phase difference puts hand and robot 10 mm apart.
+    commands, hands = run(controller, shifted, 4000, presses={5573}, start=4000)
+    taken = next(i for i, c in enumerate(commands) if c.state is ControlState.RESUMING)
+    late = taken + 2000
+    lateral_offset = commands[late].pose[1] - hands[late][1]
+    # Both weave about y = 0; the robot frame sits START[1] - hand(T)[1] away from the hand's.
+    frame_offset = START[1] - weave(T)[1]
+    if holding:
+        assert abs(lateral_offset - frame_offset) < 1.0
+        assert any(e.kind is EventKind.WAITING for c in commands for e in c.events)
+    else:
+        assert taken == 5573 - 4000 - 1
+        assert abs(lateral_offset - frame_offset) > 3.0
+
+
 def test_paper_line_axis_jump_reaches_the_robot_only_within_the_limits():
     # The Christmas-tree-like travel axis (back-step RMS 1.06 mm) is judged a line by the
     # paper's per-axis decision, and Eq. (3) jumps by its last residual (SPEC weak point).
@@ -121,7 +150,7 @@ def test_paper_line_axis_jump_reaches_the_robot_only_within_the_limits():
 
 
 def test_orientation_blend_reaches_e_max_when_the_closed_form_says():
-    params = ControllerParams()
+    params = ControllerParams(resume_at_holding_position=False)  # the press taken literally
     delta = params.extrapolation.rotation_blend
     e_max = params.extrapolation.orientation_error_max
     controller = HandoverController(START, params)
@@ -167,7 +196,7 @@ def test_resumption_blends_the_velocity():
 
 
 def test_paper_resumption_jumps_in_velocity():
-    params = ControllerParams(resume_velocity_blend=False)
+    params = ControllerParams(resume_velocity_blend=False, resume_at_holding_position=False)
     controller = HandoverController(START, params)
     run(controller, weave, 3760, presses={3760})
     commands, _ = run(controller, lambda t: weave(0.0), 4999 - 3760, start=3760)  # hand still

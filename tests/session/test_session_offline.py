@@ -31,9 +31,10 @@ def session():
 def test_states_follow_the_papers_experiment(session):
     sections = [s["state"] for s in session.sections()]
     assert sections == ["tracking", "extrapolating", "resuming", "tracking"]
-    assert session.presses[0] == pytest.approx(25.0, abs=T)
-    # The resumption press waits for the holding position, at most 3 s.
-    assert 45.0 <= session.presses[1] <= 48.0
+    assert session.presses == (25.0, 45.0)
+    # The press to take over waits for the holding position, at most one period.
+    taken = session.sections()[2]["start_s"]
+    assert 45.0 <= taken <= 45.0 + 1.6
 
 
 def test_hand_moves_back_to_the_middle_of_the_box(session):
@@ -58,10 +59,12 @@ def test_robot_never_jumps_and_keeps_the_limits(session):
 
 
 def test_resume_press_comes_at_the_holding_position(session):
-    # Recompute the lateral deviations of hand and robot at the delivered press.
-    i = round(session.presses[1] / T) - 1
-    window = round(1.5 / T)
-    lateral = np.asarray(session.weld.pattern.weave_axis)
+    # Recompute the lateral deviations of hand and robot where the resumption started.
+    i = session.sections()[2]["start"]
+    fit = next(e.details for e in session.events if e.kind == "fit")
+    window = round(fit["axes"]["y"]["period_s"] / T)
+    travel = np.array([fit["axes"]["y"]["slope_mm_per_s"], fit["axes"]["z"]["slope_mm_per_s"]])
+    lateral = np.array([-travel[1], travel[0]]) / np.linalg.norm(travel)
     robot = (session.command[i - 1, 1:3] - session.command[i - window : i, 1:3].mean(0)) @ lateral
     hand = (session.hand[i, 1:3] - session.hand[i - window + 1 : i + 1, 1:3].mean(0)) @ lateral
     assert abs(robot - hand) <= 0.3 + 1e-9

@@ -100,6 +100,17 @@ class ControllerParams:
         ``fit_ms``): offline sessions run faster than real time, so an asynchronous worker
         would finish at a different simulated cycle in every run; inline keeps them
         reproducible.
+    resume_at_holding_position : bool
+        The paper's welder took control back "at the holding position" of the pattern, with
+        the hand at the same place of its weave as the robot, so the new offset does not
+        shift the seam sideways. With this on, a press to take over waits (at most one
+        period, and ``holding_max_wait_s``) for the first cycle in which the hand's lateral
+        deviation from its mean over the last period equals the robot's within
+        ``holding_tolerance_mm``; off takes the press literally, as the paper's Eq. (21).
+    holding_tolerance_mm : float
+        How close the two lateral deviations must be.
+    holding_max_wait_s : float
+        Longest wait for the holding position.
     """
 
     extrapolation: ExtrapolationParams = field(default_factory=ExtrapolationParams)
@@ -109,8 +120,19 @@ class ControllerParams:
     resume_blend_decay: float = 0.05
     fit_delay_cycles: int = 10
     fit_worker: str = "inline"
+    resume_at_holding_position: bool = True
+    holding_tolerance_mm: float = 0.3
+    holding_max_wait_s: float = 3.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.holding_tolerance_mm) and self.holding_tolerance_mm > 0):
+            raise ValueError(
+                f"holding_tolerance_mm must be positive, got {self.holding_tolerance_mm!r}"
+            )
+        if not (math.isfinite(self.holding_max_wait_s) and 0 <= self.holding_max_wait_s <= 10):
+            raise ValueError(
+                f"holding_max_wait_s must be in [0, 10], got {self.holding_max_wait_s!r}"
+            )
         if self.fit_worker not in ("inline", "thread", "process"):
             raise ValueError(
                 f"fit_worker must be 'inline', 'thread' or 'process', got {self.fit_worker!r}"
@@ -213,6 +235,8 @@ class HandoverController:
             )
             self._executor.submit(_warm_up)  # start the worker and its imports now
         self._inline_ns = 0
+        self.hand_history = PoseHistory(p.fit_window_samples)
+        self._holding: tuple[int, int, np.ndarray] | None = None
         self._k_offset = 0
         self._correction_p = np.zeros(6)
         self._correction_q = np.zeros(6)
@@ -250,6 +274,8 @@ class HandoverController:
             self._last_unreliable_cycle = self.cycle
         if self._pending is not None:
             self._complete_pending(t, hand, out_events)
+        if self._holding is not None and self.state is ControlState.EXTRAPOLATING:
+            self._check_holding(t, hand, out_events)
         for event in events:
             if isinstance(event, Footswitch):
                 self._press(t, hand, out_events)
@@ -263,6 +289,7 @@ class HandoverController:
         self.history.push(pose)
         if hand is not None:
             self._hand_prev = hand
+            self.hand_history.push(hand)
         alarms = self._edge_alarms(t, conditions)
         return Command(
             t=t,
@@ -303,7 +330,12 @@ class HandoverController:
                     )
                 )
                 return
-            self._start_resumption(t, hand, out)
+            if self._holding is not None:
+                self._refuse(t, "already waiting for the holding position", out)
+            elif self.params.resume_at_holding_position and self._arm_holding(t, out):
+                pass
+            else:
+                self._start_resumption(t, hand, out)
         else:
             out.append(
                 ControllerEvent(
@@ -372,9 +404,9 @@ class HandoverController:
         )
 
     def close(self) -> None:
-        """Stop the fit worker (a pending fit is abandoned)."""
+        """Stop the fit worker and wait for it (a pending fit is abandoned)."""
         if self._executor is not None:
-            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
 
     def _complete_pending(
@@ -426,6 +458,43 @@ class HandoverController:
         summary["fit_ms"] = getattr(model, "fit_ms", None)
         out.append(ControllerEvent(t, EventKind.FIT, f"extrapolating a {model.mode}", summary))
         self._change_state(t, ControlState.EXTRAPOLATING, out)
+
+    def _arm_holding(self, t: float, out: list[ControllerEvent]) -> bool:
+        """Wait for the holding position; False if there is no rhythm to wait for."""
+        summary = self.model.summary() if self.model is not None else {}
+        axes = summary.get("axes", {})
+        periods = [a["period_s"] for a in axes.values() if a.get("period_s")]
+        if not periods:
+            return False
+        period = max(2, round(min(periods) / self.sample_time))
+        if len(self.hand_history) < period or len(self.history) < period:
+            return False
+        travel = np.array([axes.get(n, {}).get("slope_mm_per_s", 0.0) for n in ("y", "z")])
+        norm = float(np.hypot(*travel))
+        lateral = np.array([-travel[1], travel[0]]) / norm if norm > 1e-9 else np.array([1.0, 0.0])
+        wait = min(period, round(self.params.holding_max_wait_s / self.sample_time))
+        self._holding = (self.cycle + wait, period, lateral)
+        out.append(
+            ControllerEvent(
+                t,
+                EventKind.WAITING,
+                f"taking over at the holding position (within {wait * self.sample_time:.2f} s)",
+                {"max_wait_s": wait * self.sample_time},
+            )
+        )
+        return True
+
+    def _check_holding(self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]) -> None:
+        deadline, period, lateral = self._holding  # type: ignore[misc]
+        if hand is None:
+            return  # no resumption without a live hand; keep waiting until the deadline
+        robot = self.history.latest(period)[:, 1:3]
+        hands = self.hand_history.latest(period)[:, 1:3]
+        robot_dev = float((robot[-1] - robot.mean(axis=0)) @ lateral)
+        hand_dev = float((hands[-1] - hands.mean(axis=0)) @ lateral)
+        if abs(robot_dev - hand_dev) <= self.params.holding_tolerance_mm or self.cycle >= deadline:
+            self._holding = None
+            self._start_resumption(t, hand, out)
 
     def _start_resumption(self, t: float, hand: np.ndarray, out: list[ControllerEvent]) -> None:
         robot = self.limiter.pose

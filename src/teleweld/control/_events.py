@@ -30,6 +30,8 @@ class EventKind(StrEnum):
     """A footswitch press was refused; the message says why."""
     FITTING = "fitting"
     """A press started a fit (outside the cycle); the switch follows."""
+    WAITING = "waiting"
+    """A press to take over waits for the holding position of the pattern."""
     FIT = "fit"
     """An extrapolation was fitted and the robot now follows it; ``details`` holds its summary."""
 

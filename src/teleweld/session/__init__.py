@@ -11,7 +11,6 @@ for any hand input (e.g. a recording).
 from teleweld.session._report import STATE_COLOURS, plot_session, write_session_csv
 from teleweld.session._run import (
     DEFAULT_CAMERA,
-    ResumeMatch,
     SessionResult,
     filtered_hand,
     run_session,
@@ -22,7 +21,6 @@ from teleweld.session._welder import SessionWelder, reposition_profile
 __all__ = [
     "DEFAULT_CAMERA",
     "STATE_COLOURS",
-    "ResumeMatch",
     "SessionResult",
     "SessionWelder",
     "filtered_hand",

@@ -12,7 +12,6 @@ from teleweld.control import (
     Alarm,
     ControllerEvent,
     ControllerParams,
-    ControlState,
     EventKind,
     Footswitch,
     HandoverController,
@@ -30,37 +29,6 @@ __all__ = [
 ]
 
 DEFAULT_CAMERA = CameraModel()
-
-
-@dataclass(frozen=True)
-class ResumeMatch:
-    """How a skilled welder times the press that takes control back.
-
-    The paper's welder resumed "at the holding position" of the pattern: with the hand at the
-    same place of its weave as the robot, so the new offset does not shift the seam sideways.
-    From the requested time on, the press comes in the first cycle in which the hand's
-    lateral deviation from its own mean over the last period equals the robot's (within
-    ``tolerance_mm``), or at ``max_wait_s`` at the latest.
-
-    Parameters
-    ----------
-    period_s : float
-        The welder's rhythm (the mean is taken over this window).
-    weave_axis : tuple of 2 floats
-        The lateral unit vector (y, z).
-    tolerance_mm : float
-        How close the deviations must be.
-    max_wait_s : float
-        Longest wait after the requested time.
-    """
-
-    period_s: float
-    weave_axis: tuple[float, float] = (1.0, 0.0)
-    tolerance_mm: float = 0.3
-    max_wait_s: float = 3.0
-
-
-"""The camera of a simulated session: 50 Hz with the motion package's default imperfections."""
 
 
 @dataclass
@@ -227,7 +195,6 @@ def run_session(
     *,
     initial_pose: np.ndarray | None = None,
     weld: SyntheticWeld | None = None,
-    resume_match: ResumeMatch | None = None,
 ) -> SessionResult:
     """Drive a :class:`HandoverController` with one hand pose per cycle.
 
@@ -243,9 +210,6 @@ def run_session(
         Where the robot starts; the first finite hand pose by default.
     weld : SyntheticWeld, optional
         Kept in the result for scoring against ground truth.
-    resume_match : ResumeMatch, optional
-        Time each press that takes control back like a skilled welder (see there); presses
-        are taken literally without it.
 
     Returns
     -------
@@ -262,37 +226,20 @@ def run_session(
             raise ValueError("the hand input has no finite pose to start from")
         initial_pose = hand[finite[0]]
     controller = HandoverController(initial_pose, params)
-    press_cycles = sorted(max(1, int(np.ceil(t / dt - 1e-9))) for t in presses)
+    press_cycles: dict[int, list[Footswitch]] = {}
+    for t_press in presses:
+        cycle = max(1, int(np.ceil(t_press / dt - 1e-9)))
+        press_cycles.setdefault(cycle, []).append(Footswitch(float(t_press)))
     command = np.empty((n, 6))
     velocity = np.empty((n, 6))
     state = np.empty(n, dtype=object)
     compute = np.empty(n, dtype=np.int64)
     events: list[ControllerEvent] = []
     alarms: list[Alarm] = []
-    delivered: list[float] = []
-    window = max(1, round(resume_match.period_s / dt)) if resume_match else 1
-    lateral = np.asarray(resume_match.weave_axis) if resume_match else np.zeros(2)
-    pending = list(press_cycles)
     for i in range(n):
         row = hand[i]
         live = bool(np.all(np.isfinite(row)))
-        events_now: list[Footswitch] = []
-        if pending and i + 1 >= pending[0]:
-            due = True
-            if (
-                resume_match is not None
-                and controller.state is ControlState.EXTRAPOLATING
-                and live
-                and i >= window
-                and (i + 1 - pending[0]) * dt < resume_match.max_wait_s
-            ):
-                robot_dev = (command[i - 1, 1:3] - command[i - window : i, 1:3].mean(0)) @ lateral
-                hand_dev = (row[1:3] - hand[i - window + 1 : i + 1, 1:3].mean(0)) @ lateral
-                due = abs(robot_dev - hand_dev) <= resume_match.tolerance_mm
-            if due:
-                pending.pop(0)
-                events_now.append(Footswitch((i + 1) * dt))
-                delivered.append((i + 1) * dt)
+        events_now = press_cycles.get(i + 1, [])
         result = controller.step(row if live else None, events_now)
         command[i] = result.pose
         velocity[i] = result.velocity
@@ -309,7 +256,7 @@ def run_session(
         events=events,
         alarms=alarms,
         compute_ns=compute,
-        presses=tuple(delivered),
+        presses=tuple(float(p) for p in presses),
         weld=weld,
         sample_time=dt,
     )
@@ -353,10 +300,4 @@ def simulate_welder_session(
     params = params if params is not None else ControllerParams()
     weld = welder.weld(params.extrapolation.sample_time)
     hand = weld.poses if camera is None else filtered_hand(weld, camera, seed=welder.seed + 1)
-    match = None
-    if weld.pattern.is_periodic:
-        lateral = np.asarray(weld.pattern.weave_axis, dtype=float)
-        match = ResumeMatch(period_s=weld.pattern.period_s, weave_axis=(lateral[0], lateral[1]))
-    return run_session(
-        hand, presses, params, initial_pose=weld.truth[0], weld=weld, resume_match=match
-    )
+    return run_session(hand, presses, params, initial_pose=weld.truth[0], weld=weld)
