@@ -14,6 +14,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
+from teleweld.service import _messages as service_messages
+
 __all__ = [
     "DEFAULT_FOOTSWITCH_PORT",
     "DEFAULT_POSE_PORT",
@@ -149,24 +151,20 @@ def _encode(message: dict[str, Any]) -> bytes:
 
 
 def encode_footswitch(seq: int, source: str = "gui") -> bytes:
-    """One ``footswitch`` datagram: ``{"v": 1, "type": "footswitch", "seq", "source"}``.
+    """One ``footswitch`` datagram (the service's own encoder, with the GUI as source).
 
     Parameters
     ----------
     seq : int
         Press number of this sender (a repeated datagram keeps its seq), >= 0.
     source : str
-        Who pressed (non-empty).
+        Who pressed (1 to 64 characters).
     """
-    if isinstance(seq, bool) or not isinstance(seq, int) or seq < 0:
-        raise ValueError(f"seq must be an integer >= 0, got {seq!r}")
-    if not source:
-        raise ValueError("source must be a non-empty string")
-    return _encode({"v": WIRE_VERSION, "type": "footswitch", "seq": seq, "source": source})
+    return service_messages.encode_footswitch(seq, source)
 
 
 def encode_pose(seq: int, t: float, pose: list[float], source: str = "pen") -> bytes:
-    """One ``pose`` datagram: ``{"v": 1, "type": "pose", "seq", "t", "pose", "source"}``.
+    """One ``pose`` datagram (the service's own encoder, with the pen as source).
 
     Parameters
     ----------
@@ -179,22 +177,7 @@ def encode_pose(seq: int, t: float, pose: list[float], source: str = "pen") -> b
     source : str
         ``camera``, ``pen``, ``replay`` or ``welder-sim``.
     """
-    if isinstance(seq, bool) or not isinstance(seq, int) or seq < 0:
-        raise ValueError(f"seq must be an integer >= 0, got {seq!r}")
-    if not math.isfinite(t):
-        raise ValueError(f"t must be finite, got {t!r}")
-    if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
-        raise ValueError(f"pose must be 6 finite numbers, got {pose!r}")
-    return _encode(
-        {
-            "v": WIRE_VERSION,
-            "type": "pose",
-            "seq": seq,
-            "t": round(float(t), 6),
-            "pose": [round(float(v), 4) for v in pose],
-            "source": source,
-        }
-    )
+    return service_messages.encode_pose(seq, t, pose, source)
 
 
 def parse_pose(data: bytes) -> dict[str, Any]:
