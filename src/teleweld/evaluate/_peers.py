@@ -18,7 +18,7 @@ from __future__ import annotations
 import logging
 import math
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -29,6 +29,7 @@ from scipy.signal import butter, sosfiltfilt
 from teleweld.extrapolation import (
     AXES,
     Blend,
+    ExtrapolationModel,
     ExtrapolationParams,
     LinearFit,
     Method,
@@ -189,7 +190,7 @@ class _TableAxis:
         }
 
 
-class PeerModel:
+class PeerModel(ExtrapolationModel):
     """A fitted peer extrapolation: the :class:`~teleweld.extrapolation.Model` protocol.
 
     Parameters
@@ -205,56 +206,6 @@ class PeerModel:
     info : mapping, optional
         Method-specific facts for the summary.
     """
-
-    def __init__(
-        self,
-        method: str,
-        sample_time: float,
-        last_pose: np.ndarray,
-        axes: Mapping[str, _Axis],
-        info: Mapping[str, Any] | None = None,
-    ) -> None:
-        self.method = method
-        self.sample_time = float(sample_time)
-        self.last_pose = np.array(last_pose, dtype=float)
-        self.axes = dict(axes)
-        self.info = dict(info or {})
-        self._index = [(AXES.index(name), axis) for name, axis in self.axes.items()]
-
-    @property
-    def mode(self) -> str:
-        """``"pattern"`` if any axis continues a pattern, else ``"line"``."""
-        return "pattern" if any(a.mode == "pattern" for a in self.axes.values()) else "line"
-
-    def sample_into(self, k: float, out: np.ndarray) -> None:
-        """Write the pose k samples after activation into ``out`` (shape (6,))."""
-        out[:] = self.last_pose
-        for index, axis in self._index:
-            out[index] = axis.value(k)
-
-    def sample(self, k: float) -> np.ndarray:
-        """The pose k samples after activation (k = 0 is the activation instant)."""
-        out = np.empty(len(AXES))
-        self.sample_into(k, out)
-        return out
-
-    def horizon(self, k: np.ndarray) -> np.ndarray:
-        """Poses at many sample indices, shape (len(k), 6)."""
-        k = np.asarray(k, dtype=float)
-        out = np.tile(self.last_pose, (k.size, 1))
-        for index, axis in self._index:
-            out[:, index] = axis.values(k)
-        return out
-
-    def summary(self) -> dict[str, Any]:
-        """JSON-ready description of the fit."""
-        return {
-            "method": self.method,
-            "mode": self.mode,
-            "sample_time_s": self.sample_time,
-            "axes": {name: axis.summary() for name, axis in self.axes.items()},
-            **self.info,
-        }
 
 
 def _blend_to(measured_last: float, unblended_at_0: float, decay: float) -> Blend:

@@ -120,8 +120,9 @@ class ExtrapolationModel:
         Sample time T (s).
     last_pose : array_like, shape (6,)
         The last measured pose (at activation).
-    axes : sequence of AxisExtrapolation
-        The extrapolated axes.
+    axes : sequence of AxisExtrapolation, or mapping of name to axis
+        The extrapolated axes: objects with ``value(k)``, ``values(k)``, ``mode`` and
+        ``summary()`` — named by their ``name``, or by the mapping's keys (peer methods).
     info : mapping, optional
         Further method-specific facts for the summary (e.g. a confidence).
     held_axes : sequence of AxisExtrapolation, optional
@@ -134,7 +135,7 @@ class ExtrapolationModel:
         method: str,
         sample_time: float,
         last_pose: np.ndarray,
-        axes: Sequence[AxisExtrapolation],
+        axes: Sequence[AxisExtrapolation] | Mapping[str, Any],
         info: Mapping[str, Any] | None = None,
         held_axes: Sequence[AxisExtrapolation] = (),
     ) -> None:
@@ -143,10 +144,17 @@ class ExtrapolationModel:
         self.last_pose = np.array(last_pose, dtype=float)
         if self.last_pose.shape != (len(AXES),):
             raise ValueError(f"last_pose must have shape (6,), got {self.last_pose.shape}")
-        self.axes = tuple(axes)
+        if isinstance(axes, Mapping):
+            named = list(axes.items())
+        else:
+            named = [(axis.name, axis) for axis in axes]
+        self.axes = tuple(axis for _, axis in named)
+        self._named = named
         self.info = dict(info or {})
         self.held_axes = tuple(held_axes)
-        self._axis_index = [(AXES.index(axis.name), axis) for axis in self.held_axes + self.axes]
+        self._axis_index = [(AXES.index(a.name), a) for a in self.held_axes] + [
+            (AXES.index(name), axis) for name, axis in named
+        ]
 
     @property
     def mode(self) -> str:
@@ -155,12 +163,12 @@ class ExtrapolationModel:
 
     def axis(self, name: str) -> AxisExtrapolation:
         """The extrapolation of the axis with this name."""
-        for axis in self.axes:
-            if axis.name == name:
+        for axis_name, axis in self._named:
+            if axis_name == name:
                 return axis
         raise KeyError(
             f"axis {name!r} is not extrapolated (extrapolated: "
-            f"{', '.join(a.name for a in self.axes)})"
+            f"{', '.join(n for n, _ in self._named)})"
         )
 
     def sample_into(self, k: float, out: np.ndarray) -> None:
@@ -189,7 +197,7 @@ class ExtrapolationModel:
             "method": self.method,
             "mode": self.mode,
             "sample_time_s": self.sample_time,
-            "axes": {axis.name: axis.summary() for axis in self.axes},
+            "axes": {name: axis.summary() for name, axis in self._named},
             **{key: _plain(value) for key, value in self.info.items()},
         }
 
