@@ -9,7 +9,13 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$VENV/.teleweld-stamp" 2>/dev/null)"
     echo "setting up $VENV (extras: $EXTRAS)" >&2
     python3 -m venv "$VENV"
     "$VENV/bin/python" -m pip install --quiet --upgrade pip >&2 2>/dev/null || true
-    "$VENV/bin/python" -m pip install --quiet -e "$ROOT[$EXTRAS]" >&2
+    # pip's log goes to a file (this machine's index configuration makes it chatty) and is
+    # shown only when the install fails.
+    if ! "$VENV/bin/python" -m pip install --quiet -e "$ROOT[$EXTRAS]" >"$VENV/pip.log" 2>&1; then
+        cat "$VENV/pip.log" >&2
+        echo "error: installing the project into $VENV failed (log above)" >&2
+        exit 1
+    fi
     echo "$stamp" > "$VENV/.teleweld-stamp"
 fi
 export PATH="$VENV/bin:$PATH"
