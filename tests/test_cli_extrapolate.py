@@ -388,3 +388,21 @@ def test_duration_shorter_than_a_sample_is_not_silently_empty(files, tmp_path):
         assert read_recording(out).t.size >= 1
     else:
         assert_clean_failure(result, ["--duration"])
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["extrapolate", "REC", "-o", "/dev/null/out.csv"],
+        ["extrapolate", "REC", "-o", "OUT", "--plot", "/dev/null/fig.png"],
+        ["simulate", "-o", "/dev/null/rec.csv"],
+        ["session", "-o", "/dev/null/s.csv"],
+        ["evaluate", "--suite", "smoke", "-o", "/dev/null/report"],
+    ],
+)
+def test_an_output_that_cannot_be_written_is_one_error_line_before_any_work(files, tmp_path, args):
+    args = [str(files["rec"]) if a == "REC" else str(tmp_path / "o.csv") if a == "OUT" else a
+            for a in args]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2, result.output
+    assert_clean_failure(result, ["cannot write", "/dev/null is not a folder"])

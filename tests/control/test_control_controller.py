@@ -369,3 +369,38 @@ def test_fit_worker_and_delay_are_checked():
         ControllerParams(fit_worker="gpu")
     with pytest.raises(ValueError, match=r"fit_delay_cycles must be an integer in \[0, 250\]"):
         ControllerParams(fit_delay_cycles=-1)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(st.floats(-200.0, 200.0), min_size=3, max_size=3),
+    st.lists(st.lists(target_value, min_size=6, max_size=6), min_size=1, max_size=40),
+)
+def test_a_start_outside_the_workspace_is_never_pushed_and_never_goes_further_out(start, targets):
+    limiter = MotionLimiter(LIMITS, T)
+    pose = np.array([*start, 0.0, 0.0, 0.0])
+    limiter.reset(pose)
+    np.testing.assert_array_equal(limiter.pose, pose)  # where the robot is, not clipped
+
+    def outside(p):
+        return np.maximum(np.abs(p[:3]) - 50.0, 0.0)  # per-axis distance beyond the box
+
+    # Holding where it is: no motion at all, but the workspace flag while outside.
+    held, limited = limiter.step(pose)
+    np.testing.assert_array_equal(held, pose)
+    assert ("workspace" in limited) == bool(np.any(outside(pose) > 0))
+    previous = held
+    for target in targets:
+        new, _ = limiter.step(np.array(target))
+        assert np.all(outside(new) <= outside(previous) + 1e-9)
+        assert np.linalg.norm(new[:3] - previous[:3]) / T <= 100.0 * (1 + 1e-9)
+        previous = new
+
+
+def test_a_robot_starting_outside_the_workspace_holds_with_an_alarm():
+    far = np.array([1500.0, 0.0, 1200.0, 0.0, 90.0, 0.0])  # outside the default ±1000 mm
+    controller = HandoverController(far)
+    command = controller.step(None)
+    np.testing.assert_array_equal(command.pose, far)
+    assert "workspace" in command.limited
+    assert AlarmKind.WORKSPACE in {a.kind for a in command.alarms}

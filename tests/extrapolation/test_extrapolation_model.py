@@ -163,10 +163,13 @@ def test_amplitude_correction_gives_the_measured_extremes():
     np.testing.assert_allclose(minima, -4.0, atol=4.0 * (1 - np.cos(np.pi / period)))
     correction = amplitude_correction(residual, float(period), 2.5, -1.5, 3)
     assert isinstance(correction, AmplitudeCorrection)
-    assert correction.gain == pytest.approx((correction.mu_max - correction.mu_min) / 4.0)
-    # SPEC erratum: o = mu_max - g max S maps the spline's extremes onto mu_max and mu_min.
-    assert correction.gain * 2.5 + correction.offset == pytest.approx(correction.mu_max)
-    assert correction.gain * -1.5 + correction.offset == pytest.approx(correction.mu_min)
+    # Closed form: extremes ±4 (to the sampling error), spline from -1.5 to 2.5, so
+    # g = 8 / 4 = 2 and, by SPEC's erratum o = mu_max - g max S, o = 4 - 2 * 2.5 = -1.
+    sampling = 4.0 * (1 - np.cos(np.pi / period))
+    assert correction.gain == pytest.approx(2.0, abs=2 * sampling / 4.0)
+    assert correction.offset == pytest.approx(-1.0, abs=3 * sampling)
+    assert correction.mu_max == pytest.approx(4.0, abs=sampling)
+    assert correction.mu_min == pytest.approx(-4.0, abs=sampling)
     with pytest.raises(InsufficientDataError, match="the amplitude needs the last 3"):
         period_extremes(residual[:600], float(period), 3)
 

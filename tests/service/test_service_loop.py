@@ -216,7 +216,12 @@ def test_bad_pose_and_footswitch_datagrams_are_counted_and_dropped():
 
 def test_corrections_stay_within_the_limits_whatever_the_pose_source_sends():
     """A hand that jumps 500 mm and spins: the robot only ever gets limited steps."""
-    config = make_config(rsi={"correction_total": [20.0] * 3 + [2.0] * 3,
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    receiver.settimeout(2.0)
+    receiver.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+    config = make_config(telemetry_port=receiver.getsockname()[1],
+                         rsi={"correction_total": [20.0] * 3 + [2.0] * 3,
                               "correction_step": [0.5] * 3 + [0.1] * 3})  # fmt: skip
     total = np.array([20.0] * 3 + [2.0] * 3)
     step = np.array([0.5] * 3 + [0.1] * 3)
@@ -237,6 +242,14 @@ def test_corrections_stay_within_the_limits_whatever_the_pose_source_sends():
             assert np.all(np.abs(now - previous) <= step + 1e-9)
             previous = now
         sender.close()
+    # The RSI limits acted, and the service said so (once per occurrence, not every cycle).
+    kinds = []
+    with contextlib.suppress(TimeoutError):
+        while True:
+            kinds += [a["kind"] for a in json.loads(receiver.recv(65536))["alarms"]]
+    receiver.close()
+    assert "correction-limit" in kinds
+    assert kinds.count("correction-limit") < 400 / 2
 
 
 def test_telemetry_reports_every_cycle_without_blocking():

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
+from pathlib import Path
 from typing import Annotated, NoReturn
 
 import typer
 
-__all__ = ["app", "fail"]
+__all__ = ["app", "ensure_writable", "fail"]
 
 app = typer.Typer(
     name="teleweld",
@@ -35,3 +37,30 @@ def fail(message: str) -> NoReturn:
     """Print one clear line on stderr and exit with code 2 (bad input, never a traceback)."""
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code=2)
+
+
+def ensure_writable(path: Path | None, *, directory: bool = False) -> None:
+    """Fail with one clear line now, before any work, if an output cannot be written.
+
+    Parameters
+    ----------
+    path : Path or None
+        The output file (or folder with ``directory=True``); None is skipped.
+    directory : bool
+        Whether ``path`` is a folder that will receive several files.
+    """
+    if path is None:
+        return
+    folder = path if directory else path.parent
+    existing = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        fail(f"cannot write {path}: {existing} is not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".teleweld-write-test-{os.getpid()}"
+        probe.touch()
+        probe.unlink()
+        if not directory and path.is_dir():
+            raise IsADirectoryError(21, "is a folder")
+    except OSError as exc:
+        fail(f"cannot write {path}: {exc.strerror or exc}")

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, ensure_writable, fail
 
 __all__ = ["evaluate"]
 
@@ -74,6 +74,7 @@ def evaluate(
         fail(f"--seed must be a non-negative integer, got {seed}")
     if output.exists() and not output.is_dir():
         fail(f"--output {output} exists and is not a directory; give a directory")
+    ensure_writable(output, directory=True)
     if suite == "real":
         _evaluate_real(output, figures, cache)
         return

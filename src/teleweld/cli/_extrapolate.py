@@ -9,7 +9,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, ensure_writable, fail
 from teleweld.extrapolation import (
     DEFAULT_METHOD,
     METHODS,
@@ -61,6 +61,8 @@ def extrapolate(
         fail("--at must be a time in seconds, got nan")
     if method not in METHODS:
         fail(f"--method {method!r} is unknown; choose one of {', '.join(sorted(METHODS))}")
+    ensure_writable(output)
+    ensure_writable(plot)
     if axes not in ("yz", "xyz"):
         fail(f"--axes must be yz or xyz, got {axes!r}")
     try:

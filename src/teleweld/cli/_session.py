@@ -9,7 +9,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, ensure_writable, fail
 from teleweld.control import ControllerParams
 from teleweld.extrapolation import DEFAULT_METHOD, METHODS, ExtrapolationParams
 from teleweld.motion import PATTERNS
@@ -92,6 +92,15 @@ def session(
     """
     if method not in METHODS:
         fail(f"--method {method!r} is unknown; choose one of {', '.join(sorted(METHODS))}")
+    if press and input_csv is None:
+        fail(
+            "--press needs --input (the synthetic welder presses at --extrapolate-at and "
+            "--resume-at)"
+        )
+    if press and list(press) != sorted(press):
+        fail(f"--press times must increase, got {', '.join(f'{p:g}' for p in press)}")
+    ensure_writable(output)
+    ensure_writable(plot)
     params = ControllerParams(extrapolation=ExtrapolationParams(), method=method)
     dt = params.extrapolation.sample_time
     if input_csv is not None:

@@ -16,7 +16,7 @@ from typing import Annotated
 
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, ensure_writable, fail
 from teleweld.motion import (
     PATTERNS,
     CameraModel,
@@ -104,6 +104,7 @@ def simulate(
         "travel_speed_mm_s": "--speed",
         "direction_deg": "--direction",
     }
+    ensure_writable(output)
     operator_fields: dict[str, float] = {}
     if wobble is not None:
         operator_fields["wobble_rms_mm"] = wobble

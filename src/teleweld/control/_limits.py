@@ -35,10 +35,12 @@ class MotionLimits:
     Notes
     -----
     The default acceleration (20 m/s², about 2 g) lies above what the filtered hand itself
-    does — in the offline session its acceleration is 1.5 m/s² at the median, 7.3 m/s² at
-    the 99.9th percentile and 12 m/s² at most, tremor and camera frames included — so the
-    limiter acts on faults (a teleporting input, a bad model), not on the welder; at 5 m/s²
-    it clamped the tracking of a normal weld ~390 times a minute.
+    does in the offline session — 1.5 m/s² at the median, 7.3 m/s² at the 99.9th percentile
+    and 12 m/s² at most, tremor and camera frames included — so there the limiter acts on
+    faults (a teleporting input, a bad model), not on the welder; at 5 m/s² it clamped a
+    normal weld's tracking ~390 times a minute. In the live cell (frames arriving with the
+    operating system's jitter) it still acts a few times a minute, besides the start from
+    rest: 8 times in a 40 s demo.
     """
 
     max_speed_mm_s: float = 250.0
@@ -91,14 +93,24 @@ class MotionLimiter:
         self.initialised = False
 
     def reset(self, pose: np.ndarray) -> None:
-        """Start from ``pose`` at rest (clipped into the workspace)."""
+        """Start from ``pose`` at rest — where the robot is, even outside the workspace.
+
+        A start outside the box is not pulled into it (that would be a motion nobody
+        commanded): the box is widened to the robot's position for as long as it is outside,
+        so a command may bring it back towards the box but never further out, and every
+        such cycle reports ``"workspace"``.
+        """
         pose = np.asarray(pose, dtype=float)
         if pose.shape != (6,) or not np.all(np.isfinite(pose)):
             raise ValueError("the start pose must be 6 finite numbers")
         self.pose = pose.copy()
-        self.pose[:3] = np.clip(self.pose[:3], self._low, self._high)
         self.velocity = np.zeros(6)
         self.initialised = True
+
+    def outside(self) -> bool:
+        """True while the commanded position is outside the workspace box."""
+        p = self.pose[:3]
+        return bool(np.any(p < self._low) or np.any(p > self._high))
 
     def step(self, target: np.ndarray) -> tuple[np.ndarray, set[str]]:
         """Advance one cycle towards ``target``.
@@ -126,7 +138,12 @@ class MotionLimiter:
             target = self.pose
             limited.add("invalid")
         wanted = target.copy()
-        clipped = np.clip(wanted[:3], self._low, self._high)
+        # The box, widened to where the robot is if it is outside: never further out.
+        low = np.minimum(self._low, self.pose[:3])
+        high = np.maximum(self._high, self.pose[:3])
+        if self.outside():
+            limited.add("workspace")
+        clipped = np.clip(wanted[:3], low, high)
         if np.any(clipped != wanted[:3]):
             limited.add("workspace")
             wanted[:3] = clipped
@@ -151,7 +168,7 @@ class MotionLimiter:
             limited.add("acceleration")
         velocity = self.velocity + change
         pose = self.pose + velocity * dt
-        outside = np.clip(pose[:3], self._low, self._high)
+        outside = np.clip(pose[:3], low, high)
         if np.any(outside != pose[:3]):
             # Braking could not keep the box: stop at its wall (the only place a velocity
             # step is allowed, since leaving the workspace is worse).

@@ -509,6 +509,7 @@ class Service:
         )
 
         packets = replies = held = superseded = own_late = ipoc_gaps = 0
+        correction_clamped = False
         missing_pose = 0
         malformed = 0
         reasons: Counter[str] = Counter()
@@ -763,6 +764,22 @@ class Service:
                 encoder.add_alarm(alarm.t, kind, alarm.message)
                 keep(alarms, {"t": alarm.t, "kind": kind, "message": alarm.message})
                 _log.warning("t=%.3f s alarm %s: %s", alarm.t, kind, alarm.message)
+            # The RSI correction limits cap what the robot is sent; when they act, the
+            # command and the robot part ways, so say so (once per occurrence).
+            limited_rsi = responder.last
+            clamping = limited_rsi is not None and (
+                limited_rsi.clamped_total or limited_rsi.clamped_step
+            )
+            if clamping and not correction_clamped:
+                which = "total" if limited_rsi.clamped_total else "per-cycle step"  # type: ignore[union-attr]
+                message = (
+                    f"the RSI correction {which} limit capped the command; the robot no "
+                    f"longer follows it exactly"
+                )
+                encoder.add_alarm(command.t, "correction-limit", message)
+                keep(alarms, {"t": command.t, "kind": "correction-limit", "message": message})
+                _log.warning("t=%.3f s alarm correction-limit: %s", command.t, message)
+            correction_clamped = bool(clamping)
             if sender is not None:
                 if hand_device is not None:
                     x, y, z = hand_device[0], hand_device[1], hand_device[2]
