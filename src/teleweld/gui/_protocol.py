@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,6 +84,30 @@ def _number(value: Any, name: str) -> float:
     return float(value)
 
 
+def _envelope(data: bytes, kind: str, required: Sequence[str]) -> dict[str, Any]:
+    """The checks every datagram passes: size, UTF-8, a JSON object, version, type, fields."""
+    if len(data) > MAX_DATAGRAM:
+        raise TelemetryError("too-large", f"datagram of {len(data)} bytes > {MAX_DATAGRAM}")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TelemetryError("not-utf8", f"datagram is not UTF-8: {exc}") from None
+    try:
+        message = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise TelemetryError("not-json", f"datagram is not JSON: {exc}") from None
+    if not isinstance(message, dict):
+        raise TelemetryError("not-object", "datagram is not a JSON object")
+    if message.get("v") != WIRE_VERSION:
+        raise TelemetryError("version", f"version {message.get('v')!r}, expected {WIRE_VERSION}")
+    if message.get("type") != kind:
+        raise TelemetryError("type", f"type {message.get('type')!r}, expected {kind!r}")
+    missing = [key for key in required if key not in message]
+    if missing:
+        raise TelemetryError("missing-field", f"{kind} misses {', '.join(missing)}")
+    return message
+
+
 def parse_telemetry(data: bytes) -> dict[str, Any]:
     """Check one datagram against the ``telemetry`` contract and return the message.
 
@@ -103,25 +128,7 @@ def parse_telemetry(data: bytes) -> dict[str, Any]:
         With ``reason`` one of ``too-large``, ``not-utf8``, ``not-json``, ``not-object``,
         ``version``, ``type``, ``missing-field``, ``bad-field``.
     """
-    if len(data) > MAX_DATAGRAM:
-        raise TelemetryError("too-large", f"datagram of {len(data)} bytes > {MAX_DATAGRAM}")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise TelemetryError("not-utf8", f"datagram is not UTF-8: {exc}") from None
-    try:
-        message = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise TelemetryError("not-json", f"datagram is not JSON: {exc}") from None
-    if not isinstance(message, dict):
-        raise TelemetryError("not-object", "datagram is not a JSON object")
-    if message.get("v") != WIRE_VERSION:
-        raise TelemetryError("version", f"version {message.get('v')!r}, expected {WIRE_VERSION}")
-    if message.get("type") != "telemetry":
-        raise TelemetryError("type", f"type {message.get('type')!r}, expected 'telemetry'")
-    missing = [key for key in _REQUIRED if key not in message]
-    if missing:
-        raise TelemetryError("missing-field", f"telemetry misses {', '.join(missing)}")
+    message = _envelope(data, "telemetry", _REQUIRED)
     if message["state"] not in STATES:
         raise TelemetryError("bad-field", f"state {message['state']!r} not in {STATES}")
     message["t"] = _number(message["t"], "t")
@@ -198,23 +205,7 @@ def parse_pose(data: bytes) -> dict[str, Any]:
     TelemetryError
         With ``reason`` as in :func:`parse_telemetry`.
     """
-    if len(data) > MAX_DATAGRAM:
-        raise TelemetryError("too-large", f"datagram of {len(data)} bytes > {MAX_DATAGRAM}")
-    try:
-        message = json.loads(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise TelemetryError("not-utf8", "datagram is not UTF-8") from None
-    except json.JSONDecodeError as exc:
-        raise TelemetryError("not-json", f"datagram is not JSON: {exc}") from None
-    if not isinstance(message, dict):
-        raise TelemetryError("not-object", "datagram is not a JSON object")
-    if message.get("v") != WIRE_VERSION:
-        raise TelemetryError("version", f"version {message.get('v')!r}, expected {WIRE_VERSION}")
-    if message.get("type") != "pose":
-        raise TelemetryError("type", f"type {message.get('type')!r}, expected 'pose'")
-    missing = [key for key in ("seq", "t", "pose") if key not in message]
-    if missing:
-        raise TelemetryError("missing-field", f"pose misses {', '.join(missing)}")
+    message = _envelope(data, "pose", ("seq", "t", "pose"))
     seq = message["seq"]
     if isinstance(seq, bool) or not isinstance(seq, int):
         raise TelemetryError("bad-field", f"seq must be an integer, got {seq!r}")
