@@ -21,9 +21,26 @@ app = typer.Typer(
 )
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from teleweld import __version__
+
+        typer.echo(f"teleweld {__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
 def _root(
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Log at DEBUG level.")] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_print_version,
+            is_eager=True,
+            help="Print the version and exit.",
+        ),
+    ] = False,
 ) -> None:
     logging.basicConfig(
         level=logging.DEBUG if verbose else logging.INFO,
@@ -47,7 +64,8 @@ def ensure_writable(path: Path | None, *, directory: bool = False) -> None:
     path : Path or None
         The output file (or folder with ``directory=True``); None is skipped.
     directory : bool
-        Whether ``path`` is a folder that will receive several files.
+        Whether ``path`` is a folder that will receive several files; it is created
+        (with its parents) if missing. A file's folder must already exist.
     """
     if path is None:
         return
@@ -55,6 +73,10 @@ def ensure_writable(path: Path | None, *, directory: bool = False) -> None:
     existing = next((p for p in (folder, *folder.parents) if p.exists()), None)
     if existing is not None and not existing.is_dir():
         fail(f"cannot write {path}: {existing} is not a folder")
+    if not directory and not folder.is_dir():
+        # A typo in a file's folder should not grow a tree of folders: only an output
+        # folder (``directory=True``) is created.
+        fail(f"cannot write {path}: the folder {folder} does not exist")
     try:
         folder.mkdir(parents=True, exist_ok=True)
         probe = folder / f".teleweld-write-test-{os.getpid()}"
