@@ -1,0 +1,78 @@
+"""Session logs as MCAP files that Foxglove, PlotJuggler, ``ros2 bag`` and rosbags open.
+
+One file per session holds everything a cell saw and did, each on its own topic (see
+``docs/session-log.md``): the raw camera frames and footswitch presses as received (enough to
+replay the session exactly), and per robot cycle the command, the filtered hand, their
+velocities, the state and the box margin; events, alarms, fits, the health of the link and
+the filter (``/diagnostics``) and the seam as a 3-D line. Standard ROS 2 messages
+(``geometry_msgs/PoseStamped``, ``TwistStamped``, ``diagnostic_msgs/DiagnosticArray``,
+``visualization_msgs/Marker``) where they exist, in SI units; small own messages
+(``teleweld_msgs``) for the rest. No ROS installation is needed.
+
+- :class:`SessionLogWriter` writes the file: chunked and flushed about once a second, so a
+  killed process leaves a file readable up to its last flushed chunk; a full disk or an
+  unwritable path never raises into the caller but sets :attr:`SessionLogWriter.failed`.
+- :class:`SessionLogSink` puts the writer behind a bounded queue and a thread, for a
+  real-time loop that must never wait for the disk.
+- :func:`read_session` reads a file back into arrays (:class:`SessionLog`), also a
+  truncated one; :func:`export_csv` writes CSV tables per topic.
+"""
+
+from teleweld.sessionlog._convert import (
+    abc_from_quaternions,
+    angular_velocity_from_abc_rates,
+    quaternion_from_abc,
+)
+from teleweld.sessionlog._export import export_csv
+from teleweld.sessionlog._reader import (
+    Cycles,
+    Frames,
+    LoggedAlarm,
+    LoggedDiagnostics,
+    LoggedEvent,
+    LoggedFit,
+    Presses,
+    SessionLog,
+    SessionLogError,
+    read_session,
+)
+from teleweld.sessionlog._records import STATE_CODES, HealthLevel, HealthStatus
+from teleweld.sessionlog._schemas import CUSTOM_TYPES, STANDARD_TYPES, TOPICS, schema_text
+from teleweld.sessionlog._sink import SessionLogSink
+from teleweld.sessionlog._writer import (
+    DEFAULT_CHUNK_SIZE,
+    DEFAULT_FLUSH_INTERVAL_S,
+    INPUT_FRAME,
+    ROBOT_FRAME,
+    SessionLogWriter,
+)
+
+__all__ = [
+    "CUSTOM_TYPES",
+    "DEFAULT_CHUNK_SIZE",
+    "DEFAULT_FLUSH_INTERVAL_S",
+    "INPUT_FRAME",
+    "ROBOT_FRAME",
+    "STANDARD_TYPES",
+    "STATE_CODES",
+    "TOPICS",
+    "Cycles",
+    "Frames",
+    "HealthLevel",
+    "HealthStatus",
+    "LoggedAlarm",
+    "LoggedDiagnostics",
+    "LoggedEvent",
+    "LoggedFit",
+    "Presses",
+    "SessionLog",
+    "SessionLogError",
+    "SessionLogSink",
+    "SessionLogWriter",
+    "abc_from_quaternions",
+    "angular_velocity_from_abc_rates",
+    "export_csv",
+    "quaternion_from_abc",
+    "read_session",
+    "schema_text",
+]

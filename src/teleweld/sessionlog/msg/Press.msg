@@ -1,0 +1,4 @@
+# A footswitch press as the service received it; header.stamp is its arrival on the service clock.
+std_msgs/Header header
+string source          # gui | pedal | key | welder-sim | ...
+uint64 seq             # the sender's sequence number (a press counts once per source and seq)
