@@ -6,6 +6,7 @@ Each command lives in its own module and registers itself with :data:`app`.
 from teleweld.cli import (
     _demo,  # noqa: F401
     _evaluate,  # noqa: F401
+    _export,  # noqa: F401
     _extrapolate,  # noqa: F401  (registers the command)
     _gui,  # noqa: F401
     _pose_sim,  # noqa: F401

@@ -108,6 +108,8 @@ def abc_from_quaternions(quaternions: np.ndarray) -> np.ndarray:
     ndarray, shape (N, 3)
         A, B, C per row (deg). The first row's angles lie in (-180, 180] (B in [-90, 90]);
         later rows are unwrapped so that no angle jumps by a full turn between rows.
+        A pose written with B outside [-90, 90] deg comes back as the same rotation in its
+        other A-B-C form (A ± 180, ±180 − B, C ± 180).
     """
     q = np.asarray(quaternions, dtype=float).reshape(-1, 4)
     x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]

@@ -177,6 +177,7 @@ class SessionLogWriter:
         self._seam_start = -math.inf
         self._seam_last = -math.inf
         self._seam_id = 0
+        self._last_cycle_t = 0.0
         if stream is None:
             self._fail(error or "no output")
             return
@@ -409,6 +410,7 @@ class SessionLogWriter:
                 t,
                 {"header": {"frame_id": ROBOT_FRAME}, "twist": _twist(command, command_velocity)},
             )
+        self._last_cycle_t = t
         self._add_seam_point(t, command, state)
 
     def _add_seam_point(self, t: float, command: Sequence[float], state: str) -> None:
@@ -602,7 +604,7 @@ class SessionLogWriter:
         if self._ros2 is None or self._stream is None:
             return
         if self._seam_points:
-            self._write_seam(self._seam_last)
+            self._write_seam(self._last_cycle_t)
         try:
             self._ros2.add_metadata(
                 "teleweld.summary",
