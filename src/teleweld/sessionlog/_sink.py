@@ -9,6 +9,7 @@ loop is never held up by the disk, the encoder or the compressor.
 
 from __future__ import annotations
 
+import functools
 import threading
 import time
 from collections import deque
@@ -27,6 +28,20 @@ DEFAULT_CAPACITY = 65536
 """Records the queue holds (about 4 minutes of 250 Hz cycles if the writer stalls)."""
 
 _POLL_INTERVAL_S = 0.02
+
+
+def _never_raises(method: Callable[..., None]) -> Callable[..., None]:
+    """Make a hand-over that cannot copy its arguments count a rejection instead of raising."""
+
+    @functools.wraps(method)
+    def guarded(self: SessionLogSink, *args: Any, **kwargs: Any) -> None:
+        try:
+            method(self, *args, **kwargs)
+        except Exception as exc:  # a value that cannot be copied: the loop must go on
+            self.rejected += 1
+            self.last_rejection = f"{method.__name__}: {exc!r}"
+
+    return guarded
 
 
 def _copy(values: Sequence[float] | None) -> Sequence[float] | None:
@@ -50,6 +65,16 @@ class SessionLogSink:
     poll_interval_s : float
         How often the thread looks for records.
 
+    Attributes
+    ----------
+    dropped : int
+        Records not taken because the queue was full.
+    rejected : int
+        Records whose arguments could not be copied (``last_rejection`` says why); records
+        the writer cannot encode are counted in ``writer.rejected``.
+    high_water : int
+        The deepest the queue has been.
+
     Notes
     -----
     Call :meth:`start` once, the ``write_*`` methods from one thread (the loop), and
@@ -70,6 +95,8 @@ class SessionLogSink:
         self.writer = writer
         self.capacity = int(capacity)
         self.dropped = 0
+        self.rejected = 0
+        self.last_rejection: str | None = None
         self.high_water = 0
         self._queue: deque[tuple[Callable[..., None], tuple[Any, ...], dict[str, Any]]] = deque()
         self._poll = float(poll_interval_s)
@@ -130,13 +157,13 @@ class SessionLogSink:
             self._thread.start()
         return self
 
-    def _put(self, method: Callable[..., None], *args: Any, **kwargs: Any) -> None:
+    def _put(self, target: Callable[..., None], /, *args: Any, **kwargs: Any) -> None:
         queue = self._queue
         depth = len(queue)
         if depth >= self.capacity:
             self.dropped += 1
             return
-        queue.append((method, args, kwargs))
+        queue.append((target, args, kwargs))
         if depth >= self.high_water:
             self.high_water = depth + 1
 
@@ -184,6 +211,7 @@ class SessionLogSink:
 
     # -- records (same signatures as SessionLogWriter) -------------------------------------
 
+    @_never_raises
     def write_frame(
         self,
         t: float,
@@ -203,10 +231,12 @@ class SessionLogSink:
             source=source,
         )
 
+    @_never_raises
     def write_press(self, t: float, *, source: str, seq: int) -> None:
         """Queue :meth:`SessionLogWriter.write_press`."""
         self._put(SessionLogWriter.write_press, t, source=source, seq=seq)
 
+    @_never_raises
     def write_cycle(
         self,
         t: float,
@@ -234,6 +264,7 @@ class SessionLogSink:
             hand_velocity=_copy(hand_velocity),
         )
 
+    @_never_raises
     def write_event(
         self, t: float, *, kind: str, message: str, details: Mapping[str, Any] | None = None
     ) -> None:
@@ -246,10 +277,12 @@ class SessionLogSink:
             details=dict(details or {}),
         )
 
+    @_never_raises
     def write_alarm(self, t: float, *, kind: str, message: str) -> None:
         """Queue :meth:`SessionLogWriter.write_alarm`."""
         self._put(SessionLogWriter.write_alarm, t, kind=kind, message=message)
 
+    @_never_raises
     def write_fit(
         self,
         t: float,
@@ -275,6 +308,7 @@ class SessionLogSink:
             details=dict(details or {}),
         )
 
+    @_never_raises
     def write_diagnostics(self, t: float, statuses: Iterable[HealthStatus]) -> None:
         """Queue :meth:`SessionLogWriter.write_diagnostics`."""
         self._put(SessionLogWriter.write_diagnostics, t, tuple(statuses))

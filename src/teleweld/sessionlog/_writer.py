@@ -137,6 +137,17 @@ class SessionLogWriter:
         Also ``os.fsync`` at every flush (survives a power cut, costs a disk round trip).
     error : str, optional
         Why the writer is failed from the start (with ``stream=None``).
+
+    Attributes
+    ----------
+    counts : dict of str to int
+        Messages written per topic.
+    rejected : int
+        Records that could not be encoded (``last_rejection`` says which and why).
+    dropped : int
+        Records not written because the writer had failed.
+    error : str or None
+        Why the writer failed (see :attr:`failed`).
     """
 
     def __init__(
