@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from teleweld.sessionlog import SessionLogSink, SessionLogWriter, read_session
@@ -45,3 +47,18 @@ def test_arrays_are_copied_when_handed_over(tmp_path):
     log = read_session(path)
     np.testing.assert_allclose(log.cycles.command[:, 0], np.arange(10), rtol=0, atol=1e-12)
     np.testing.assert_allclose(log.cycles.hand[:, 1], np.arange(10), rtol=0, atol=1e-12)
+
+
+def test_an_idle_loop_still_gets_its_records_flushed(tmp_path):
+    """The thread flushes on the interval even when no new record comes."""
+    path = tmp_path / "idle.mcap"
+    sink = SessionLogSink.open(path, flush_interval_s=0.05, poll_interval_s=0.005)
+    for k in range(10):
+        sink.write_cycle(0.004 * k, cycle=k, state="tracking", command=[float(k)] * 6)
+    deadline = time.monotonic() + 60.0  # a generous bound, not a speed requirement
+    cycles = 0
+    while cycles < 10 and time.monotonic() < deadline:
+        time.sleep(0.02)
+        cycles = read_session(path).cycles.t.size
+    sink.close()
+    assert cycles == 10

@@ -21,6 +21,7 @@ from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
+from teleweld.sessionlog._cdr import stamped_doubles
 from teleweld.sessionlog._convert import abc_from_quaternions
 from teleweld.sessionlog._records import HealthLevel, HealthStatus
 from teleweld.sessionlog._schemas import TOPICS
@@ -211,51 +212,66 @@ def _t(message: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _poses(messages: list[Any]) -> np.ndarray:
-    if not messages:
-        return np.empty((0, 6))
-    p = np.array([(m.pose.position.x, m.pose.position.y, m.pose.position.z) for m in messages])
-    q = np.array(
-        [
-            (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)
-            for m in messages
-        ]
-    )
-    return np.column_stack([p * 1e3, abc_from_quaternions(q)])
+def _pose_rows(values: np.ndarray) -> np.ndarray:
+    """PoseStamped doubles (m, quaternion) as poses (mm, KUKA deg)."""
+    return np.column_stack([values[:, :3] * 1e3, abc_from_quaternions(values[:, 3:7])])
 
 
-def _twists(messages: list[Any]) -> np.ndarray:
-    if not messages:
-        return np.empty((0, 6))
-    rows = [
-        (
-            m.twist.linear.x * 1e3,
-            m.twist.linear.y * 1e3,
-            m.twist.linear.z * 1e3,
-            np.degrees(m.twist.angular.x),
-            np.degrees(m.twist.angular.y),
-            np.degrees(m.twist.angular.z),
-        )
-        for m in messages
-    ]
-    return np.array(rows, dtype=float)
+def _twist_rows(values: np.ndarray) -> np.ndarray:
+    """TwistStamped doubles (m/s, rad/s) as mm/s and deg/s."""
+    return np.column_stack([values[:, :3] * 1e3, np.degrees(values[:, 3:6])])
 
 
-def _join(master_ns: np.ndarray, messages: list[Any], values: np.ndarray) -> np.ndarray:
+def _pose_doubles(m: Any) -> tuple[float, ...]:
+    p, o = m.pose.position, m.pose.orientation
+    return (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+
+
+def _twist_doubles(m: Any) -> tuple[float, ...]:
+    v, w = m.twist.linear, m.twist.angular
+    return (v.x, v.y, v.z, w.x, w.y, w.z)
+
+
+# per-cycle types read as arrays: (number of doubles, doubles of a decoded message, to rows)
+_ARRAY_TYPES: dict[str, tuple[int, Any, Any]] = {
+    "geometry_msgs/msg/PoseStamped": (7, _pose_doubles, _pose_rows),
+    "geometry_msgs/msg/TwistStamped": (6, _twist_doubles, _twist_rows),
+}
+
+
+def _arrays(payloads: list[bytes], datatype: str, decoder: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Stamps (ns) and rows (mm, deg) of a per-cycle topic, fast when the layout allows."""
+    count, doubles, rows = _ARRAY_TYPES[datatype]
+    fast = stamped_doubles(payloads, count)
+    if fast is None:
+        messages = [decoder(p) for p in payloads]
+        ns = np.array([_t(m) for m in messages], dtype=np.int64)
+        values = np.array([doubles(m) for m in messages], dtype=float).reshape(-1, count)
+    else:
+        ns, values = fast
+    return ns, rows(values)
+
+
+def _join(master_ns: np.ndarray, ns: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Rows of ``values`` at the master times (by exact nanosecond), NaN where absent."""
     out = np.full((master_ns.size, 6), np.nan)
-    if not messages:
+    if ns.size == 0:
         return out
-    ns = np.array([_t(m) for m in messages], dtype=np.int64)
     index = np.clip(np.searchsorted(ns, master_ns), 0, ns.size - 1)
     hit = ns[index] == master_ns
     out[hit] = values[index[hit]]
     return out
 
 
-def _read_messages(path: str) -> tuple[dict[str, list[Any]], dict[str, dict[str, str]], str | None]:
-    """Decode every message by topic; stop cleanly at a truncated or corrupt record."""
-    by_topic: dict[str, list[Any]] = defaultdict(list)
+def _read_messages(path: str) -> tuple[dict[str, Any], dict[str, dict[str, str]], str | None]:
+    """Decode every message by topic; stop cleanly at a truncated or corrupt record.
+
+    Per-cycle topics (see ``_ARRAY_TYPES``) come back as (stamps, rows) arrays, the others as
+    lists of decoded messages.
+    """
+    by_topic: dict[str, Any] = defaultdict(list)
+    raw: dict[str, list[bytes]] = defaultdict(list)
+    raw_type: dict[str, tuple[str, Any]] = {}
     metadata: dict[str, dict[str, str]] = {}
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
@@ -279,7 +295,13 @@ def _read_messages(path: str) -> tuple[dict[str, list[Any]], dict[str, dict[str,
                             channel.message_encoding, schemas.get(channel.schema_id)
                         )
                         decoders[record.channel_id] = decoder
-                    if decoder is not None:
+                    if decoder is None:
+                        continue
+                    schema = schemas.get(channel.schema_id)
+                    if schema is not None and schema.name in _ARRAY_TYPES:
+                        raw[channel.topic].append(record.data)
+                        raw_type[channel.topic] = (schema.name, decoder)
+                    else:
                         by_topic[channel.topic].append(decoder(record.data))
                 elif isinstance(record, Schema):
                     schemas[record.id] = record
@@ -290,12 +312,15 @@ def _read_messages(path: str) -> tuple[dict[str, list[Any]], dict[str, dict[str,
                 elif isinstance(record, Footer):
                     problem = None
         except (McapError, struct.error, ValueError, KeyError, EOFError) as exc:
-            if not by_topic and not metadata:
+            if not by_topic and not raw and not metadata:
                 raise SessionLogError(f"{path}: not a readable MCAP session log ({exc})") from None
             problem = (
                 f"the file stops in a broken or unfinished record before byte {handle.tell()} "
                 f"({type(exc).__name__}: {exc or 'end of file'})"
             )
+    for topic, payloads in raw.items():
+        datatype, decoder = raw_type[topic]
+        by_topic[topic] = _arrays(payloads, datatype, decoder)
     return by_topic, metadata, problem
 
 
@@ -315,21 +340,29 @@ def _cycles(by_topic: Mapping[str, list[Any]]) -> Cycles:
     states = by_topic.get("/teleweld/state", [])
     ns = np.array([_t(m) for m in states], dtype=np.int64)
 
-    def joined(topic: str, convert: Any) -> np.ndarray:
-        messages = by_topic.get(topic, [])
-        return _join(ns, messages, convert(messages))
+    def joined(topic: str) -> np.ndarray:
+        stamps, rows = by_topic.get(topic, (np.empty(0, dtype=np.int64), np.empty((0, 6))))
+        return _join(ns, stamps, rows)
 
     return Cycles(
         t=ns * 1e-9,
         cycle=np.array([m.cycle for m in states], dtype=np.int64),
         state=np.array([m.state for m in states], dtype=str),
-        command=joined("/teleweld/command", _poses),
-        hand=joined("/teleweld/hand/filtered", _poses),
+        command=joined("/teleweld/command"),
+        hand=joined("/teleweld/hand/filtered"),
         margin_mm=np.array([m.margin_mm for m in states], dtype=float),
         near_edge=np.array([m.near_edge for m in states], dtype=bool),
-        command_velocity=joined("/teleweld/command/velocity", _twists),
-        hand_velocity=joined("/teleweld/hand/filtered/velocity", _twists),
+        command_velocity=joined("/teleweld/command/velocity"),
+        hand_velocity=joined("/teleweld/hand/filtered/velocity"),
     )
+
+
+def _count(records: Any) -> int:
+    if records is None:
+        return 0
+    if isinstance(records, tuple):  # (stamps, rows) of a per-cycle topic
+        return int(records[0].size)
+    return len(records)
 
 
 def _details(text: str) -> Mapping[str, Any]:
@@ -409,7 +442,7 @@ def read_session(path: str | Path) -> SessionLog:
             for m in by_topic.get("/teleweld/fit", [])
         ),
         diagnostics=diagnostics,
-        counts={topic: len(by_topic.get(topic, [])) for topic in TOPICS},
+        counts={topic: _count(by_topic.get(topic)) for topic in TOPICS},
         metadata=metadata,
         truncated=problem is not None,
         problem=problem,

@@ -184,6 +184,7 @@ class SessionLogSink:
     def _run(self) -> None:
         while not self._stop.is_set():
             self._drain()
+            self.writer.flush_if_due()  # also when the loop has nothing to log
             time.sleep(self._poll)
         self._drain()
         self.writer.close()

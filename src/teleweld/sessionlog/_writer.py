@@ -21,6 +21,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import IO, Any
 
@@ -204,6 +205,7 @@ class SessionLogWriter:
                     )
             info = {
                 "format": "teleweld session log",
+                "opened_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                 "version": "1",
                 "clock": "service clock; times are ns since the service's zero",
                 "units": "ROS messages in SI (m, quaternion, rad/s); teleweld_msgs in mm, deg",
@@ -282,8 +284,7 @@ class SessionLogWriter:
         except OSError as exc:
             self._fail(f"cannot write {self.path}: {exc.strerror or exc}")
             return
-        if time.monotonic() - self._last_flush >= self._flush_interval:
-            self.flush()
+        self.flush_if_due()
 
     # -- records ---------------------------------------------------------------------------
 
@@ -591,6 +592,11 @@ class SessionLogWriter:
         )
 
     # -- file ------------------------------------------------------------------------------
+
+    def flush_if_due(self) -> None:
+        """Flush if the flush interval has passed since the last flush (for idle periods)."""
+        if time.monotonic() - self._last_flush >= self._flush_interval:
+            self.flush()
 
     def flush(self) -> None:
         """Write the chunk in progress and flush the file (a crash keeps what is flushed)."""
