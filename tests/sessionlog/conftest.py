@@ -72,6 +72,7 @@ class Synthetic:
     hand_rate: np.ndarray
     hand_valid: np.ndarray
     margin: np.ndarray
+    compute_us: np.ndarray
     state: np.ndarray
     frame_t: np.ndarray
     frame_sender: np.ndarray
@@ -119,6 +120,7 @@ class Synthetic:
                 near_edge=valid and self.margin[k] < 30.0,
                 command_velocity=self.command_rate[k],
                 hand_velocity=self.hand_rate[k] if valid else None,
+                compute_us=float(self.compute_us[k]),
             )
             if t in changes:
                 log.write_event(
@@ -174,6 +176,7 @@ def make_synthetic() -> Synthetic:
         hand_rate=wave_rate(HAND_WAVES, cycle_t),
         hand_valid=hand_valid,
         margin=margin,
+        compute_us=40.0 + 10.0 * np.sin(2 * np.pi * 0.3 * cycle_t),
         state=np.array([state_at(t - T0) for t in cycle_t]),
         frame_t=frame_t,
         frame_sender=sender,

@@ -78,6 +78,7 @@ def test_mixed_layouts_fall_back_to_the_decoder(tmp_path):
                     "hand_valid": False,
                     "margin_mm": float("nan"),
                     "near_edge": False,
+                    "compute_us": 10.0,
                 },
                 log_time=t,
             )

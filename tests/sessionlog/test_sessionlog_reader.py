@@ -40,6 +40,7 @@ def test_read_session_gives_the_closed_forms(written_log, synthetic):
     assert np.all(np.isnan(c.hand[~s.hand_valid]))
     np.testing.assert_array_equal(c.margin_mm[s.hand_valid], s.margin[s.hand_valid])
     np.testing.assert_array_equal(c.near_edge, s.hand_valid & (s.margin < 30.0))
+    np.testing.assert_array_equal(c.compute_us, s.compute_us)
     np.testing.assert_allclose(c.command_velocity[:, :3], s.command_rate[:, :3], rtol=0, atol=1e-12)
     # frames are exact
     np.testing.assert_array_equal(log.frames.poses, s.frame_pose)

@@ -110,6 +110,7 @@ def _check_topics(by_topic, synthetic):
     assert [m.state_code for m in states] == [codes[x] for x in s.state]
     margin = np.array([m.margin_mm for m in states])
     np.testing.assert_array_equal(margin[s.hand_valid], s.margin[s.hand_valid])
+    np.testing.assert_array_equal([m.compute_us for m in states], s.compute_us)
     assert np.all(np.isnan(margin[~s.hand_valid]))
     # raw frames, exact
     frames = [m for _, _, m in by_topic["/teleweld/camera/frame"]]

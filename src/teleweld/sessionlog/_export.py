@@ -54,6 +54,7 @@ def _cycle_rows(log: SessionLog) -> Iterable[list[str]]:
             str(c.state[i]),
             _number(c.margin_mm[i], 3),
             "1" if c.near_edge[i] else "0",
+            _number(c.compute_us[i], 2),
             *(_number(v) for v in c.command_velocity[i]),
             *(_number(v) for v in c.hand_velocity[i]),
         ]
@@ -87,6 +88,7 @@ def export_csv(session: SessionLog | str | Path, out_dir: str | Path) -> list[Pa
         "state",
         "margin_mm",
         "near_edge",
+        "compute_us",
         *velocity[:3],
         *angular[:3],
         *velocity[3:],
@@ -102,7 +104,7 @@ def export_csv(session: SessionLog | str | Path, out_dir: str | Path) -> list[Pa
         ),
         _write(
             out / "cycles.csv",
-            f"per robot cycle: box margin, velocities (mm/s; angular deg/s); {note}",
+            f"per robot cycle: box margin, compute time, velocities (mm/s; angular deg/s); {note}",
             cycle_header,
             _cycle_rows(log),
         ),

@@ -113,6 +113,8 @@ class Cycles:
     command_velocity, hand_velocity : ndarray, shape (N, 6)
         Linear velocity (mm/s) and angular velocity vector (deg/s, base frame); NaN where
         none was logged.
+    compute_us : ndarray, shape (N,)
+        Time the cell spent on each cycle (µs); NaN where not measured.
     """
 
     t: np.ndarray
@@ -124,6 +126,7 @@ class Cycles:
     near_edge: np.ndarray
     command_velocity: np.ndarray
     hand_velocity: np.ndarray
+    compute_us: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -354,6 +357,7 @@ def _cycles(by_topic: Mapping[str, list[Any]]) -> Cycles:
         near_edge=np.array([m.near_edge for m in states], dtype=bool),
         command_velocity=joined("/teleweld/command/velocity"),
         hand_velocity=joined("/teleweld/hand/filtered/velocity"),
+        compute_us=np.array([m.compute_us for m in states], dtype=float),
     )
 
 

@@ -250,6 +250,7 @@ class SessionLogSink:
         near_edge: bool = False,
         command_velocity: Sequence[float] | None = None,
         hand_velocity: Sequence[float] | None = None,
+        compute_us: float | None = None,
     ) -> None:
         """Queue :meth:`SessionLogWriter.write_cycle` (arrays are copied now)."""
         self._put(
@@ -263,6 +264,7 @@ class SessionLogSink:
             near_edge=near_edge,
             command_velocity=_copy(command_velocity),
             hand_velocity=_copy(hand_velocity),
+            compute_us=compute_us,
         )
 
     @_never_raises

@@ -358,6 +358,7 @@ class SessionLogWriter:
         near_edge: bool = False,
         command_velocity: Sequence[float] | None = None,
         hand_velocity: Sequence[float] | None = None,
+        compute_us: float | None = None,
     ) -> None:
         """What one robot cycle sent and saw.
 
@@ -384,6 +385,8 @@ class SessionLogWriter:
         command_velocity, hand_velocity : sequence of 6 float, optional
             Rates of x, y, z (mm/s) and a, b, c (deg/s); written as twists (m/s and the
             angular velocity vector in rad/s).
+        compute_us : float, optional
+            Time the cell spent on this cycle (µs).
         """
         state = str(state)
         self._write(
@@ -402,6 +405,7 @@ class SessionLogWriter:
                 "hand_valid": hand is not None,
                 "margin_mm": _nan_if_none(margin_mm),
                 "near_edge": bool(near_edge),
+                "compute_us": _nan_if_none(compute_us),
             },
         )
         if hand is not None:

@@ -6,3 +6,4 @@ uint8 state_code       # 0 tracking, 1 extrapolating, 2 resuming (for plots)
 bool hand_valid        # false while the input is lost (no filtered hand this cycle)
 float64 margin_mm      # the hand's distance to the nearest wall of the input box; NaN without a hand
 bool near_edge         # the margin is below the box's warning margin
+float64 compute_us     # time the cell spent on this cycle (µs); NaN when not measured
