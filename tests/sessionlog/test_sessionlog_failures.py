@@ -171,3 +171,12 @@ def test_bad_records_are_counted_and_the_log_goes_on(tmp_path):
     log = read_session(path)
     np.testing.assert_array_equal(log.cycles.cycle, [1, 5])
     assert log.events[0].message == "ok"
+
+
+def test_bad_options_are_named(tmp_path):
+    with pytest.raises(ValueError, match="chunk_size must be positive, got 0"):
+        SessionLogWriter.open(tmp_path / "a.mcap", chunk_size=0)
+    with pytest.raises(ValueError, match="compression must be one of zstd, lz4, none"):
+        SessionLogWriter.open(tmp_path / "b.mcap", compression="gzip")
+    with pytest.raises(ValueError, match="capacity must be positive"):
+        SessionLogSink(SessionLogWriter(None, error="unused"), capacity=0)

@@ -14,6 +14,7 @@ from teleweld.recording import read_recording
 from teleweld.sessionlog import (
     HealthLevel,
     SessionLogError,
+    SessionLogWriter,
     abc_from_quaternions,
     angular_velocity_from_abc_rates,
     export_csv,
@@ -137,3 +138,17 @@ def test_read_session_refuses_what_is_not_a_log(tmp_path):
     bad.write_bytes(b"\x89MCAP0\r\nnonsense")
     with pytest.raises(SessionLogError, match=r"bad\.mcap: not a readable MCAP"):
         read_session(bad)
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_every_compression_reads_back(tmp_path, compression):
+    path = tmp_path / f"{compression}.mcap"
+    writer = SessionLogWriter.open(path, compression=compression, chunk_size=4096)
+    t = 0.004 * np.arange(500)
+    y = 50 * np.sin(2 * np.pi * 0.7 * t)
+    for k in range(t.size):
+        writer.write_cycle(t[k], cycle=k, state="tracking", command=[0, y[k], 0, 0, 0, 0])
+    writer.close()
+    log = read_session(path)
+    assert not log.truncated
+    np.testing.assert_allclose(log.cycles.command[:, 1], y, rtol=0, atol=1e-12)

@@ -242,7 +242,11 @@ class SessionLogWriter:
             stream: IO[bytes] = open(path, "wb")  # closed by close()
         except OSError as exc:
             return cls(None, path=name, error=f"cannot write {name}: {exc.strerror or exc}")
-        return cls(stream, path=name, **options)
+        try:
+            return cls(stream, path=name, **options)
+        except (TypeError, ValueError):  # a bad option: no file handle left behind
+            stream.close()
+            raise
 
     # -- state -------------------------------------------------------------------------------
 
