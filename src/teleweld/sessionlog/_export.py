@@ -60,6 +60,32 @@ def _cycle_rows(log: SessionLog) -> Iterable[list[str]]:
         ]
 
 
+def _frame_rows(log: SessionLog) -> Iterable[list[str]]:
+    f = log.frames
+    for i in range(f.t.size):
+        yield [
+            f"{f.t[i]:.9f}",
+            *(repr(float(v)) for v in f.poses[i]),  # repr: exactly the value received
+            repr(float(f.sender_time[i])),
+            str(int(f.seq[i])),
+            f.source[i],
+        ]
+
+
+def _fit_rows(log: SessionLog) -> Iterable[list[str]]:
+    for x in log.fits:
+        yield [
+            f"{x.t:.9f}",
+            x.method,
+            x.mode,
+            " ".join(x.axes),
+            _number(x.period_s),
+            _number(x.confidence),
+            _number(x.fit_ms, 3),
+            json.dumps(x.details),
+        ]
+
+
 def export_csv(session: SessionLog | str | Path, out_dir: str | Path) -> list[Path]:
     """Write a session log's records as CSV files.
 
@@ -94,7 +120,6 @@ def export_csv(session: SessionLog | str | Path, out_dir: str | Path) -> list[Pa
         *velocity[3:],
         *angular[3:],
     ]
-    f = log.frames
     written = [
         _write(
             out / "session.csv",
@@ -112,16 +137,7 @@ def export_csv(session: SessionLog | str | Path, out_dir: str | Path) -> list[Pa
             out / "frames.csv",
             f"raw pose frames as received (t = arrival on the service clock); {note}",
             [*COLUMNS, "sender_time", "seq", "source"],
-            (
-                [
-                    f"{f.t[i]:.9f}",
-                    *(repr(float(v)) for v in f.poses[i]),
-                    repr(float(f.sender_time[i])),
-                    str(int(f.seq[i])),
-                    f.source[i],
-                ]
-                for i in range(f.t.size)
-            ),
+            _frame_rows(log),
         ),
         _write(
             out / "presses.csv",
@@ -148,19 +164,7 @@ def export_csv(session: SessionLog | str | Path, out_dir: str | Path) -> list[Pa
             out / "fits.csv",
             f"extrapolation fits; {note}",
             ["t", "method", "mode", "axes", "period_s", "confidence", "fit_ms", "details_json"],
-            (
-                [
-                    f"{x.t:.9f}",
-                    x.method,
-                    x.mode,
-                    " ".join(x.axes),
-                    _number(x.period_s),
-                    _number(x.confidence),
-                    _number(x.fit_ms, 3),
-                    json.dumps(x.details),
-                ]
-                for x in log.fits
-            ),
+            _fit_rows(log),
         ),
         _write(
             out / "diagnostics.csv",
