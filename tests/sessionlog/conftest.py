@@ -104,10 +104,11 @@ class Synthetic:
                     sender_time=float(self.frame_sender[frame]),
                     seq=frame,
                     source="camera",
+                    cycle=k,
                 )
                 frame += 1
             while press < len(self.press_t) and self.press_t[press] <= t:
-                log.write_press(self.press_t[press], source="pedal", seq=press + 1)
+                log.write_press(self.press_t[press], source="pedal", seq=press + 1, cycle=k)
                 press += 1
             valid = bool(self.hand_valid[k])
             log.write_cycle(

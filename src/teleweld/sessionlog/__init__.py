@@ -15,7 +15,9 @@ the filter (``/diagnostics``) and the seam as a 3-D line. Standard ROS 2 message
 - :class:`SessionLogSink` puts the writer behind a bounded queue and a thread, for a
   real-time loop that must never wait for the disk.
 - :func:`read_session` reads a file back into arrays (:class:`SessionLog`), also a
-  truncated one; :func:`export_csv` writes CSV tables per topic.
+  truncated one; :func:`export_csv` writes CSV tables per topic;
+  :func:`inputs_per_cycle` says which recorded frames and presses each logged cycle took
+  in, which is what a replay feeds through the cell cycle again.
 """
 
 from teleweld.sessionlog._convert import (
@@ -37,6 +39,7 @@ from teleweld.sessionlog._reader import (
     read_session,
 )
 from teleweld.sessionlog._records import STATE_CODES, HealthLevel, HealthStatus
+from teleweld.sessionlog._replay import CycleInputs, inputs_per_cycle
 from teleweld.sessionlog._schemas import CUSTOM_TYPES, STANDARD_TYPES, TOPICS, schema_text
 from teleweld.sessionlog._sink import SessionLogSink
 from teleweld.sessionlog._writer import (
@@ -56,6 +59,7 @@ __all__ = [
     "STANDARD_TYPES",
     "STATE_CODES",
     "TOPICS",
+    "CycleInputs",
     "Cycles",
     "Frames",
     "HealthLevel",
@@ -72,6 +76,7 @@ __all__ = [
     "abc_from_quaternions",
     "angular_velocity_from_abc_rates",
     "export_csv",
+    "inputs_per_cycle",
     "quaternion_from_abc",
     "read_session",
     "schema_text",

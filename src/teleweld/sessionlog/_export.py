@@ -69,6 +69,7 @@ def _frame_rows(log: SessionLog) -> Iterable[list[str]]:
             repr(float(f.sender_time[i])),
             str(int(f.seq[i])),
             f.source[i],
+            str(int(f.cycle[i])),
         ]
 
 
@@ -136,16 +137,22 @@ def export_csv(session: SessionLog | str | Path, out_dir: str | Path) -> list[Pa
         _write(
             out / "frames.csv",
             f"raw pose frames as received (t = arrival on the service clock); {note}",
-            [*COLUMNS, "sender_time", "seq", "source"],
+            [*COLUMNS, "sender_time", "seq", "source", "cycle"],
             _frame_rows(log),
         ),
         _write(
             out / "presses.csv",
             f"footswitch presses as received; {note}",
-            ["t", "source", "seq"],
+            ["t", "source", "seq", "cycle"],
             (
-                [f"{t:.9f}", s, str(int(q))]
-                for t, s, q in zip(log.presses.t, log.presses.source, log.presses.seq, strict=True)
+                [f"{t:.9f}", s, str(int(q)), str(int(k))]
+                for t, s, q, k in zip(
+                    log.presses.t,
+                    log.presses.source,
+                    log.presses.seq,
+                    log.presses.cycle,
+                    strict=True,
+                )
             ),
         ),
         _write(

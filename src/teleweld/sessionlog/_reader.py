@@ -62,6 +62,8 @@ class Frames:
         x, y, z (mm), a, b, c (deg) exactly as received.
     source : tuple of str
         Each frame's source.
+    cycle : ndarray of int64, shape (N,)
+        The robot cycle that took each frame in (-1 where the writer did not say).
     """
 
     t: np.ndarray
@@ -69,6 +71,7 @@ class Frames:
     seq: np.ndarray
     poses: np.ndarray
     source: tuple[str, ...]
+    cycle: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -83,11 +86,14 @@ class Presses:
         The senders' sequence numbers.
     source : tuple of str
         Each press's source.
+    cycle : ndarray of int64, shape (N,)
+        The robot cycle that took each press in (-1 where the writer did not say).
     """
 
     t: np.ndarray
     seq: np.ndarray
     source: tuple[str, ...]
+    cycle: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -336,6 +342,7 @@ def _frames(messages: list[Any]) -> Frames:
             -1, 6
         ),
         source=tuple(m.source for m in messages),
+        cycle=np.array([m.cycle for m in messages], dtype=np.int64),
     )
 
 
@@ -422,6 +429,7 @@ def read_session(path: str | Path) -> SessionLog:
             t=np.array([_t(m) for m in presses], dtype=np.int64) * 1e-9,
             seq=np.array([m.seq for m in presses], dtype=np.int64),
             source=tuple(m.source for m in presses),
+            cycle=np.array([m.cycle for m in presses], dtype=np.int64),
         ),
         cycles=_cycles(by_topic),
         events=tuple(

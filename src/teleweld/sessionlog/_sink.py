@@ -221,6 +221,7 @@ class SessionLogSink:
         sender_time: float,
         seq: int,
         source: str = "camera",
+        cycle: int = -1,
     ) -> None:
         """Queue :meth:`SessionLogWriter.write_frame`."""
         self._put(
@@ -230,12 +231,13 @@ class SessionLogSink:
             sender_time=sender_time,
             seq=seq,
             source=source,
+            cycle=cycle,
         )
 
     @_never_raises
-    def write_press(self, t: float, *, source: str, seq: int) -> None:
+    def write_press(self, t: float, *, source: str, seq: int, cycle: int = -1) -> None:
         """Queue :meth:`SessionLogWriter.write_press`."""
-        self._put(SessionLogWriter.write_press, t, source=source, seq=seq)
+        self._put(SessionLogWriter.write_press, t, source=source, seq=seq, cycle=cycle)
 
     @_never_raises
     def write_cycle(

@@ -301,6 +301,7 @@ class SessionLogWriter:
         sender_time: float,
         seq: int,
         source: str = "camera",
+        cycle: int = -1,
     ) -> None:
         """A raw pose frame as received (``/teleweld/camera/frame`` and ``/teleweld/hand/raw``).
 
@@ -316,6 +317,9 @@ class SessionLogWriter:
             The sender's frame number.
         source : str
             camera, pen, replay, welder-sim, ...
+        cycle : int
+            The robot cycle that took the frame in (-1: not known). With it a replay feeds
+            every frame to the same cycle as the session did.
         """
         x, y, z, a, b, c = pose
         frame = {
@@ -323,6 +327,7 @@ class SessionLogWriter:
             "sender_time": float(sender_time),
             "seq": int(seq),
             "source": str(source),
+            "cycle": int(cycle),
             **{"x": x, "y": y, "z": z, "a": a, "b": b, "c": c},
         }
         self._write("/teleweld/camera/frame", t, frame)
@@ -331,7 +336,7 @@ class SessionLogWriter:
         )
 
     @_guarded
-    def write_press(self, t: float, *, source: str, seq: int) -> None:
+    def write_press(self, t: float, *, source: str, seq: int, cycle: int = -1) -> None:
         """A footswitch press as received (``/teleweld/footswitch``).
 
         Parameters
@@ -342,11 +347,18 @@ class SessionLogWriter:
             Where it came from.
         seq : int
             The sender's sequence number.
+        cycle : int
+            The robot cycle that took the press in (-1: not known).
         """
         self._write(
             "/teleweld/footswitch",
             t,
-            {"header": {"frame_id": ""}, "source": str(source), "seq": int(seq)},
+            {
+                "header": {"frame_id": ""},
+                "source": str(source),
+                "seq": int(seq),
+                "cycle": int(cycle),
+            },
         )
 
     @_guarded

@@ -2,3 +2,4 @@
 std_msgs/Header header
 string source          # gui | pedal | key | welder-sim | ...
 uint64 seq             # the sender's sequence number (a press counts once per source and seq)
+int64 cycle            # the robot cycle that took this press in; -1 if not known
