@@ -6,8 +6,8 @@
 2. SessionLogSink from a loop paced at 4 ms (a 250 Hz robot cycle): the cost of handing one
    cycle's records over (write_cycle, a frame every 5th cycle), and the cost of a fixed piece
    of numpy work standing in for the cycle's compute, with the writer thread running, against
-   the same loop handing over to a no-op sink (logging off) in the same run. The service's
-   GIL switch interval (0.2 ms) is set as in the service.
+   the same loop handing over to a no-op sink (logging off), in alternating 0.5 s blocks of
+   one run. The service's GIL switch interval (0.2 ms) is set as in the service.
 3. Log size per minute of a full session with a noisy hand (frames 50 Hz, cycles 250 Hz,
    diagnostics 1 Hz, events), zstd chunks of the default size.
 
@@ -116,28 +116,40 @@ def compute_work(buffer):
         np.sin(buffer, out=buffer)
 
 
-def paced_loop(target, seconds, t, command, hand, velocity):
+def paced_loop(targets, seconds, t, command, hand, velocity, block_s=0.5):
+    """A 4 ms-paced loop that hands each cycle to the targets in turn, one block each.
+
+    Alternating blocks (rather than one run after the other) expose both to the same load
+    of this shared machine.
+    """
     clock = time.perf_counter_ns
     n = int(seconds / 0.004)
-    handover = np.empty(n)
-    compute = np.empty(n)
+    block = max(1, int(block_s / 0.004))
+    handover = {name: [] for name in targets}
+    compute = {name: [] for name in targets}
+    names = list(targets)
     buffer = np.linspace(0, 1, 64)
     next_tick = time.perf_counter()
     for k in range(n):
+        name = names[(k // block) % len(names)]
+        target = targets[name]
         next_tick += 0.004
         start = clock()
         compute_work(buffer)
-        compute[k] = clock() - start
+        compute[name].append(clock() - start)
         args = cycle_args(k, t[k], command, hand, velocity)
         start = clock()
         target.write_cycle(float(t[k]), **args)
         if k % 5 == 0:
             target.write_frame(float(t[k]), hand[k], sender_time=float(t[k]), seq=k // 5)
-        handover[k] = clock() - start
+        handover[name].append(clock() - start)
         pause = next_tick - time.perf_counter()
         if pause > 0:
             time.sleep(pause)
-    return handover / 1e3, compute / 1e3
+    return (
+        {name: np.array(v) / 1e3 for name, v in handover.items()},
+        {name: np.array(v) / 1e3 for name, v in compute.items()},
+    )
 
 
 def bench_sink(seconds, folder):
@@ -146,16 +158,20 @@ def bench_sink(seconds, folder):
     previous = sys.getswitchinterval()
     sys.setswitchinterval(0.0002)
     try:
-        off = paced_loop(NoOp(), seconds / 2, t, command, hand, velocity)
         sink = SessionLogSink.open(folder / "sink.mcap")
-        on = paced_loop(sink, seconds / 2, t, command, hand, velocity)
+        handover, compute = paced_loop(
+            {"on": sink, "off": NoOp()}, seconds, t, command, hand, velocity
+        )
         sink.close()
     finally:
         sys.setswitchinterval(previous)
-    print(f"2. SessionLogSink from a loop paced at 4 ms ({seconds / 2:g} s each; µs per cycle)")
-    report("hand-over of one cycle (+ frame every 5th)", on[0], off[0])
-    report("compute work in the cycle, logging on", on[1], off[1])
-    report("compute work in the cycle, logging off", off[1])
+    print(
+        f"2. SessionLogSink from a loop paced at 4 ms ({seconds:g} s, logging on and off in "
+        "alternating 0.5 s blocks; µs per cycle)"
+    )
+    report("hand-over of one cycle (+ frame every 5th)", handover["on"], handover["off"])
+    report("compute work in the cycle, logging on", compute["on"], compute["off"])
+    report("compute work in the cycle, logging off", compute["off"])
     print(
         f"   sink: dropped {sink.dropped}, high water {sink.high_water} records, "
         f"failed {sink.failed}"
