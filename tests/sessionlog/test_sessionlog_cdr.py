@@ -89,3 +89,29 @@ def test_mixed_layouts_fall_back_to_the_decoder(tmp_path):
     np.testing.assert_allclose(log.cycles.command[:, 0], np.arange(20), rtol=0, atol=1e-12)
     np.testing.assert_allclose(log.cycles.command[:, 3:], 0.0, atol=1e-12)
     assert log.counts["/teleweld/command"] == 20
+
+
+def test_foreign_topics_and_types_are_skipped_and_counted(tmp_path):
+    """A recording with more in it (or a known topic name of another type) still reads."""
+    path = tmp_path / "foreign.mcap"
+    with open(path, "wb") as handle:
+        writer = Ros2Writer(handle)
+        pose = writer.register_msgdef(
+            "geometry_msgs/msg/PoseStamped", schema_text("geometry_msgs/PoseStamped")
+        )
+        message = {
+            "header": {"stamp": {"sec": 1, "nanosec": 0}, "frame_id": "x"},
+            "pose": {
+                "position": {"x": 1.0, "y": 2.0, "z": 3.0},
+                "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+            },
+        }
+        for k in range(3):
+            writer.write_message("/teleweld/state", pose, message, log_time=10**9 + k)
+            writer.write_message("/tf_like", pose, message, log_time=10**9 + k)
+        writer.write_message("/teleweld/command", pose, message, log_time=2 * 10**9)
+        writer.finish()
+    log = read_session(path)
+    assert log.ignored == {"/teleweld/state": 3, "/tf_like": 3}
+    assert log.counts["/teleweld/state"] == 0 and log.counts["/teleweld/command"] == 1
+    assert log.cycles.t.size == 0 and not log.truncated

@@ -200,6 +200,9 @@ class SessionLog:
         read up to its last complete chunk.
     problem : str or None
         Where and why reading stopped early, or None.
+    ignored : dict of str to int
+        Messages skipped per topic: topics a session log does not have, or a known topic
+        with another message type (e.g. a ``ros2 bag`` recording with more in it).
     """
 
     path: str
@@ -214,6 +217,7 @@ class SessionLog:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     truncated: bool = False
     problem: str | None = None
+    ignored: dict[str, int] = field(default_factory=dict)
 
 
 def _t(message: Any) -> int:
@@ -272,19 +276,36 @@ def _join(master_ns: np.ndarray, ns: np.ndarray, values: np.ndarray) -> np.ndarr
     return out
 
 
-def _read_messages(path: str) -> tuple[dict[str, Any], dict[str, dict[str, str]], str | None]:
+def _route(channel: Channel, schema: Schema | None, factory: DecoderFactory) -> tuple[str, Any]:
+    """How to read a channel: as arrays, decoded, or ignored (not a session-log topic)."""
+    spec = TOPICS.get(channel.topic)
+    if spec is None or schema is None or schema.name != spec.datatype:
+        return "ignore", None
+    try:
+        decoder = factory.decoder_for(channel.message_encoding, schema)
+    except McapError:  # a schema that does not parse
+        return "ignore", None
+    if decoder is None:
+        return "ignore", None
+    return ("array" if spec.datatype in _ARRAY_TYPES else "decode"), decoder
+
+
+def _read_messages(
+    path: str,
+) -> tuple[dict[str, Any], dict[str, dict[str, str]], str | None, dict[str, int]]:
     """Decode every message by topic; stop cleanly at a truncated or corrupt record.
 
     Per-cycle topics (see ``_ARRAY_TYPES``) come back as (stamps, rows) arrays, the others as
-    lists of decoded messages.
+    lists of decoded messages; the last item counts the messages skipped per topic.
     """
     by_topic: dict[str, Any] = defaultdict(list)
     raw: dict[str, list[bytes]] = defaultdict(list)
     raw_type: dict[str, tuple[str, Any]] = {}
+    ignored: dict[str, int] = defaultdict(int)
     metadata: dict[str, dict[str, str]] = {}
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    decoders: dict[int, Any] = {}
+    routes: dict[int, tuple[str, Any]] = {}
     factory = DecoderFactory()
     problem: str | None = "the file ends before its footer"
     try:
@@ -298,20 +319,18 @@ def _read_messages(path: str) -> tuple[dict[str, Any], dict[str, dict[str, str]]
             for record in records:
                 if isinstance(record, Message):
                     channel = channels[record.channel_id]
-                    decoder = decoders.get(record.channel_id)
-                    if decoder is None:
-                        decoder = factory.decoder_for(
-                            channel.message_encoding, schemas.get(channel.schema_id)
-                        )
-                        decoders[record.channel_id] = decoder
-                    if decoder is None:
-                        continue
-                    schema = schemas.get(channel.schema_id)
-                    if schema is not None and schema.name in _ARRAY_TYPES:
+                    route = routes.get(record.channel_id)
+                    if route is None:
+                        route = _route(channel, schemas.get(channel.schema_id), factory)
+                        routes[record.channel_id] = route
+                    mode, decoder = route
+                    if mode == "array":
                         raw[channel.topic].append(record.data)
-                        raw_type[channel.topic] = (schema.name, decoder)
-                    else:
+                        raw_type[channel.topic] = (TOPICS[channel.topic].datatype, decoder)
+                    elif mode == "decode":
                         by_topic[channel.topic].append(decoder(record.data))
+                    else:
+                        ignored[channel.topic] += 1
                 elif isinstance(record, Schema):
                     schemas[record.id] = record
                 elif isinstance(record, Channel):
@@ -330,7 +349,7 @@ def _read_messages(path: str) -> tuple[dict[str, Any], dict[str, dict[str, str]]
     for topic, payloads in raw.items():
         datatype, decoder = raw_type[topic]
         by_topic[topic] = _arrays(payloads, datatype, decoder)
-    return by_topic, metadata, problem
+    return by_topic, metadata, problem, dict(ignored)
 
 
 def _frames(messages: list[Any]) -> Frames:
@@ -404,7 +423,7 @@ def read_session(path: str | Path) -> SessionLog:
         If the file cannot be read or is not an MCAP file.
     """
     name = str(path)
-    by_topic, metadata, problem = _read_messages(name)
+    by_topic, metadata, problem, ignored = _read_messages(name)
     presses = by_topic.get("/teleweld/footswitch", [])
     diagnostics = tuple(
         LoggedDiagnostics(
@@ -455,6 +474,7 @@ def read_session(path: str | Path) -> SessionLog:
         ),
         diagnostics=diagnostics,
         counts={topic: _count(by_topic.get(topic)) for topic in TOPICS},
+        ignored=ignored,
         metadata=metadata,
         truncated=problem is not None,
         problem=problem,
