@@ -18,7 +18,7 @@ from mcap_ros2.decoder import DecoderFactory
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from teleweld.sessionlog import CUSTOM_TYPES, STANDARD_TYPES, TOPICS
+from teleweld.sessionlog import CUSTOM_TYPES, DEFAULT_CHUNK_SIZE, STANDARD_TYPES, TOPICS
 
 rosbags = pytest.importorskip("rosbags")
 from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
@@ -153,11 +153,18 @@ def test_mcap_ros2_decoder_reads_every_message(written_log, synthetic):
         assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
         assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
         assert reader.get_header().profile == "ros2"
+        # the index: chunks of bounded size, statistics that count every message
+        chunks = summary.chunk_indexes
+        assert len(chunks) > 1
+        assert max(c.uncompressed_size for c in chunks) <= DEFAULT_CHUNK_SIZE + 4096
+        stats = summary.statistics
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
             assert schema.name == TOPICS[channel.topic].datatype
             by_topic[channel.topic].append((message.log_time, message.publish_time, decoded))
             order.append(message.log_time)
     assert np.all(np.diff(order) >= 0), "file order is not time order"
+    assert stats.message_count == len(order)
+    assert stats.message_start_time == order[0] and stats.message_end_time == order[-1]
     _check_topics({k: v for k, v in by_topic.items() if k != "/teleweld/seam"}, synthetic)
     # the seam: line strips whose points lie on the commanded path, each starting where the
     # previous one ended
