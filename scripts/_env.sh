@@ -3,7 +3,7 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
-EXTRAS="${TELEWELD_EXTRAS:-gui,test,holtwinters}"
+EXTRAS="${TELEWELD_EXTRAS:-gui,test,holtwinters,tracking}"
 stamp="$(sha256sum "$ROOT/pyproject.toml" | cut -c1-16)-$EXTRAS"
 if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$VENV/.teleweld-stamp" 2>/dev/null)" != "$stamp" ]; then
     echo "setting up $VENV (extras: $EXTRAS)" >&2

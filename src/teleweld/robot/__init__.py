@@ -4,6 +4,8 @@
   from the robot's own ``RSI_EthernetConfig.xml`` (pure, no sockets).
 * :mod:`~teleweld.robot._config` -- read that configuration file.
 * :mod:`~teleweld.robot._limits` -- keep every correction inside total and per-cycle limits.
+* :mod:`~teleweld.robot._kinematics` -- the KUKA KR 6 R900 sixx: forward and inverse
+  kinematics (pinocchio), singularities, manipulability and joint-limit margins.
 * :mod:`~teleweld.robot._sim` -- a controller stand-in (``teleweld robot-sim``) and a
   reference sensor peer, both on UDP.
 """
@@ -18,6 +20,18 @@ from teleweld.robot._config import (
     default_rsi_config,
     parse_rsi_config,
     read_rsi_config,
+)
+from teleweld.robot._kinematics import (
+    KR6_R900_HOME,
+    KR6_R900_LINKS_MM,
+    KR6_R900_LOWER_DEG,
+    KR6_R900_SPEED_DEG_S,
+    KR6_R900_UPPER_DEG,
+    IkSolution,
+    IkStatus,
+    RobotKinematics,
+    kuka_pose_from_matrix,
+    matrix_from_kuka_pose,
 )
 from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
 from teleweld.robot._rsi import (
@@ -52,12 +66,20 @@ __all__ = [
     "DEFAULT_RSI_PORT",
     "DEFAULT_START_POSE",
     "IPOC_STEP",
+    "KR6_R900_HOME",
+    "KR6_R900_LINKS_MM",
+    "KR6_R900_LOWER_DEG",
+    "KR6_R900_SPEED_DEG_S",
+    "KR6_R900_UPPER_DEG",
     "REASONS",
     "RSI_TYPES",
     "CorrectionLimiter",
     "CorrectionLimits",
     "CorrectionMode",
+    "IkSolution",
+    "IkStatus",
     "LimitedCorrection",
+    "RobotKinematics",
     "RobotPacket",
     "RobotSimulator",
     "RsiConfig",
@@ -71,6 +93,8 @@ __all__ = [
     "SimulationResult",
     "WireElement",
     "default_rsi_config",
+    "kuka_pose_from_matrix",
+    "matrix_from_kuka_pose",
     "parse_robot_packet",
     "parse_rsi_config",
     "parse_sen_reply",
