@@ -24,6 +24,7 @@ def test_robot_sim_runs_against_peer(tmp_path):
                 str(peer.address[1]),
                 "--duration",
                 "0.2",
+                "--no-kinematics",
                 "--start-pose",
                 "100,200,300,10,20,30",
                 "-o",

@@ -1,9 +1,12 @@
 """``teleweld robot-sim``: a KUKA controller stand-in that speaks RSI over UDP.
 
 It sends ``<Rob>`` packets every 4 ms to the external system (default 127.0.0.1:49152),
-reads the ``<Sen>`` replies, applies the corrections up to its correction limit and writes
-the commanded trajectory to a CSV recording. It stops by itself after ``--duration`` or
-after ``--max-late`` late replies, and says why.
+reads the ``<Sen>`` replies, applies the corrections up to its correction limit, executes
+them on the joints of a KUKA KR 6 R900 sixx (inverse kinematics per cycle; ``--no-kinematics``
+for the bare pose stand-in) and writes the executed trajectory to a CSV recording. It stops
+by itself after ``--duration``, after ``--max-late`` late replies, or when the robot would
+leave its workspace, pass a software limit switch or a singularity, or turn a joint faster
+than it can, and says why.
 """
 
 from __future__ import annotations
@@ -18,11 +21,15 @@ import typer
 from teleweld.cli._app import app, fail
 from teleweld.recording import POSE_COLUMNS
 from teleweld.robot import (
+    DEFAULT_KINEMATIC_START_POSE,
     DEFAULT_RSI_PORT,
     DEFAULT_START_POSE,
+    STOP_REASONS,
+    RobotKinematics,
     RobotSimulator,
     RsiConfigError,
     default_rsi_config,
+    find_correction,
     read_rsi_config,
 )
 
@@ -30,25 +37,35 @@ __all__ = ["robot_sim"]
 
 _MAX_DURATION_S = 3600.0
 
+DEFAULT_CORRECTION_LIMIT = "300,300,300,15,15,15"
+"""The robot's cap on the total correction, the same as serve's default ``correction_total``
+(a smaller cap here would silently cut most of serve's commands)."""
+
 _HELP = (
     "Simulate a KUKA robot controller speaking RSI (the UDP client and the clock).\n\n"
     "Every cycle (4 ms) it sends a <Rob> packet laid out by the SEND list of the RSI config, "
     "with IPOC advancing by 4, and reads the <Sen> reply: a reply not there when the next "
     "packet is due is late (counted in <Delay D>), and after --max-late late replies it stops. "
-    "Corrections RKorr X Y Z A B C are applied up to --correction-limit and the commanded pose "
-    "(start pose + correction) is written to --output as t,x,y,z,a,b,c,ipoc,delay. "
-    "It only sends to --host (default loopback)."
+    "Corrections (RKorr X Y Z A B C, or AK A1..A6 if the RSI config's RECEIVE list says so) are "
+    "applied up to --correction-limit and executed through the inverse kinematics of a KUKA "
+    "KR 6 R900 sixx: the robot stops with the controller's message at its workspace, software "
+    "limit switches, singularities and joint speed limits. The executed trajectory is written to "
+    "--output as t,x,y,z,a,b,c,A1..A6,ipoc,delay (--no-kinematics: start pose + correction, "
+    "t,x,y,z,a,b,c,ipoc,delay). It only sends to --host (default loopback)."
 )
 
 
-def _parse_pose(text: str) -> tuple[float, ...]:
+def _parse_pose(
+    text: str, option: str = "--start-pose", what: str = "x,y,z,a,b,c"
+) -> tuple[float, ...]:
+    unit = "deg" if what.startswith("a1") else "mm and deg"
     parts = [p.strip() for p in text.split(",")]
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:
-        fail(f"--start-pose {text!r} is not 6 numbers x,y,z,a,b,c (mm and deg)")
+        fail(f"{option} {text!r} is not 6 numbers {what} ({unit})")
     if len(values) != 6 or not all(math.isfinite(v) for v in values):
-        fail(f"--start-pose {text!r} must be 6 finite numbers x,y,z,a,b,c (mm and deg)")
+        fail(f"{option} {text!r} must be 6 finite numbers {what} ({unit})")
     return values
 
 
@@ -76,8 +93,34 @@ def robot_sim(
         float, typer.Option("--duration", "-d", help="Seconds to run, in (0, 3600].")
     ] = 10.0,
     start_pose: Annotated[
-        str, typer.Option(help="Start pose x,y,z,a,b,c in mm and deg.")
-    ] = ",".join(f"{v:g}" for v in DEFAULT_START_POSE),
+        str | None,
+        typer.Option(
+            help="Start pose x,y,z,a,b,c in mm and deg (default "
+            + ",".join(f"{v:g}" for v in DEFAULT_KINEMATIC_START_POSE)
+            + "; without kinematics "
+            + ",".join(f"{v:g}" for v in DEFAULT_START_POSE)
+            + ")."
+        ),
+    ] = None,
+    start_joints: Annotated[
+        str | None,
+        typer.Option(
+            help="Start joint angles a1,...,a6 in deg (with --start-pose: the configuration "
+            "the inverse kinematics starts from)."
+        ),
+    ] = None,
+    kinematics: Annotated[
+        bool,
+        typer.Option(
+            "--kinematics/--no-kinematics",
+            help="Execute corrections on the KR 6 R900 sixx's joints (default) or just add "
+            "them to the start pose.",
+        ),
+    ] = True,
+    tool: Annotated[
+        str,
+        typer.Option(help="Tool centre point x,y,z,a,b,c from the flange (mm, deg), as $TOOL."),
+    ] = "0,0,0,0,0,0",
     config: Annotated[
         Path | None,
         typer.Option(help="The robot's RSI_EthernetConfig.xml (default: teleweld's example)."),
@@ -88,8 +131,11 @@ def robot_sim(
     max_late: Annotated[int, typer.Option(help="Stop after this many late replies.")] = 100,
     correction_limit: Annotated[
         str,
-        typer.Option(help="Robot's cap on the total correction: one value or x,y,z,a,b,c."),
-    ] = "5",
+        typer.Option(
+            help="Robot's cap on the total correction: one value or x,y,z,a,b,c (serve's "
+            "default; per joint a1..a6 in deg for an AK config)."
+        ),
+    ] = DEFAULT_CORRECTION_LIMIT,
     mode: Annotated[str, typer.Option(help="Correction mode: absolute or relative.")] = (
         "absolute"
     ),
@@ -106,14 +152,19 @@ def robot_sim(
         fail(f"--mode {mode!r} must be 'absolute' or 'relative'")
     if not (math.isfinite(cycle_ms) and 0.5 <= cycle_ms <= 1000):
         fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
-    pose = _parse_pose(start_pose)
+    pose = None if start_pose is None else _parse_pose(start_pose)
+    joints = None if start_joints is None else _parse_pose(start_joints, "--start-joints", "a1..a6")
+    tcp = _parse_pose(tool, "--tool")
     limit = _parse_limit(correction_limit)
     try:
         rsi_config = read_rsi_config(config) if config is not None else default_rsi_config()
+        find_correction(rsi_config)
     except RsiConfigError as exc:
         fail(str(exc))
     if rsi_config.onlysend:
         fail(f"{rsi_config.source}: ONLYSEND is TRUE, so the robot would read no replies")
+    if not kinematics and joints is not None:
+        fail("--start-joints needs --kinematics")
     try:
         simulator = RobotSimulator(
             rsi_config,
@@ -125,7 +176,12 @@ def robot_sim(
             max_late=max_late,
             correction_limit=limit,
             mode=mode,  # type: ignore[arg-type]
+            kinematics=RobotKinematics(tool=tcp) if kinematics else None,
+            start_joints=joints,
         )
+    except ValueError as exc:
+        fail(str(exc))
+    try:
         result = simulator.run(output)
     except OSError as exc:
         fail(f"cannot talk to {host}:{port} ({exc})")
@@ -146,10 +202,13 @@ def robot_sim(
     if len(result.poses):
         final = ", ".join(
             f"{c}={v - p:+.4f}"
-            for c, v, p in zip(POSE_COLUMNS, result.poses[-1], pose, strict=True)
+            for c, v, p in zip(POSE_COLUMNS, result.poses[-1], simulator.start_pose, strict=True)
         )
         typer.echo(f"final correction: {final}")
+        if kinematics:
+            angles = ", ".join(f"A{i + 1}={v:.3f}" for i, v in enumerate(result.joints[-1]))
+            typer.echo(f"final joints (deg): {angles}")
     if output is not None:
         typer.echo(f"wrote {result.cycles} rows to {output}")
-    if result.stop_reason == "late":
+    if result.stop_reason == "late" or result.stop_reason in STOP_REASONS:
         raise typer.Exit(code=1)

@@ -6,20 +6,31 @@
 * :mod:`~teleweld.robot._limits` -- keep every correction inside total and per-cycle limits.
 * :mod:`~teleweld.robot._kinematics` -- the KUKA KR 6 R900 sixx: forward and inverse
   kinematics (pinocchio), singularities, manipulability and joint-limit margins.
+* :mod:`~teleweld.robot._drive` -- how the controller executes corrections on joints
+  (IK per cycle, limit switches, singularities, speed limits; it stops as KUKA's does).
 * :mod:`~teleweld.robot._sim` -- a controller stand-in (``teleweld robot-sim``) and a
   reference sensor peer, both on UDP.
 """
 
 from teleweld.robot._config import (
+    CORRECTION_KINDS,
     DEFAULT_CONFIG_NAME,
     RSI_TYPES,
+    CorrectionElement,
     RsiConfig,
     RsiConfigError,
     RsiElement,
     WireElement,
     default_rsi_config,
+    find_correction,
     parse_rsi_config,
     read_rsi_config,
+)
+from teleweld.robot._drive import (
+    DEFAULT_KINEMATIC_START_POSE,
+    STOP_REASONS,
+    DriveStop,
+    KinematicDrive,
 )
 from teleweld.robot._kinematics import (
     KR6_R900_HOME,
@@ -37,6 +48,7 @@ from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, Li
 from teleweld.robot._rsi import (
     CORRECTION_TAGS,
     DEFAULT_MAX_PACKET,
+    JOINT_CORRECTION_TAGS,
     REASONS,
     CorrectionMode,
     RobotPacket,
@@ -59,13 +71,16 @@ from teleweld.robot._sim import (
 
 __all__ = [
     "AXES",
+    "CORRECTION_KINDS",
     "CORRECTION_TAGS",
     "DEFAULT_CONFIG_NAME",
     "DEFAULT_JOINTS",
+    "DEFAULT_KINEMATIC_START_POSE",
     "DEFAULT_MAX_PACKET",
     "DEFAULT_RSI_PORT",
     "DEFAULT_START_POSE",
     "IPOC_STEP",
+    "JOINT_CORRECTION_TAGS",
     "KR6_R900_HOME",
     "KR6_R900_LINKS_MM",
     "KR6_R900_LOWER_DEG",
@@ -73,11 +88,15 @@ __all__ = [
     "KR6_R900_UPPER_DEG",
     "REASONS",
     "RSI_TYPES",
+    "STOP_REASONS",
+    "CorrectionElement",
     "CorrectionLimiter",
     "CorrectionLimits",
     "CorrectionMode",
+    "DriveStop",
     "IkSolution",
     "IkStatus",
+    "KinematicDrive",
     "LimitedCorrection",
     "RobotKinematics",
     "RobotPacket",
@@ -93,6 +112,7 @@ __all__ = [
     "SimulationResult",
     "WireElement",
     "default_rsi_config",
+    "find_correction",
     "kuka_pose_from_matrix",
     "matrix_from_kuka_pose",
     "parse_robot_packet",

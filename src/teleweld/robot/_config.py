@@ -25,13 +25,16 @@ from importlib import resources
 from pathlib import Path
 
 __all__ = [
+    "CORRECTION_KINDS",
     "DEFAULT_CONFIG_NAME",
     "RSI_TYPES",
+    "CorrectionElement",
     "RsiConfig",
     "RsiConfigError",
     "RsiElement",
     "WireElement",
     "default_rsi_config",
+    "find_correction",
     "parse_rsi_config",
     "read_rsi_config",
 ]
@@ -62,6 +65,16 @@ _INTERNAL_SEND: dict[str, tuple[str, ...]] = {
     "MECur": _EXTERNAL_AXES,
     "Delay": ("D",),
 }
+_CORRECTION_ELEMENTS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("cartesian", "RKorr", _CARTESIAN),
+    ("joint", "AK", _AXES),
+    ("joint", "AKorr", _AXES),
+)
+
+CORRECTION_KINDS: tuple[str, ...] = ("cartesian", "joint")
+"""How a configuration corrects the robot: ``cartesian`` (``RKorr X Y Z A B C``, mm and deg,
+RSI's POSCORR object) or ``joint`` (``AK`` / ``AKorr A1..A6``, deg, RSI's AXISCORR object)."""
+
 _TECH = re.compile(r"^Tech\.([CT])(\d{1,2})$")
 _UNSAFE_CONFIG = re.compile(rb"<!(?!--)")
 
@@ -178,6 +191,88 @@ class RsiConfig:
     def receive_layout(self) -> tuple[WireElement, ...]:
         """The XML elements of a ``<Sen>`` reply, in order, without ``IPOC``."""
         return _layout(self.receive, sending=False)
+
+
+@dataclass(frozen=True)
+class CorrectionElement:
+    """The correction element a configuration's RECEIVE list names.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`CORRECTION_KINDS`: ``"cartesian"`` or ``"joint"``.
+    element : str
+        The XML element on the wire: ``"RKorr"``, ``"AK"`` or ``"AKorr"``.
+    tags : tuple of 6 str
+        The RECEIVE tags in axis order (``RKorr.X`` .. ``RKorr.C`` or ``AK.A1`` .. ``AK.A6``).
+    unit : str
+        ``"mm/deg"`` for Cartesian, ``"deg"`` for joint corrections.
+    """
+
+    kind: str
+    element: str
+    tags: tuple[str, ...]
+
+    @property
+    def unit(self) -> str:
+        """The unit of the six values."""
+        return "mm/deg" if self.kind == "cartesian" else "deg"
+
+
+def find_correction(config: RsiConfig) -> CorrectionElement:
+    """Which correction a robot's configuration expects: Cartesian ``RKorr`` or joint ``AK``.
+
+    The RECEIVE list decides: all six of ``RKorr.X`` .. ``RKorr.C`` make a Cartesian
+    configuration (teleweld's own, KUKA's examples); all six of ``AK.A1`` .. ``AK.A6``
+    (or ``AKorr.A1`` .. ``AKorr.A6``) a joint one (ROS-Industrial's ``kuka_rsi_hw_interface``
+    and FZI's ``kuka_rsi_driver``).
+
+    Parameters
+    ----------
+    config : RsiConfig
+        The robot's configuration.
+
+    Returns
+    -------
+    CorrectionElement
+        The element and its tags in axis order.
+
+    Raises
+    ------
+    RsiConfigError
+        If the RECEIVE list holds none of them, only some of an element's six tags, or
+        more than one complete correction element.
+    """
+    tags = {e.tag for e in config.receive}
+    complete: list[CorrectionElement] = []
+    partial: list[str] = []
+    for kind, element, axes in _CORRECTION_ELEMENTS:
+        wanted = tuple(f"{element}.{axis}" for axis in axes)
+        present = [t for t in wanted if t in tags]
+        if len(present) == len(wanted):
+            complete.append(CorrectionElement(kind, element, wanted))
+        elif present:
+            missing = [t for t in wanted if t not in tags]
+            partial.append(f"{element} lacks {', '.join(missing)}")
+    if partial:
+        raise RsiConfigError(
+            f"RECEIVE list has an incomplete correction element ({'; '.join(partial)}); "
+            "a correction needs all six values",
+            source=config.source,
+        )
+    if not complete:
+        raise RsiConfigError(
+            "RECEIVE list has no correction element: neither RKorr.X .. RKorr.C (Cartesian) "
+            "nor AK.A1 .. AK.A6 (joint); add one of them to the robot's config",
+            source=config.source,
+        )
+    if len(complete) > 1:
+        raise RsiConfigError(
+            "RECEIVE list has more than one correction element "
+            f"({', '.join(c.element for c in complete)}); the robot reads one, keep one",
+            source=config.source,
+        )
+    return complete[0]
 
 
 def _layout(elements: tuple[RsiElement, ...], *, sending: bool) -> tuple[WireElement, ...]:

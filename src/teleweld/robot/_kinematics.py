@@ -387,7 +387,7 @@ class RobotKinematics:
             wrist = target[:3, 3] - target[:3, :3] @ self._tcp_offset_from_wrist()
             extension = self.arm_extension(wrist)
             where = f"pose X={target[0, 3]:.1f} Y={target[1, 3]:.1f} Z={target[2, 3]:.1f} mm"
-            if extension > self.arm_length():
+            if extension > self.arm_length() + 0.5:
                 return IkStatus.WORKSPACE, (
                     f"Workspace exceeded: {where} is out of reach (wrist point "
                     f"{extension:.1f} mm from A2, the arm reaches {self.arm_length():.1f} mm)"

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -29,12 +30,18 @@ from types import MappingProxyType
 from typing import Literal
 from xml.sax.saxutils import escape, quoteattr
 
-from teleweld.robot._config import RsiConfig, RsiConfigError, default_rsi_config
+from teleweld.robot._config import (
+    CorrectionElement,
+    RsiConfig,
+    RsiConfigError,
+    default_rsi_config,
+)
 from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
 
 __all__ = [
     "CORRECTION_TAGS",
     "DEFAULT_MAX_PACKET",
+    "JOINT_CORRECTION_TAGS",
     "REASONS",
     "CorrectionMode",
     "RobotPacket",
@@ -53,6 +60,9 @@ DEFAULT_MAX_PACKET = 4096
 
 CORRECTION_TAGS: tuple[str, ...] = tuple(f"RKorr.{axis}" for axis in AXES)
 """The RECEIVE tags of the Cartesian correction, X Y Z (mm) A B C (deg)."""
+
+JOINT_CORRECTION_TAGS: tuple[str, ...] = tuple(f"AK.A{i}" for i in range(1, 7))
+"""The RECEIVE tags of the joint correction, A1..A6 (deg)."""
 
 REASONS: tuple[str, ...] = (
     "oversize",
@@ -75,6 +85,7 @@ _AXIS_ELEMENTS = {"aipos": "aipos", "aspos": "aspos"}
 _AXIS_NAMES = tuple(f"A{i}" for i in range(1, 7))
 _MAX_IPOC_DIGITS = 20
 _QUOTE = {'"': "&quot;"}
+_XML_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 
 
 class RsiPacketError(ValueError):
@@ -396,18 +407,25 @@ class SenReplyBuilder:
     (``RKorr.X`` .. ``RKorr.C``) and any ``dynamic`` tags are slots filled per cycle;
     every other element gets its value from ``values`` or, failing that, the default of
     its type (0, 0.0, 0 for BOOL, empty string), and those defaulted tags are listed in
-    one warning at construction.
+    one warning at construction. A tag whose attribute is no XML name (ROS-Industrial's
+    ``Out.01``) cannot be sent at all: it is left out (listed in :attr:`unsendable` and a
+    warning) and the robot keeps its value if it is HOLDON.
 
     Parameters
     ----------
     config : RsiConfig
-        The robot's configuration; its RECEIVE list must hold ``RKorr.X`` .. ``RKorr.C``.
+        The robot's configuration; its RECEIVE list must hold the correction's six tags.
     precision : int
         Digits after the decimal point for DOUBLE values (1 to 9).
     values : mapping of str to object, optional
         Fixed values by config tag (``{"DiO": 5, "DEF_EStr": "teleweld"}``).
     dynamic : sequence of str
         Further config tags whose values are given to every :meth:`build` call.
+    correction : CorrectionElement, optional
+        Which correction the six values of :meth:`build` fill: default the Cartesian
+        ``RKorr X Y Z A B C``; :func:`~teleweld.robot.find_correction` of a joint
+        configuration gives ``AK A1 .. A6`` (deg), as ROS-Industrial's and FZI's RSI
+        set-ups expect.
 
     Raises
     ------
@@ -425,35 +443,44 @@ class SenReplyBuilder:
         precision: int = 4,
         values: Mapping[str, object] | None = None,
         dynamic: Sequence[str] = (),
+        correction: CorrectionElement | None = None,
     ) -> None:
         if not isinstance(precision, int) or not 1 <= precision <= 9:
             raise ValueError(f"precision must be an integer 1..9, got {precision!r}")
         values = dict(values or {})
         receive_tags = {e.tag for e in config.receive}
-        missing = [t for t in CORRECTION_TAGS if t not in receive_tags]
-        if missing:
+        correction_tags = CORRECTION_TAGS if correction is None else correction.tags
+        missing = [t for t in correction_tags if t not in receive_tags]
+        if missing and correction is None:
             raise RsiConfigError(
                 f"RECEIVE list lacks {', '.join(missing)}; teleweld sends the Cartesian "
                 "correction RKorr X Y Z A B C, add those elements to the robot's config",
                 source=config.source,
             )
+        if missing and correction is not None:
+            raise RsiConfigError(
+                f"RECEIVE list lacks {', '.join(missing)} of the {correction.element} correction",
+                source=config.source,
+            )
+        self.correction_tags: tuple[str, ...] = tuple(correction_tags)
         for tag in [*values, *dynamic]:
             if tag not in receive_tags:
                 raise ValueError(
                     f"tag {tag!r} is not in the RECEIVE list of the config "
                     f"({', '.join(sorted(receive_tags))})"
                 )
-            if tag in CORRECTION_TAGS:
+            if tag in correction_tags:
                 raise ValueError(f"tag {tag!r} is the correction itself; pass it to build()")
         kinds = {e.tag: e.type for e in config.receive}
         self.config = config
         self.precision = precision
         self.dynamic: tuple[str, ...] = tuple(dynamic)
         self._dynamic_kinds = tuple(kinds[t] for t in self.dynamic)
-        slot_of = {tag: i for i, tag in enumerate(CORRECTION_TAGS)}
+        slot_of = {tag: i for i, tag in enumerate(correction_tags)}
         slot_of.update({tag: 6 + i for i, tag in enumerate(self.dynamic)})
         self._ipoc_slot = 6 + len(self.dynamic)
         defaulted: list[str] = []
+        unsendable: list[str] = []
 
         def fixed(tag: str, kind: str) -> str:
             if tag in values:
@@ -479,16 +506,27 @@ class SenReplyBuilder:
                 continue
             parts = []
             for attr, kind, tag in zip(wire.attributes, wire.types, wire.tags, strict=True):
-                if tag in CORRECTION_TAGS:
+                if not _XML_NAME.fullmatch(attr):
+                    unsendable.append(tag)  # e.g. ROS-I's Out.01: no XML attribute name
+                    continue
+                if tag in correction_tags:
                     parts.append(f'{attr}="{{{slot_of[tag]}:.{precision}f}}"')
                 elif tag in slot_of:
                     parts.append(f'{attr}="{{{slot_of[tag]}}}"')
                 else:
                     parts.append(f"{attr}={brace(quoteattr(fixed(tag, kind)))}")
-            pieces.append(f"<{wire.name} {' '.join(parts)} />")
+            if parts:
+                pieces.append(f"<{wire.name} {' '.join(parts)} />")
         pieces.append(f"<IPOC>{{{self._ipoc_slot}}}</IPOC></Sen>")
         self.template: str = "".join(pieces)
         self.defaulted: tuple[str, ...] = tuple(defaulted)
+        self.unsendable: tuple[str, ...] = tuple(unsendable)
+        if unsendable:
+            _log.warning(
+                "RSI reply: %s cannot be sent (an XML attribute name cannot start with a "
+                "digit); left out of every reply, the robot keeps its HOLDON value",
+                ", ".join(unsendable),
+            )
         if defaulted:
             _log.warning(
                 "RSI reply: no value from teleweld for %s; sending the defaults shown",
@@ -508,7 +546,8 @@ class SenReplyBuilder:
         ipoc_text : str
             The IPOC exactly as the robot sent it (:attr:`RobotPacket.ipoc_text`).
         correction : sequence of 6 floats
-            RKorr X Y Z (mm) A B C (deg), finite; normally a :class:`CorrectionLimiter` output.
+            RKorr X Y Z (mm) A B C (deg), or AK A1..A6 (deg) for a joint correction; finite,
+            normally a :class:`CorrectionLimiter` output.
         dynamic : sequence
             One value per tag in ``dynamic``, in that order.
 
@@ -567,6 +606,9 @@ class RsiResponder:
         Digits after the decimal point on the wire.
     values : mapping of str to object, optional
         Fixed values for other RECEIVE tags (see :class:`SenReplyBuilder`).
+    correction : CorrectionElement, optional
+        The correction element (default Cartesian ``RKorr``); for a joint configuration
+        (``AK``) the six values of :meth:`respond` and the limits are per joint, in deg.
     """
 
     def __init__(
@@ -577,13 +619,16 @@ class RsiResponder:
         mode: CorrectionMode = "absolute",
         precision: int = 4,
         values: Mapping[str, object] | None = None,
+        correction: CorrectionElement | None = None,
     ) -> None:
         if mode not in ("absolute", "relative"):
             raise ValueError(f"mode must be 'absolute' or 'relative', got {mode!r}")
         self.config = config if config is not None else default_rsi_config()
         self.mode: CorrectionMode = mode
         self.limiter = CorrectionLimiter(limits, precision=precision)
-        self.builder = SenReplyBuilder(self.config, precision=precision, values=values)
+        self.builder = SenReplyBuilder(
+            self.config, precision=precision, values=values, correction=correction
+        )
         self._scale = 10**precision
         self._sent = (0,) * 6
         self.last: LimitedCorrection | None = None

@@ -34,7 +34,14 @@ from pathlib import Path
 import numpy as np
 
 from teleweld.recording import write_recording
-from teleweld.robot._config import RsiConfig, default_rsi_config
+from teleweld.robot._config import (
+    CorrectionElement,
+    RsiConfig,
+    default_rsi_config,
+    find_correction,
+)
+from teleweld.robot._drive import KinematicDrive
+from teleweld.robot._kinematics import RobotKinematics
 from teleweld.robot._limits import AXES, CorrectionLimits
 from teleweld.robot._rsi import (
     DEFAULT_MAX_PACKET,
@@ -42,6 +49,7 @@ from teleweld.robot._rsi import (
     RobotPacket,
     RsiPacketError,
     RsiResponder,
+    SenReply,
     parse_robot_packet,
     parse_sen_reply,
 )
@@ -65,7 +73,7 @@ DEFAULT_START_POSE: tuple[float, ...] = (445.0, 0.0, 890.0, 180.0, 0.0, 180.0)
 """A KR-series home pose, X Y Z (mm) A B C (deg)."""
 
 DEFAULT_JOINTS: tuple[float, ...] = (0.0, -90.0, 90.0, 0.0, 90.0, 0.0)
-"""Axis angles A1..A6 (deg) reported in AIPos/ASPos (the simulator has no kinematics)."""
+"""Axis angles A1..A6 (deg) reported in AIPos/ASPos by a simulator without kinematics."""
 
 IPOC_STEP = 4
 """IPOC advance per 4 ms cycle (the counter runs in milliseconds)."""
@@ -87,7 +95,9 @@ class SimulationResult:
     Attributes
     ----------
     stop_reason : str
-        ``"duration"`` (ran its time) or ``"late"`` (reached ``max_late`` late replies).
+        ``"duration"`` (ran its time), ``"late"`` (reached ``max_late`` late replies), or,
+        with kinematics, one of :data:`~teleweld.robot.STOP_REASONS` (the robot stopped:
+        ``workspace``, ``joint-limit``, ``singular``, ``speed``).
     message : str
         One line saying why it stopped.
     cycles : int
@@ -122,6 +132,8 @@ class SimulationResult:
         The IPOC of each packet.
     delays : ndarray of int64, shape (N,)
         The ``<Delay D>`` value of each packet.
+    joints : ndarray, shape (N, 6)
+        Axis angles A1..A6 (deg) sent in AIPos/ASPos with each packet.
     """
 
     stop_reason: str
@@ -142,10 +154,96 @@ class SimulationResult:
     poses: np.ndarray
     ipocs: np.ndarray
     delays: np.ndarray
+    joints: np.ndarray = field(default_factory=lambda: np.empty((0, 6)))
+
+
+class _ReplyReader:
+    """Read ``<Sen>`` replies as the robot does and keep the correction in effect."""
+
+    def __init__(self, sim: RobotSimulator) -> None:
+        self.max_size = sim.max_size
+        self.sentype = sim.config.sentype
+        self.first_ipoc = sim.first_ipoc
+        self.mode = sim.mode
+        self.limit = sim.limit
+        self.keys = [
+            (tag, bool(element and element.holdon))
+            for tag, element in ((t, sim.config.receive_element(t)) for t in sim.correction.tags)
+        ]
+        self.total = [0.0] * 6  # correction in effect, after the robot's cap
+        self.wire = [0.0] * 6  # last correction values read (what HOLDON holds)
+        self.outstanding = -1  # IPOC awaiting its reply
+        self.answered = True
+        self.sent_ns = 0
+        self.counts: Counter[str] = Counter()
+        self.reasons: Counter[str] = Counter()
+        self.latencies: list[int] = []
+
+    def _values(self, reply: SenReply) -> list[float] | None:
+        new_wire = list(self.wire)
+        for i, (key, holdon) in enumerate(self.keys):
+            text = reply.values.get(key)
+            if text is None:
+                new_wire[i] = self.wire[i] if holdon else 0.0
+                continue
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                self.counts["malformed"] += 1
+                self.reasons["bad-value"] += 1
+                return None
+            new_wire[i] = value
+        return new_wire
+
+    def on_reply(self, data: bytes, now: int) -> None:
+        counts = self.counts
+        try:
+            reply = parse_sen_reply(data, max_size=self.max_size)
+        except RsiPacketError as exc:
+            counts["malformed"] += 1
+            self.reasons[exc.reason] += 1
+            return
+        if reply.type != self.sentype:
+            counts["mismatched"] += 1
+            return
+        new_wire = self._values(reply)
+        if new_wire is None:
+            return
+        if reply.ipoc != self.outstanding:
+            behind = self.outstanding - reply.ipoc
+            sent_before = behind > 0 and behind % 4 == 0 and reply.ipoc >= self.first_ipoc
+            counts["stale" if sent_before else "mismatched"] += 1
+            return
+        if self.answered:
+            counts["duplicates"] += 1
+            return
+        self.answered = True
+        self.latencies.append(now - self.sent_ns)
+        self.wire = new_wire
+        if self.mode == "absolute":
+            wanted = new_wire
+        else:
+            wanted = [a + b for a, b in zip(self.total, new_wire, strict=True)]
+        capped = [min(max(v, -b), b) for v, b in zip(wanted, self.limit, strict=True)]
+        if capped != wanted:
+            counts["capped"] += 1
+        self.total = capped
 
 
 class RobotSimulator:
     """A controller stand-in: sends ``<Rob>`` packets on its own clock and applies replies.
+
+    Without ``kinematics`` the commanded pose is the start pose plus the correction and the
+    axis angles are fixed (:data:`DEFAULT_JOINTS`). With ``kinematics`` (the KR 6 R900 sixx
+    of :class:`~teleweld.robot.RobotKinematics`) every cycle's correction is executed on
+    joints (:class:`~teleweld.robot.KinematicDrive`): ``RIst``/``RSol`` are the forward
+    kinematics of the joint angles, ``AIPos``/``ASPos`` the joint angles, and the robot
+    stops with the controller's message when the path leaves the workspace, reaches a
+    software limit switch or a singularity, or needs a joint faster than its speed limit.
+    A configuration whose RECEIVE list holds ``AK A1..A6`` instead of ``RKorr`` is a joint
+    correction (:func:`~teleweld.robot.find_correction`) and needs ``kinematics``.
 
     Parameters
     ----------
@@ -158,22 +256,29 @@ class RobotSimulator:
         Its UDP port (default 49152).
     duration : float
         How long to run, in seconds (> 0); the simulator stops by itself.
-    start_pose : sequence of 6 floats
-        X Y Z (mm) A B C (deg) before any correction.
+    start_pose : sequence of 6 floats, optional
+        X Y Z (mm) A B C (deg) before any correction; default :data:`DEFAULT_START_POSE`,
+        or :data:`~teleweld.robot.DEFAULT_KINEMATIC_START_POSE` with ``kinematics``.
     cycle_time : float
         Seconds per cycle (default 0.004, IPO_FAST); the IPOC still advances by 4.
     max_late : int
         Stop after this many late replies (>= 1, default 100 like the robot's default).
     correction_limit : float or sequence of 6 floats
-        The robot's own cap on the total correction per axis (mm, deg), applied silently.
+        The robot's own cap on the total correction per axis (mm, deg; deg per joint for
+        a joint correction), applied silently.
     mode : {"absolute", "relative"}
-        How the robot reads RKorr (see :data:`~teleweld.robot.CorrectionMode`).
+        How the robot reads the correction (see :data:`~teleweld.robot.CorrectionMode`).
     first_ipoc : int
         IPOC of the first packet.
     type_attribute : str
         Spelling of the root attribute, ``"Type"`` or ``"TYPE"`` (controllers differ).
     max_size : int
         Largest reply accepted, in bytes.
+    kinematics : RobotKinematics, optional
+        The robot's kinematic model (with its tool); None: no joints.
+    start_joints : sequence of 6 floats, optional
+        With ``kinematics``: the joint angles at the start (deg); with ``start_pose`` they
+        pick the configuration the IK starts from.
     """
 
     def __init__(
@@ -183,7 +288,7 @@ class RobotSimulator:
         host: str = "127.0.0.1",
         port: int = DEFAULT_RSI_PORT,
         duration: float = 10.0,
-        start_pose: Sequence[float] = DEFAULT_START_POSE,
+        start_pose: Sequence[float] | None = None,
         cycle_time: float = 0.004,
         max_late: int = 100,
         correction_limit: float | Sequence[float] = 5.0,
@@ -191,6 +296,8 @@ class RobotSimulator:
         first_ipoc: int = 0,
         type_attribute: str = "Type",
         max_size: int = DEFAULT_MAX_PACKET,
+        kinematics: RobotKinematics | None = None,
+        start_joints: Sequence[float] | None = None,
     ) -> None:
         if not (isinstance(port, int) and 1 <= port <= 65535):
             raise ValueError(f"port must be 1..65535, got {port!r}")
@@ -206,18 +313,42 @@ class RobotSimulator:
             raise ValueError(f"type_attribute must be 'Type' or 'TYPE', got {type_attribute!r}")
         if not (isinstance(first_ipoc, int) and first_ipoc >= 0):
             raise ValueError(f"first_ipoc must be an integer >= 0, got {first_ipoc!r}")
-        pose = tuple(float(v) for v in start_pose)
-        if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
-            raise ValueError(f"start_pose must be 6 finite values X Y Z A B C, got {start_pose}")
+        if start_pose is not None:
+            pose = tuple(float(v) for v in start_pose)
+            if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
+                raise ValueError(
+                    f"start_pose must be 6 finite values X Y Z A B C, got {start_pose}"
+                )
         self.config = config if config is not None else default_rsi_config()
+        self.correction = find_correction(self.config)
         self.limit = CorrectionLimits(total=correction_limit).total
         self.host, self.port = host, port
         self.duration, self.cycle_time = float(duration), float(cycle_time)
-        self.start_pose = pose
         self.max_late, self.mode = max_late, mode
         self.first_ipoc, self.max_size = first_ipoc, max_size
+        self.kinematics = kinematics
+        self._start_joints = None if start_joints is None else tuple(start_joints)
+        if kinematics is not None:
+            self.start_pose = tuple(self._drive(start_pose).start_pose)
+        elif self.correction.kind == "joint":
+            raise ValueError(
+                f"{self.config.source}: the RSI config corrects joints (AK A1..A6); "
+                "a joint correction needs the robot's kinematics"
+            )
+        else:
+            self.start_pose = DEFAULT_START_POSE if start_pose is None else pose
+        self._requested_start = start_pose
         self._template = self._rob_template(type_attribute)
-        self._correction_keys = self._correction_layout()
+
+    def _drive(self, start_pose: Sequence[float] | None) -> KinematicDrive:
+        assert self.kinematics is not None
+        return KinematicDrive(
+            self.kinematics,
+            kind=self.correction.kind,
+            start_pose=start_pose,
+            start_joints=self._start_joints,
+            cycle_time=self.cycle_time,
+        )
 
     def _rob_template(self, type_attribute: str) -> str:
         """A %-format string for ``<Rob>``: slots pose(6), joints(6), delay, ipoc."""
@@ -249,16 +380,14 @@ class RobotSimulator:
         pieces.append("<IPOC>%(ipoc)d</IPOC></Rob>")
         return "".join(pieces)
 
-    def _correction_layout(self) -> list[tuple[str, bool]]:
-        """Per axis: the reply key (``RKorr.X``) and whether HOLDON is set."""
-        keys = []
-        for axis in AXES:
-            element = self.config.receive_element(f"RKorr.{axis}")
-            keys.append((f"RKorr.{axis}", bool(element and element.holdon)))
-        return keys
-
-    def rob_packet(self, ipoc: int, pose: Sequence[float], delay: int) -> bytes:
-        """Format one ``<Rob>`` packet (RIst = RSol = ``pose``).
+    def rob_packet(
+        self,
+        ipoc: int,
+        pose: Sequence[float],
+        delay: int,
+        joints: Sequence[float] = DEFAULT_JOINTS,
+    ) -> bytes:
+        """Format one ``<Rob>`` packet (RIst = RSol = ``pose``, AIPos = ASPos = ``joints``).
 
         Parameters
         ----------
@@ -268,6 +397,8 @@ class RobotSimulator:
             X Y Z (mm) A B C (deg).
         delay : int
             Late replies so far.
+        joints : sequence of 6 floats
+            A1..A6 (deg).
 
         Returns
         -------
@@ -275,17 +406,18 @@ class RobotSimulator:
             The packet.
         """
         values: dict[str, float | int] = {f"p{i}": v for i, v in enumerate(pose)}
-        values.update({f"j{i}": v for i, v in enumerate(DEFAULT_JOINTS)})
+        values.update({f"j{i}": v for i, v in enumerate(joints)})
         values["delay"], values["ipoc"] = delay, ipoc
         return (self._template % values).encode()
 
     def run(self, output: str | Path | None = None) -> SimulationResult:
-        """Run until the duration is over or too many replies were late.
+        """Run until the duration is over, too many replies were late, or the robot stopped.
 
         Parameters
         ----------
         output : str or Path, optional
-            CSV file for the executed trajectory (``t,x,y,z,a,b,c,ipoc,delay``).
+            CSV file for the executed trajectory (``t,x,y,z,a,b,c,ipoc,delay``, and
+            ``A1..A6`` joint columns with ``kinematics``).
 
         Returns
         -------
@@ -305,70 +437,10 @@ class RobotSimulator:
         cycle_ns = round(self.cycle_time * 1e9)
         n_cycles = max(1, round(self.duration / self.cycle_time))
         start_pose = self.start_pose
-        limit = self.limit
-        keys = self._correction_keys
-        sentype = self.config.sentype
-        first_ipoc = self.first_ipoc
-
-        total = [0.0] * 6  # correction in effect, after the robot's cap
-        wire = [0.0] * 6  # last RKorr values read (what HOLDON holds)
-        outstanding = -1  # IPOC awaiting its reply
-        answered = True
-        sent_ns = 0
-        counts: Counter[str] = Counter()
-        reasons: Counter[str] = Counter()
+        reader = _ReplyReader(self)
+        drive = self._drive(self._requested_start) if self.kinematics is not None else None
         late_ipocs: list[int] = []
-        latencies: list[int] = []
-        ts = np.empty(n_cycles)
-        poses = np.empty((n_cycles, 6))
-        ipocs = np.empty(n_cycles, dtype=np.int64)
-        delays = np.empty(n_cycles, dtype=np.int64)
-
-        def on_reply(data: bytes, now: int) -> None:
-            nonlocal answered, total, wire
-            try:
-                reply = parse_sen_reply(data, max_size=self.max_size)
-            except RsiPacketError as exc:
-                counts["malformed"] += 1
-                reasons[exc.reason] += 1
-                return
-            if reply.type != sentype:
-                counts["mismatched"] += 1
-                return
-            new_wire = list(wire)
-            for i, (key, holdon) in enumerate(keys):
-                text = reply.values.get(key)
-                if text is None:
-                    new_wire[i] = wire[i] if holdon else 0.0
-                    continue
-                try:
-                    value = float(text)
-                except ValueError:
-                    value = math.nan
-                if not math.isfinite(value):
-                    counts["malformed"] += 1
-                    reasons["bad-value"] += 1
-                    return
-                new_wire[i] = value
-            if reply.ipoc != outstanding:
-                behind = outstanding - reply.ipoc
-                sent_before = behind > 0 and behind % 4 == 0 and reply.ipoc >= first_ipoc
-                counts["stale" if sent_before else "mismatched"] += 1
-                return
-            if answered:
-                counts["duplicates"] += 1
-                return
-            answered = True
-            latencies.append(now - sent_ns)
-            wire = new_wire
-            if self.mode == "absolute":
-                wanted = new_wire
-            else:
-                wanted = [a + b for a, b in zip(total, new_wire, strict=True)]
-            capped = [min(max(v, -b), b) for v, b in zip(wanted, limit, strict=True)]
-            if capped != wanted:
-                counts["capped"] += 1
-            total = capped
+        trace = _Trace(n_cycles)
 
         def receive_until(deadline: int) -> None:
             while True:
@@ -384,81 +456,132 @@ class RobotSimulator:
                         break
                     except ConnectionRefusedError:  # nobody listening yet: no reply
                         break
-                    on_reply(data, time.perf_counter_ns())
+                    reader.on_reply(data, time.perf_counter_ns())
                 if remaining <= 0:
                     return
 
-        stop_reason = "duration"
-        cycles = 0
+        stop_reason, stop_message = "duration", ""
         start = time.perf_counter_ns()
         for k in range(n_cycles + 1):
             deadline = start + k * cycle_ns
             receive_until(deadline)
-            if not answered:
-                late_ipocs.append(outstanding)
+            if not reader.answered:
+                late_ipocs.append(reader.outstanding)
                 if len(late_ipocs) >= self.max_late:
                     stop_reason = "late"
                     break
             if k == n_cycles:
                 break
             if time.perf_counter_ns() - deadline > cycle_ns:
-                counts["overruns"] += 1
-            ipoc = first_ipoc + IPOC_STEP * k
-            pose = [p + c for p, c in zip(start_pose, total, strict=True)]
-            packet = self.rob_packet(ipoc, pose, len(late_ipocs))
-            ts[k] = k * self.cycle_time
-            poses[k] = pose
-            ipocs[k] = ipoc
-            delays[k] = len(late_ipocs)
-            outstanding, answered = ipoc, False
-            sent_ns = time.perf_counter_ns()
+                reader.counts["overruns"] += 1
+            if drive is None:
+                pose = [p + c for p, c in zip(start_pose, reader.total, strict=True)]
+                joints: Sequence[float] = DEFAULT_JOINTS
+            else:
+                stop = drive.move(reader.total)
+                if stop is not None:
+                    stop_reason, stop_message = stop.reason, stop.message
+                    break
+                pose, joints = list(drive.pose), list(drive.joints)
+            ipoc = self.first_ipoc + IPOC_STEP * k
+            packet = self.rob_packet(ipoc, pose, len(late_ipocs), joints)
+            trace.add(k * self.cycle_time, pose, joints, ipoc, len(late_ipocs))
+            reader.outstanding, reader.answered = ipoc, False
+            reader.sent_ns = time.perf_counter_ns()
             with contextlib.suppress(ConnectionRefusedError):
                 sock.send(packet)
-            cycles += 1
+        return self._finish(reader, trace, late_ipocs, stop_reason, stop_message, output)
 
+    def _finish(
+        self,
+        reader: _ReplyReader,
+        trace: _Trace,
+        late_ipocs: list[int],
+        stop_reason: str,
+        stop_message: str,
+        output: str | Path | None,
+    ) -> SimulationResult:
+        cycles = trace.n
         if stop_reason == "late":
             message = (
                 f"stopped after {len(late_ipocs)} late replies (the limit is {self.max_late}); "
                 f"{cycles} packets sent"
             )
             _log.error("robot simulator %s", message)
+        elif stop_reason != "duration":
+            message = f"robot stopped after {cycles} cycles: {stop_message}"
+            _log.error("robot simulator %s", message)
         else:
             message = f"ran {self.duration:g} s: {cycles} packets sent"
+        counts = reader.counts
         result = SimulationResult(
             stop_reason=stop_reason,
             message=message,
             cycles=cycles,
-            on_time=len(latencies),
+            on_time=len(reader.latencies),
             late=len(late_ipocs),
             late_ipocs=tuple(late_ipocs),
             stale=counts["stale"],
             malformed=counts["malformed"],
-            malformed_reasons=dict(reasons),
+            malformed_reasons=dict(reader.reasons),
             mismatched=counts["mismatched"],
             duplicates=counts["duplicates"],
             capped=counts["capped"],
             overruns=counts["overruns"],
-            latencies_ns=np.asarray(latencies, dtype=np.int64),
-            t=ts[:cycles].copy(),
-            poses=poses[:cycles].copy(),
-            ipocs=ipocs[:cycles].copy(),
-            delays=delays[:cycles].copy(),
+            latencies_ns=np.asarray(reader.latencies, dtype=np.int64),
+            t=trace.t[:cycles].copy(),
+            poses=trace.poses[:cycles].copy(),
+            ipocs=trace.ipocs[:cycles].copy(),
+            delays=trace.delays[:cycles].copy(),
+            joints=trace.joints[:cycles].copy(),
         )
         if output is not None and cycles:
-            write_recording(
-                output,
-                result.t,
-                result.poses,
-                extra={"ipoc": result.ipocs, "delay": result.delays},
-                comments=[
-                    "teleweld robot-sim: commanded pose = start pose + RSI correction "
-                    f"({self.mode})",
-                    f"target {self.host}:{self.port}, cycle {self.cycle_time * 1e3:g} ms, "
-                    f"config {self.config.source}",
-                    message,
-                ],
-            )
+            self._write(output, result)
         return result
+
+    def _write(self, output: str | Path, result: SimulationResult) -> None:
+        extra: dict[str, np.ndarray] = {}
+        if self.kinematics is not None:
+            extra.update({f"A{i + 1}": result.joints[:, i] for i in range(6)})
+        extra.update({"ipoc": result.ipocs, "delay": result.delays})
+        what = (
+            "commanded pose = start pose + RSI correction"
+            if self.kinematics is None
+            else "joint angles A1..A6 (deg) executed through the KR 6 R900 sixx kinematics, "
+            "pose = their forward kinematics"
+        )
+        write_recording(
+            output,
+            result.t,
+            result.poses,
+            extra=extra,
+            comments=[
+                f"teleweld robot-sim: {what} ({self.correction.element}, {self.mode})",
+                f"target {self.host}:{self.port}, cycle {self.cycle_time * 1e3:g} ms, "
+                f"config {self.config.source}",
+                result.message,
+            ],
+        )
+
+
+class _Trace:
+    """The executed trajectory, one row per packet sent."""
+
+    def __init__(self, n_cycles: int) -> None:
+        self.n = 0
+        self.t = np.empty(n_cycles)
+        self.poses = np.empty((n_cycles, 6))
+        self.joints = np.empty((n_cycles, 6))
+        self.ipocs = np.empty(n_cycles, dtype=np.int64)
+        self.delays = np.empty(n_cycles, dtype=np.int64)
+
+    def add(
+        self, t: float, pose: Sequence[float], joints: Sequence[float], ipoc: int, delay: int
+    ) -> None:
+        k = self.n
+        self.t[k], self.poses[k], self.joints[k] = t, pose, joints
+        self.ipocs[k], self.delays[k] = ipoc, delay
+        self.n = k + 1
 
 
 @dataclass
@@ -494,6 +617,9 @@ class RsiReferencePeer:
         arrives -- a reply that is late by construction.
     mangle : callable, optional
         ``mangle(packet, reply)`` returns the bytes to send instead, or None to send nothing.
+    correction : CorrectionElement, optional
+        The correction element to answer with (default Cartesian ``RKorr``; pass
+        :func:`~teleweld.robot.find_correction` of a joint config for ``AK``).
 
     Attributes
     ----------
@@ -516,9 +642,10 @@ class RsiReferencePeer:
         mode: CorrectionMode = "absolute",
         hold: Callable[[RobotPacket], bool] | None = None,
         mangle: Callable[[RobotPacket, bytes], bytes | None] | None = None,
+        correction: CorrectionElement | None = None,
     ) -> None:
         self.command = command if command is not None else (lambda packet: (0.0,) * 6)
-        self.responder = RsiResponder(config, limits=limits, mode=mode)
+        self.responder = RsiResponder(config, limits=limits, mode=mode, correction=correction)
         self.hold, self.mangle = hold, mangle
         family, address = _resolve(host, port)
         self._sock = socket.socket(family, socket.SOCK_DGRAM)
