@@ -13,6 +13,7 @@ from teleweld.cli import (
     _serve,  # noqa: F401
     _session,  # noqa: F401
     _simulate,  # noqa: F401
+    _track,  # noqa: F401  (track, calibrate-camera; OpenCV is imported when they run)
 )
 from teleweld.cli._app import app
 

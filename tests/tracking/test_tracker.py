@@ -1,0 +1,115 @@
+"""The marker tracker on rendered video: pose error against the known trajectory, gates."""
+
+import numpy as np
+import pytest
+
+from teleweld.tracking import (
+    MarkerTracker,
+    RenderOptions,
+    TrackerParams,
+    VideoError,
+    matrix_from_pose,
+    read_video,
+    render_marker,
+    render_marker_video,
+    rotation_angle_deg,
+    welder_scene,
+)
+
+
+def _tracker(scene, **params):
+    return MarkerTracker(
+        scene.calibration,
+        TrackerParams(**params),
+        world_from_camera=scene.world_from_camera,
+        marker_from_tool=scene.marker_from_tool,
+    )
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory, hand_50hz):
+    _, poses = hand_50hz
+    scene = welder_scene(640, 480)
+    path = tmp_path_factory.mktemp("video") / "marker.avi"
+    hidden = list(range(40, 45))  # the welder's hand covers the marker for 0.1 s
+    render_marker_video(path, scene, poses[:250], hidden=hidden, seed=5)
+    return scene, path, poses[:250], hidden
+
+
+def test_pose_error_on_rendered_video(video):
+    scene, path, truth, hidden = video
+    tracker = _tracker(scene)
+    fps, frames = read_video(path)
+    assert fps == 50.0
+    position, depth, angle, statuses = [], [], [], []
+    for k, (t, image) in enumerate(frames):
+        assert t == pytest.approx(k / 50.0)
+        result = tracker.track(image, t)
+        statuses.append(result.status)
+        if result.status != "ok":
+            continue
+        true = matrix_from_pose(truth[k])
+        error = result.matrix[:3, 3] - true[:3, 3]
+        position.append(np.hypot(error[1], error[2]))  # in the weld plane (y, z)
+        depth.append(abs(error[0]))  # along the optical axis
+        angle.append(rotation_angle_deg(result.matrix, true))
+    assert len(statuses) == 250
+    assert [k for k, s in enumerate(statuses) if s == "no-marker"] == hidden
+    report = tracker.report()
+    assert report.counts["no-marker"] == 5 and report.tracked == 245
+    # The marker is about 50 px wide at 500 mm: sub-mm in the image plane, a few mm in depth.
+    assert np.median(position) < 0.5 and np.percentile(position, 99) < 1.5
+    assert np.median(depth) < 10.0
+    assert np.median(angle) < 1.5 and np.percentile(angle, 99) < 4.0
+
+
+def test_noiseless_frontal_view_is_almost_exact():
+    scene = welder_scene(640, 480, tilt_deg=30.0)
+    tracker = _tracker(scene)
+    pose = [150.0, 20.0, -30.0, 0.0, 10.0, 0.0]
+    options = RenderOptions(blur_px=0.0, noise=0.0, light_swing=0.0, gradient=0.0)
+    image = render_marker(scene, scene.camera_from_marker(pose), options=options)
+    result = tracker.track(image, 0.0)
+    assert result.status == "ok"
+    np.testing.assert_allclose(result.pose[1:3], pose[1:3], atol=0.3)
+    assert result.reprojection_px < 0.5
+
+
+def test_jump_gate_refuses_a_leap_and_recovers_after_a_gap():
+    scene = welder_scene(640, 480)
+    tracker = _tracker(scene, max_jump_mm=20.0, max_gap_s=0.1)
+    images = [
+        render_marker(scene, scene.camera_from_marker([150.0, y, 0.0, 0.0, 15.0, 0.0]))
+        for y in (0.0, 5.0, 80.0)
+    ]
+    assert tracker.track(images[0], 0.00).status == "ok"
+    assert tracker.track(images[1], 0.02).status == "ok"
+    assert tracker.track(images[2], 0.04).status == "jump"  # 75 mm in 20 ms
+    assert tracker.track(images[2], 0.06).status == "jump"
+    assert tracker.track(images[2], 0.15).status == "ok"  # last accepted 0.13 s ago > gap
+    assert tracker.report().counts == {"ok": 3, "jump": 2}
+
+
+def test_reprojection_gate_refuses_corners_that_fit_no_square():
+    scene = welder_scene(640, 480)
+    tracker = _tracker(scene, max_reprojection_px=1.0)
+    image = render_marker(scene, scene.camera_from_marker([150, 0, 0, 0, 15, 0]))
+    corners = tracker.detect(image)
+    assert tracker.from_corners(corners, 0.0).status == "ok"
+    bent = corners.copy()
+    bent[2] += [6.0, 4.0]  # one corner 7 px off: no planar square projects like that
+    result = tracker.from_corners(bent, 0.02)
+    assert result.status == "reprojection" and result.reprojection_px > 1.0
+
+
+def test_wrong_image_size_and_unreadable_videos(tmp_path):
+    scene = welder_scene(640, 480)
+    tracker = _tracker(scene)
+    with pytest.raises(ValueError, match="image is 320x240 but the calibration is for 640x480"):
+        tracker.track(np.zeros((240, 320), np.uint8), 0.0)
+    with pytest.raises(VideoError, match="no such file"):
+        read_video(tmp_path / "none.avi")
+    junk = tmp_path / "junk.avi"
+    junk.write_bytes(b"this is not a video" * 100)
+    with pytest.raises(VideoError, match="cannot read a video frame"):
+        read_video(junk)
