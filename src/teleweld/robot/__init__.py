@@ -8,6 +8,8 @@
   kinematics (pinocchio), singularities, manipulability and joint-limit margins.
 * :mod:`~teleweld.robot._drive` -- how the controller executes corrections on joints
   (IK per cycle, limit switches, singularities, speed limits; it stops as KUKA's does).
+* :mod:`~teleweld.robot._reach` -- whether a commanded path stays within reach, and its
+  smallest manipulability and limit-switch margin (for session reports).
 * :mod:`~teleweld.robot._sim` -- a controller stand-in (``teleweld robot-sim``) and a
   reference sensor peer, both on UDP.
 """
@@ -45,6 +47,7 @@ from teleweld.robot._kinematics import (
     matrix_from_kuka_pose,
 )
 from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
+from teleweld.robot._reach import PathMargins, PathReach, joint_path_margins, path_reach
 from teleweld.robot._rsi import (
     CORRECTION_TAGS,
     DEFAULT_MAX_PACKET,
@@ -98,6 +101,8 @@ __all__ = [
     "IkStatus",
     "KinematicDrive",
     "LimitedCorrection",
+    "PathMargins",
+    "PathReach",
     "RobotKinematics",
     "RobotPacket",
     "RobotSimulator",
@@ -113,10 +118,12 @@ __all__ = [
     "WireElement",
     "default_rsi_config",
     "find_correction",
+    "joint_path_margins",
     "kuka_pose_from_matrix",
     "matrix_from_kuka_pose",
     "parse_robot_packet",
     "parse_rsi_config",
     "parse_sen_reply",
+    "path_reach",
     "read_rsi_config",
 ]
