@@ -1,5 +1,6 @@
 """The marker tracker on rendered video: pose error against the known trajectory, gates."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -57,10 +58,11 @@ def test_pose_error_on_rendered_video(video):
     assert [k for k, s in enumerate(statuses) if s == "no-marker"] == hidden
     report = tracker.report()
     assert report.counts["no-marker"] == 5 and report.tracked == 245
-    # The marker is about 50 px wide at 500 mm: sub-mm in the image plane, a few mm in depth.
-    assert np.median(position) < 0.5 and np.percentile(position, 99) < 1.5
-    assert np.median(depth) < 10.0
-    assert np.median(angle) < 1.5 and np.percentile(angle, 99) < 4.0
+    # The marker is about 50 px wide at 500 mm: a 0.1 px corner error is 0.04 mm across the
+    # image and about 1 mm in depth (z^2 / (f * side) per pixel of apparent size).
+    assert np.median(position) < 0.2 and np.percentile(position, 99) < 1.0
+    assert np.median(depth) < 3.0
+    assert np.median(angle) < 0.5 and np.percentile(angle, 99) < 1.5
 
 
 def test_noiseless_frontal_view_is_almost_exact():
@@ -113,3 +115,20 @@ def test_wrong_image_size_and_unreadable_videos(tmp_path):
     junk.write_bytes(b"this is not a video" * 100)
     with pytest.raises(VideoError, match="cannot read a video frame"):
         read_video(junk)
+
+
+def test_edge_refinement_finds_the_corners_of_a_known_square():
+    from teleweld.tracking._edges import refine_corners_by_edges
+
+    # A dark quadrilateral drawn at 16x and averaged down: pixel values are its coverage.
+    k, size = 16, 160
+    truth = np.array([[40.3, 30.7], [120.1, 42.2], [108.4, 121.9], [28.8, 110.6]])
+    big = np.full((size * k, size * k), 255, np.uint8)
+    cv2.fillPoly(big, [np.round((truth + 0.5) * k - 0.5).astype(np.int32)], 0)
+    image = cv2.GaussianBlur(
+        cv2.resize(big, (size, size), interpolation=cv2.INTER_AREA), (0, 0), 1.0
+    )
+    rough = truth + np.random.default_rng(2).normal(0.0, 0.5, (4, 2))
+    camera = np.array([[160.0, 0, 80], [0, 160.0, 80], [0, 0, 1]])
+    refined = refine_corners_by_edges(image, rough, camera, np.zeros(5))
+    np.testing.assert_allclose(refined, truth, atol=0.1)  # drawn exactly to 1/16 px

@@ -7,6 +7,7 @@ package does the same with one calibrated camera and a printed marker.
 * :mod:`~teleweld.tracking._charuco` -- calibrating them from views of a ChArUco board.
 * :mod:`~teleweld.tracking._detector` -- marker detection, IPPE pose, reprojection and jump
   gates, counts of lost frames.
+* :mod:`~teleweld.tracking._edges` -- sub-pixel corners from line fits to the marker's edges.
 * :mod:`~teleweld.tracking._source` -- frames from a camera or a video file, timestamped at
   capture, tracked and sent as ``pose`` datagrams.
 * :mod:`~teleweld.tracking._render` -- synthetic camera images and videos of the marker
@@ -40,6 +41,7 @@ from teleweld.tracking._render import (
     MarkerScene,
     RenderOptions,
     VideoError,
+    draw_plane,
     read_video,
     render_marker,
     render_marker_video,
@@ -69,6 +71,7 @@ __all__ = [
     "aruco_dictionary",
     "calibrate_charuco",
     "camera_frames",
+    "draw_plane",
     "encode_pose_datagram",
     "matrix_from_pose",
     "open_camera",

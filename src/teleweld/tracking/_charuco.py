@@ -21,7 +21,7 @@ import numpy as np
 
 from teleweld.tracking._calibration import CalibrationError, CameraCalibration
 from teleweld.tracking._detector import aruco_dictionary
-from teleweld.tracking._render import RenderOptions
+from teleweld.tracking._render import RenderOptions, draw_plane
 
 __all__ = ["CharucoBoardSpec", "calibrate_charuco", "render_board_view"]
 
@@ -185,9 +185,6 @@ def render_board_view(
     mm_per_px = spec.square_mm / px_per_square
     # Texture pixel edges (-0.5) to board coordinates (mm); the margin lies outside the board.
     n_w, n_h = texture.shape[1], texture.shape[0]
-    source = np.array(
-        [[-0.5, -0.5], [n_w - 0.5, -0.5], [n_w - 0.5, n_h - 0.5], [-0.5, n_h - 0.5]], np.float32
-    )
     board_xy = (
         np.array([[0, 0], [n_w, 0], [n_w, n_h], [0, n_h]], dtype=float) - margin
     ) * mm_per_px
@@ -200,16 +197,8 @@ def render_board_view(
         calibration.camera_matrix,
         None,
     )
-    homography = cv2.getPerspectiveTransform(source, projected.reshape(4, 2).astype(np.float32))
     image = np.full((height, width), options.background, dtype=np.float32)
-    cv2.warpPerspective(
-        texture.astype(np.float32),
-        homography,
-        (width, height),
-        dst=image,
-        flags=cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_TRANSPARENT,
-    )
+    draw_plane(image, texture, projected.reshape(4, 2))
     if options.blur_px > 0:
         image = cv2.GaussianBlur(image, (0, 0), options.blur_px)
     if options.noise > 0:

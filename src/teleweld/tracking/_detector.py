@@ -3,7 +3,8 @@
 :class:`MarkerTracker` finds a square ArUco marker of known size in a camera image
 (:class:`cv2.aruco.ArucoDetector`, corners refined to sub-pixel), computes its pose with
 :func:`cv2.solvePnPGeneric` and ``SOLVEPNP_IPPE_SQUARE`` (Collins and Bartoli's infinitesimal
-plane-based pose, made for a square: both of its solutions are returned, the one with the
+plane-based pose, made for a square; the corners first refined by line fits to the
+marker's edges: both of its solutions are returned, the one with the
 lower reprojection error is kept, and when the two are about as good the one nearer the
 last accepted pose), and maps it to the torch's pose in the cell frame:
 
@@ -28,6 +29,7 @@ import cv2
 import numpy as np
 
 from teleweld.tracking._calibration import CameraCalibration
+from teleweld.tracking._edges import refine_corners_by_edges
 from teleweld.tracking._frames import pose_from_matrix, rotation_angle_deg
 
 __all__ = [
@@ -84,6 +86,10 @@ class TrackerParams:
         Jump gate: largest rotation from the last accepted pose (deg, > 0).
     max_gap_s : float
         After this long without an accepted pose the jump gate starts afresh (s, > 0).
+    refine_edges : bool
+        Refine the detected corners by line fits to the marker's four edges
+        (:func:`~teleweld.tracking._edges.refine_corners_by_edges`); falls back to the
+        detector's corners when an edge cannot be located.
     """
 
     marker_mm: float = 40.0
@@ -93,6 +99,7 @@ class TrackerParams:
     max_jump_mm: float = 40.0
     max_jump_deg: float = 25.0
     max_gap_s: float = 0.5
+    refine_edges: bool = True
 
     def __post_init__(self) -> None:
         for name in ("marker_mm", "max_reprojection_px", "max_jump_mm", "max_jump_deg"):
@@ -262,12 +269,20 @@ class MarkerTracker:
         TrackedFrame
             The outcome (also counted in :meth:`report`).
         """
-        corners = self.detect(image)
+        grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+        corners = self.detect(grey)
         if corners is None:
             return self._count(TrackedFrame(t, "no-marker"))
+        if self.params.refine_edges:
+            cal = self.calibration
+            refined = refine_corners_by_edges(grey, corners, cal.camera_matrix, cal.distortion)
+            if refined is not None:
+                return self.from_corners(refined, t, undistorted=True)
         return self.from_corners(corners, t)
 
-    def from_corners(self, corners: np.ndarray, t: float) -> TrackedFrame:
+    def from_corners(
+        self, corners: np.ndarray, t: float, *, undistorted: bool = False
+    ) -> TrackedFrame:
         """Solve and gate a pose from four detected corners (px, ArUco order).
 
         Parameters
@@ -276,6 +291,8 @@ class MarkerTracker:
             The corners.
         t : float
             Capture time (s).
+        undistorted : bool
+            The corners are already free of lens distortion (solve without it).
 
         Returns
         -------
@@ -288,7 +305,7 @@ class MarkerTracker:
             self._object,
             points,
             cal.camera_matrix,
-            cal.distortion,
+            np.zeros(5) if undistorted else cal.distortion,
             flags=cv2.SOLVEPNP_IPPE_SQUARE,
         )
         candidates = []

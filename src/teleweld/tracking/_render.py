@@ -37,6 +37,7 @@ __all__ = [
     "MarkerScene",
     "RenderOptions",
     "VideoError",
+    "draw_plane",
     "read_video",
     "render_marker",
     "render_marker_video",
@@ -180,6 +181,56 @@ def welder_scene(
     return MarkerScene(calibration, world_from_camera, np.linalg.inv(tool_from_marker), marker_mm)
 
 
+_SUPERSAMPLE = 4
+
+
+def draw_plane(image: np.ndarray, texture: np.ndarray, corners: np.ndarray) -> None:
+    """Draw a planar texture into ``image`` (float32, in place) with its corners at ``corners``.
+
+    The texture's outer pixel edges go to the four image points (top-left, top-right,
+    bottom-right, bottom-left, px). The covered region is drawn at 4x resolution and then
+    averaged down (area sampling), so an edge that falls between pixel centres gives
+    the grey value of its coverage, as a camera's pixels do; a plain warp would move every
+    edge to the nearest texture sample.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W), float32
+        The image to draw into.
+    texture : ndarray, shape (h, w), uint8 or float32
+        The texture.
+    corners : ndarray, shape (4, 2)
+        Where its corners go (px).
+    """
+    height, width = image.shape
+    x0 = max(int(np.floor(corners[:, 0].min())) - 1, 0)
+    y0 = max(int(np.floor(corners[:, 1].min())) - 1, 0)
+    x1 = min(int(np.ceil(corners[:, 0].max())) + 2, width)
+    y1 = min(int(np.ceil(corners[:, 1].max())) + 2, height)
+    if x1 <= x0 or y1 <= y0:
+        return
+    k = _SUPERSAMPLE
+    # Image point x -> supersampled ROI point u = (x - x0 + 0.5) k - 0.5.
+    to_roi = np.array([[k, 0.0, (0.5 - x0) * k - 0.5], [0.0, k, (0.5 - y0) * k - 0.5], [0, 0, 1]])
+    n_h, n_w = texture.shape[:2]
+    source = np.array(
+        [[-0.5, -0.5], [n_w - 0.5, -0.5], [n_w - 0.5, n_h - 0.5], [-0.5, n_h - 0.5]], np.float32
+    )
+    homography = to_roi @ cv2.getPerspectiveTransform(source, corners.astype(np.float32))
+    roi = cv2.resize(
+        image[y0:y1, x0:x1], ((x1 - x0) * k, (y1 - y0) * k), interpolation=cv2.INTER_NEAREST
+    )
+    cv2.warpPerspective(
+        texture.astype(np.float32),
+        homography,
+        (roi.shape[1], roi.shape[0]),
+        dst=roi,
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_TRANSPARENT,
+    )
+    image[y0:y1, x0:x1] = cv2.resize(roi, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
+
+
 class _Textures:
     """The marker on its white card at several resolutions (a pyramid)."""
 
@@ -245,7 +296,7 @@ def render_marker(
         if transform[2, 3] <= 0:
             raise ValueError("the marker must be in front of the camera (z > 0)")
         approx_px = scene.calibration.camera_matrix[0, 0] * scene.marker_mm * 1.5 / transform[2, 3]
-        card, card_mm = textures.pick(approx_px)
+        card, card_mm = textures.pick(approx_px * _SUPERSAMPLE)
         half = card_mm / 2.0
         corners3d = np.array(
             [[-half, half, 0.0], [half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0]]
@@ -254,19 +305,7 @@ def render_marker(
         projected, _ = cv2.projectPoints(
             corners3d, rvec, transform[:3, 3], scene.calibration.camera_matrix, None
         )
-        n = card.shape[0]
-        source = np.array(
-            [[-0.5, -0.5], [n - 0.5, -0.5], [n - 0.5, n - 0.5], [-0.5, n - 0.5]], np.float32
-        )
-        homography = cv2.getPerspectiveTransform(source, projected.reshape(4, 2).astype(np.float32))
-        cv2.warpPerspective(
-            card.astype(np.float32),
-            homography,
-            (width, height),
-            dst=image,
-            flags=cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_TRANSPARENT,
-        )
+        draw_plane(image, card, projected.reshape(4, 2))
     if options.blur_px > 0:
         image = cv2.GaussianBlur(image, (0, 0), options.blur_px)
     gain = 1.0 + options.light_swing * math.sin(2 * math.pi * t / options.light_period_s)
