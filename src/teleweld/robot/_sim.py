@@ -457,6 +457,10 @@ class RobotSimulator:
                     except ConnectionRefusedError:  # nobody listening yet: no reply
                         break
                     reader.on_reply(data, time.perf_counter_ns())
+                    if drive is not None and reader.answered:
+                        # Execute the new correction now, while the cycle has time left; at
+                        # the deadline only the packet is sent (a repeated move is free).
+                        drive.move(reader.total)
                 if remaining <= 0:
                     return
 
