@@ -28,6 +28,7 @@ from teleweld.robot import (
     RobotKinematics,
     RobotSimulator,
     RsiConfigError,
+    SimulationResult,
     default_rsi_config,
     find_correction,
     read_rsi_config,
@@ -187,6 +188,12 @@ def robot_sim(
         fail(f"cannot talk to {host}:{port} ({exc})")
     except ValueError as exc:
         fail(str(exc))
+    _print_result(result, simulator, output)
+    if result.stop_reason == "late" or result.stop_reason in STOP_REASONS:
+        raise typer.Exit(code=1)
+
+
+def _print_result(result: SimulationResult, simulator: RobotSimulator, output: Path | None) -> None:
     typer.echo(result.message)
     typer.echo(
         f"replies on time {result.on_time}, late {result.late}, stale {result.stale}, "
@@ -205,10 +212,8 @@ def robot_sim(
             for c, v, p in zip(POSE_COLUMNS, result.poses[-1], simulator.start_pose, strict=True)
         )
         typer.echo(f"final correction: {final}")
-        if kinematics:
+        if simulator.kinematics is not None:
             angles = ", ".join(f"A{i + 1}={v:.3f}" for i, v in enumerate(result.joints[-1]))
             typer.echo(f"final joints (deg): {angles}")
     if output is not None:
         typer.echo(f"wrote {result.cycles} rows to {output}")
-    if result.stop_reason == "late" or result.stop_reason in STOP_REASONS:
-        raise typer.Exit(code=1)

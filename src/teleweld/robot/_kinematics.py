@@ -38,7 +38,6 @@ from enum import Enum
 
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
 
 __all__ = [
     "KR6_R900_HOME",
@@ -88,9 +87,24 @@ def matrix_from_kuka_pose(pose: Sequence[float]) -> np.ndarray:
     if values.shape != (6,) or not np.all(np.isfinite(values)):
         raise ValueError(f"pose must be 6 finite numbers X Y Z A B C, got {pose!r}")
     matrix = np.eye(4)
-    matrix[:3, :3] = Rotation.from_euler("ZYX", values[3:], degrees=True).as_matrix()
+    matrix[:3, :3] = _rz(values[3]) @ _ry(values[4]) @ _rx(values[5])
     matrix[:3, 3] = values[:3]
     return matrix
+
+
+def _rx(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def kuka_pose_from_matrix(matrix: np.ndarray) -> np.ndarray:
@@ -224,7 +238,7 @@ class RobotKinematics:
         for name, (axis, offset) in zip(_AXES, placements, strict=True):
             placement = pin.SE3(np.eye(3), np.array(offset, dtype=float))
             parent = model.addJoint(parent, _axis_joint(axis), placement, name)
-        flange = pin.SE3(Rotation.from_euler("y", 90, degrees=True).as_matrix(), np.zeros(3))
+        flange = pin.SE3(_ry(90.0), np.zeros(3))
         tool_se3 = pin.SE3(tool_matrix[:3, :3], tool_matrix[:3, 3] / 1000.0)
         self._flange_id = model.addFrame(
             pin.Frame("flange", parent, 0, flange, pin.FrameType.OP_FRAME)
