@@ -8,6 +8,7 @@ its config with GearTorque, ProgStatus and OvPro, IPOC advancing by 1, taking AK
 attributes as the new AIPos). They use only the standard library's XML, not teleweld's parser.
 """
 
+import math
 import socket
 import threading
 import xml.etree.ElementTree as ET
@@ -18,6 +19,7 @@ import pytest
 
 from teleweld.robot import (
     CorrectionLimits,
+    JointCorrector,
     RobotKinematics,
     RobotSimulator,
     RsiConfigError,
@@ -261,3 +263,50 @@ def test_robot_sim_executes_joint_corrections(rosi):
 def test_joint_config_without_kinematics_is_refused(rosi):
     with pytest.raises(ValueError, match="joint correction needs the robot's kinematics"):
         RobotSimulator(rosi, duration=0.1)
+
+
+def test_cartesian_commands_to_a_joint_robot_through_the_joint_corrector(rosi):
+    # teleweld's side: a Cartesian path (y 0.2 mm and z -0.1 mm per cycle) sent as AK.
+    kin = RobotKinematics()
+    corrector = {}
+
+    def command(packet):
+        if "c" not in corrector:
+            corrector["c"] = JointCorrector(kin, packet.aipos)
+        k = packet.ipoc // 4
+        return corrector["c"].update((0.0, 0.2 * k, -0.1 * k, 0.0, 0.0, 0.0))
+
+    with RsiReferencePeer(
+        command,
+        config=rosi,
+        correction=find_correction(rosi),
+        limits=CorrectionLimits(total=30.0, step=0.5),
+    ) as peer:
+        peer.start(idle_timeout=3.0)
+        result = RobotSimulator(
+            rosi,
+            port=peer.address[1],
+            duration=0.2,
+            correction_limit=30.0,
+            kinematics=kin,
+            start_joints=(0, -80, 100, 0, 60, 0),
+        ).run()
+    assert result.stop_reason == "duration"
+    start = result.poses[0]
+    moved = result.poses - start
+    # Each executed pose is the start plus the Cartesian offset of some answered cycle j.
+    j = np.round(moved[:, 1] / 0.2)
+    np.testing.assert_allclose(moved[:, 1], 0.2 * j, atol=0.01)
+    np.testing.assert_allclose(moved[:, 2], -0.1 * j, atol=0.01)
+    np.testing.assert_allclose(moved[:, [0, 3, 4, 5]], 0.0, atol=0.01)
+    assert j[-1] > 0 and corrector["c"].stop is None
+
+
+def test_joint_corrector_holds_at_a_stop():
+    kin = RobotKinematics()
+    corrector = JointCorrector(kin, (0, -80, 100, 0, 60, 0))
+    first = corrector.update((0.0, 1.0, 0.0, 0.0, 0.0, 0.0))
+    assert corrector.stop is None and first[0] < 0  # +Y is a negative A1 turn
+    held = corrector.update((0.0, 80.0, 0.0, 0.0, 0.0, 0.0))  # 79 mm in one cycle
+    assert corrector.stop.reason == "speed" and held == first
+    assert corrector.update((math.nan,) * 6) == first

@@ -32,6 +32,7 @@ from teleweld.robot._drive import (
     DEFAULT_KINEMATIC_START_POSE,
     STOP_REASONS,
     DriveStop,
+    JointCorrector,
     KinematicDrive,
 )
 from teleweld.robot._kinematics import (
@@ -99,6 +100,7 @@ __all__ = [
     "DriveStop",
     "IkSolution",
     "IkStatus",
+    "JointCorrector",
     "KinematicDrive",
     "LimitedCorrection",
     "PathMargins",

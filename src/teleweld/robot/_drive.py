@@ -7,7 +7,8 @@ correction (``AK``) is added to the joint angles at the start. The motion stops,
 line saying why, when the pose is out of reach, a joint would pass its software limit
 switch, the arm would pass through a singularity, or a joint would have to turn faster
 than its maximum speed within the cycle. :class:`KinematicDrive` is that per-cycle step,
-used by :class:`~teleweld.robot.RobotSimulator`.
+used by :class:`~teleweld.robot.RobotSimulator`; :class:`JointCorrector` is the same
+step on the external system's side, turning Cartesian commands into ``AK`` corrections.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ __all__ = [
     "DEFAULT_KINEMATIC_START_POSE",
     "STOP_REASONS",
     "DriveStop",
+    "JointCorrector",
     "KinematicDrive",
 ]
 
@@ -175,3 +177,65 @@ class KinematicDrive:
         self.pose = pose
         self._last = values
         return None
+
+
+class JointCorrector:
+    """The external system's side of a joint-correction (``AK``) robot.
+
+    teleweld commands Cartesian offsets from the start pose; a robot configured for joint
+    corrections wants ``AK A1..A6`` (deg) from its start joint angles instead. The corrector
+    turns each cycle's Cartesian offset into joint angles by the inverse kinematics from the
+    previous cycle's (:class:`KinematicDrive`), and the joint correction is their
+    difference to the start. When the offset cannot be driven (workspace, limit switch,
+    singularity, speed) the last correction is held and the reason is returned, for an
+    alarm -- the robot never receives a jump.
+
+    Parameters
+    ----------
+    kinematics : RobotKinematics
+        The robot's model with the tool.
+    start_joints : sequence of 6 floats
+        The robot's joint angles when the correction is zero (its first ``AIPos``).
+    cycle_time : float
+        Seconds per cycle, for the speed limits.
+    """
+
+    def __init__(
+        self,
+        kinematics: RobotKinematics,
+        start_joints: Sequence[float],
+        *,
+        cycle_time: float = 0.004,
+    ) -> None:
+        self.drive = KinematicDrive(kinematics, start_joints=start_joints, cycle_time=cycle_time)
+        self.correction: tuple[float, ...] = (0.0,) * 6
+        self.stop: DriveStop | None = None
+
+    @property
+    def start_pose(self) -> np.ndarray:
+        """The TCP pose at zero correction (forward kinematics of the start joints)."""
+        return self.drive.start_pose
+
+    def update(self, offset: Sequence[float]) -> tuple[float, ...]:
+        """The joint correction for one cycle's Cartesian offset.
+
+        Parameters
+        ----------
+        offset : sequence of 6 floats
+            X Y Z (mm) A B C (deg) from the start pose; NaN holds the last correction.
+
+        Returns
+        -------
+        tuple of 6 floats
+            AK A1..A6 (deg) from the start joints. :attr:`stop` says why it was held, if
+            it was.
+        """
+        values = np.asarray(offset, dtype=float)
+        if values.shape != (6,):
+            raise ValueError(f"offset must have 6 values X Y Z A B C, got {offset!r}")
+        if not np.all(np.isfinite(values)):
+            return self.correction
+        self.stop = self.drive.move(values)
+        if self.stop is None:
+            self.correction = tuple(float(v) for v in self.drive.joints - self.drive.start_joints)
+        return self.correction
