@@ -26,7 +26,7 @@ __all__ = ["TrackRun", "camera_frames", "encode_pose_datagram", "open_camera", "
 
 
 def encode_pose_datagram(
-    seq: int, t: float, pose: Sequence[float], source: str | None = "tracker"
+    seq: int, t: float, pose: Sequence[float], source: str | None = "camera"
 ) -> bytes:
     """Format a ``pose`` datagram with the cell's own encoder (the one import site).
 
@@ -148,7 +148,7 @@ def stream_poses(
     duration_s: float | None = None,
     on_frame: Callable[[np.ndarray, TrackedFrame], None] | None = None,
     clock: Callable[[], float] = time.monotonic,
-    source: str = "tracker",
+    source: str = "camera",
 ) -> TrackRun:
     """Track every frame and send each accepted pose as a ``pose`` datagram.
 
