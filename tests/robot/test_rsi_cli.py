@@ -53,6 +53,10 @@ def test_robot_sim_runs_against_peer(tmp_path):
         (["--port", "70000"], "--port 70000 is outside 1..65535"),
         (["--correction-limit", "1,2"], "--correction-limit '1,2' must be one positive number"),
         (["--config", "/nonexistent/RSI.xml"], "/nonexistent/RSI.xml: no such file"),
+        (["--start-pose", "1500,0,400,180,0,180"], "Workspace exceeded"),
+        (["--start-joints", "0,-90,90,0,0,0"], "Wrist axis singularity"),
+        (["--start-joints", "0,-90,90,0,90,0", "--no-kinematics"], "--start-joints needs"),
+        (["--tool", "0,0,100"], "--tool '0,0,100' must be 6 finite numbers"),
     ],
 )
 def test_bad_input_one_line_exit_2(args, message):
