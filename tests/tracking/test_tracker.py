@@ -132,3 +132,38 @@ def test_edge_refinement_finds_the_corners_of_a_known_square():
     camera = np.array([[160.0, 0, 80], [0, 160.0, 80], [0, 0, 1]])
     refined = refine_corners_by_edges(image, rough, camera, np.zeros(5))
     np.testing.assert_allclose(refined, truth, atol=0.1)  # drawn exactly to 1/16 px
+
+
+def test_lens_distortion_is_taken_out_of_the_pose():
+    from teleweld.tracking import CameraCalibration
+
+    scene = welder_scene(640, 480)
+    ideal = render_marker(
+        scene,
+        scene.camera_from_marker([150.0, 120.0, 90.0, 0.0, 15.0, 0.0]),  # off-centre: bent most
+        options=RenderOptions(noise=0.0, light_swing=0.0, gradient=0.0),
+    )
+    # The same view through a barrel-distorting lens: pixel u_d shows the ideal pixel
+    # K * undistort(u_d), computed by OpenCV's own model.
+    distortion = np.array([-0.25, 0.08, 0.0, 0.0, 0.0])
+    camera = scene.calibration.camera_matrix
+    grid = np.stack(np.meshgrid(np.arange(640.0), np.arange(480.0)), axis=-1).reshape(-1, 1, 2)
+    source = cv2.undistortPoints(grid, camera, distortion, P=camera).reshape(480, 640, 2)
+    bent = cv2.remap(
+        ideal,
+        source[..., 0].astype(np.float32),
+        source[..., 1].astype(np.float32),
+        cv2.INTER_LINEAR,
+    )
+    truth = matrix_from_pose([150.0, 120.0, 90.0, 0.0, 15.0, 0.0])
+    errors = {}
+    for name, dist in (("calibrated", distortion), ("ignored", np.zeros(5))):
+        tracker = MarkerTracker(
+            CameraCalibration(camera, dist, (640, 480)),
+            world_from_camera=scene.world_from_camera,
+            marker_from_tool=scene.marker_from_tool,
+        )
+        result = tracker.track(bent, 0.0)
+        assert result.status == "ok"
+        errors[name] = np.linalg.norm(result.matrix[:3, 3] - truth[:3, 3])
+    assert errors["calibrated"] < 1.0 < 5 * errors["calibrated"] < errors["ignored"]
