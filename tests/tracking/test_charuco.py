@@ -64,3 +64,18 @@ def test_cli_writes_a_calibration_the_tracker_reads(tmp_path):
     assert cal.camera_matrix[0, 0] == pytest.approx(700.0, rel=0.02)
     bad = CliRunner().invoke(app, ["calibrate-camera", str(tmp_path / "none.png"), "-o", str(out)])
     assert bad.exit_code == 2 and "cannot read it as an image" in bad.output
+
+
+def test_cli_calibrates_from_a_video(tmp_path):
+    path = tmp_path / "board.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (640, 480))
+    for view in _views(CharucoBoardSpec(), n=12, seed=4):
+        writer.write(cv2.cvtColor(view, cv2.COLOR_GRAY2BGR))
+    writer.release()
+    out = tmp_path / "cam.toml"
+    result = CliRunner().invoke(
+        app, ["calibrate-camera", str(path), "--every", "2", "-o", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    assert "of 6 views" in result.output
+    assert read_calibration(out).camera_matrix[1, 1] == pytest.approx(690.0, rel=0.02)

@@ -78,6 +78,13 @@ def track(
     camera_pose: Annotated[
         str, typer.Option(help="The camera in the cell frame x,y,z,a,b,c (mm, deg).")
     ] = "0,0,0,0,0,0",
+    tool_in_marker: Annotated[
+        str,
+        typer.Option(
+            help="The torch's reference point in the marker frame x,y,z,a,b,c (mm, deg; "
+            "marker x right, y up, z out of the print)."
+        ),
+    ] = "0,0,0,0,0,0",
     host: Annotated[str, typer.Option(help="The service's address.")] = "127.0.0.1",
     port: Annotated[int, typer.Option(help="The service's pose port.")] = 49153,
     duration: Annotated[
@@ -136,7 +143,10 @@ def track(
         except tracking.CalibrationError as exc:
             fail(f"{calibration}: {exc}")
     tracker = tracking.MarkerTracker(
-        cal, params, world_from_camera=tracking.matrix_from_pose(_six(camera_pose, "--camera-pose"))
+        cal,
+        params,
+        world_from_camera=tracking.matrix_from_pose(_six(camera_pose, "--camera-pose")),
+        marker_from_tool=tracking.matrix_from_pose(_six(tool_in_marker, "--tool-in-marker")),
     )
     sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM)
     try:
