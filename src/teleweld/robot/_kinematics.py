@@ -68,6 +68,8 @@ KR6_R900_HOME: tuple[float, ...] = (0.0, -90.0, 90.0, 0.0, 90.0, 0.0)
 """KUKA's home position A1..A6 (deg)."""
 
 _AXES = tuple(f"A{i}" for i in range(1, 7))
+_MAX_STEP_M = 0.05
+_MAX_STEP_RAD = 0.5
 
 
 def matrix_from_kuka_pose(pose: Sequence[float]) -> np.ndarray:
@@ -377,18 +379,23 @@ class RobotKinematics:
         eye = np.eye(6)
         position_error = angle_error = math.inf
         iterations = 0
-        for iterations in range(1, max_iterations + 1):  # noqa: B007
+        while True:
             current = self._placement(q)
             error = pin.log6(current.actInv(target)).vector
             position_error = float(np.linalg.norm(error[:3])) * 1000.0
             angle_error = math.degrees(float(np.linalg.norm(error[3:])))
-            if position_error <= tolerance_mm and angle_error <= tolerance_deg:
+            done = position_error <= tolerance_mm and angle_error <= tolerance_deg
+            if done or iterations == max_iterations:
                 break
+            # Long steps are cut (5 cm, 0.5 rad) so that a far target is approached along
+            # the way and the arm does not jump into another configuration.
+            error[:3] *= min(1.0, _MAX_STEP_M / max(float(np.linalg.norm(error[:3])), 1e-12))
+            error[3:] *= min(1.0, _MAX_STEP_RAD / max(float(np.linalg.norm(error[3:])), 1e-12))
             jac = pin.computeFrameJacobian(
                 self.model, self._data, q, self._tcp_id, pin.ReferenceFrame.LOCAL
             )
-            step = jac.T @ np.linalg.solve(jac @ jac.T + damp2 * eye, error)
-            q = q + step
+            q = q + jac.T @ np.linalg.solve(jac @ jac.T + damp2 * eye, error)
+            iterations += 1
         joints = np.degrees(q)
         converged = position_error <= tolerance_mm * 10 and angle_error <= tolerance_deg * 10
         status, message = self._check(joints, converged, target_matrix, position_error)
