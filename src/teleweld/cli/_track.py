@@ -102,6 +102,8 @@ def track(
 ) -> None:
     """Run the tracker (see the help text above)."""
     tracking = _tracking()
+    import cv2
+
     if camera is not None and video is not None:
         fail("give either --camera or --video, not both")
     if not 1 <= port <= 65535:
@@ -125,7 +127,7 @@ def track(
         else:
             capture = tracking.open_camera(0 if camera is None else camera)
             frames = tracking.camera_frames(capture)
-            fps = capture.get(5) or math.nan  # cv2.CAP_PROP_FPS
+            fps = capture.get(cv2.CAP_PROP_FPS) or math.nan
         first_t, first = next(frames)
     except (tracking.CalibrationError, tracking.VideoError, ValueError) as exc:
         fail(str(exc))
