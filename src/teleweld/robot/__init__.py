@@ -4,25 +4,55 @@
   from the robot's own ``RSI_EthernetConfig.xml`` (pure, no sockets).
 * :mod:`~teleweld.robot._config` -- read that configuration file.
 * :mod:`~teleweld.robot._limits` -- keep every correction inside total and per-cycle limits.
+* :mod:`~teleweld.robot._kinematics` -- the KUKA KR 6 R900 sixx: forward and inverse
+  kinematics (pinocchio), singularities, manipulability and joint-limit margins.
+* :mod:`~teleweld.robot._drive` -- how the controller executes corrections on joints
+  (IK per cycle, limit switches, singularities, speed limits; it stops as KUKA's does).
+* :mod:`~teleweld.robot._reach` -- whether a commanded path stays within reach, and its
+  smallest manipulability and limit-switch margin (for session reports).
 * :mod:`~teleweld.robot._sim` -- a controller stand-in (``teleweld robot-sim``) and a
   reference sensor peer, both on UDP.
 """
 
 from teleweld.robot._config import (
+    CORRECTION_KINDS,
     DEFAULT_CONFIG_NAME,
     RSI_TYPES,
+    CorrectionElement,
     RsiConfig,
     RsiConfigError,
     RsiElement,
     WireElement,
     default_rsi_config,
+    find_correction,
     parse_rsi_config,
     read_rsi_config,
 )
+from teleweld.robot._drive import (
+    DEFAULT_KINEMATIC_START_POSE,
+    STOP_REASONS,
+    DriveStop,
+    JointCorrector,
+    KinematicDrive,
+)
+from teleweld.robot._kinematics import (
+    KR6_R900_HOME,
+    KR6_R900_LINKS_MM,
+    KR6_R900_LOWER_DEG,
+    KR6_R900_SPEED_DEG_S,
+    KR6_R900_UPPER_DEG,
+    IkSolution,
+    IkStatus,
+    RobotKinematics,
+    kuka_pose_from_matrix,
+    matrix_from_kuka_pose,
+)
 from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
+from teleweld.robot._reach import PathMargins, PathReach, joint_path_margins, path_reach
 from teleweld.robot._rsi import (
     CORRECTION_TAGS,
     DEFAULT_MAX_PACKET,
+    JOINT_CORRECTION_TAGS,
     REASONS,
     CorrectionMode,
     RobotPacket,
@@ -45,19 +75,37 @@ from teleweld.robot._sim import (
 
 __all__ = [
     "AXES",
+    "CORRECTION_KINDS",
     "CORRECTION_TAGS",
     "DEFAULT_CONFIG_NAME",
     "DEFAULT_JOINTS",
+    "DEFAULT_KINEMATIC_START_POSE",
     "DEFAULT_MAX_PACKET",
     "DEFAULT_RSI_PORT",
     "DEFAULT_START_POSE",
     "IPOC_STEP",
+    "JOINT_CORRECTION_TAGS",
+    "KR6_R900_HOME",
+    "KR6_R900_LINKS_MM",
+    "KR6_R900_LOWER_DEG",
+    "KR6_R900_SPEED_DEG_S",
+    "KR6_R900_UPPER_DEG",
     "REASONS",
     "RSI_TYPES",
+    "STOP_REASONS",
+    "CorrectionElement",
     "CorrectionLimiter",
     "CorrectionLimits",
     "CorrectionMode",
+    "DriveStop",
+    "IkSolution",
+    "IkStatus",
+    "JointCorrector",
+    "KinematicDrive",
     "LimitedCorrection",
+    "PathMargins",
+    "PathReach",
+    "RobotKinematics",
     "RobotPacket",
     "RobotSimulator",
     "RsiConfig",
@@ -71,8 +119,13 @@ __all__ = [
     "SimulationResult",
     "WireElement",
     "default_rsi_config",
+    "find_correction",
+    "joint_path_margins",
+    "kuka_pose_from_matrix",
+    "matrix_from_kuka_pose",
     "parse_robot_packet",
     "parse_rsi_config",
     "parse_sen_reply",
+    "path_reach",
     "read_rsi_config",
 ]
