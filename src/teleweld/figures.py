@@ -1,16 +1,26 @@
-"""Figures drawn with matplotlib (Agg): no display is needed."""
+"""Figures drawn with matplotlib (Agg, imported on first use): no display is needed."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["plot_extrapolation"]
+__all__ = ["plot_extrapolation", "pyplot"]
+
+
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend, imported on first use.
+
+    Importing teleweld never pays for plotting.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def plot_extrapolation(
@@ -39,6 +49,7 @@ def plot_extrapolation(
     title : str
         Figure title.
     """
+    plt = pyplot()
     fig = plt.figure(figsize=(12, 6.5), layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=(1, 1.6))
     plane = fig.add_subplot(grid[:, 0])

@@ -19,9 +19,9 @@ from teleweld.gui import (
     PoseSwitch,
     TelemetryHub,
     fit_summary,
-    parse_pose,
     pen_pose,
 )
+from teleweld.wire import decode_pose, encode_pose
 
 DT = 0.004
 
@@ -156,8 +156,9 @@ def test_link_counters_become_alarms():
         m["link"] = link
         hub.datagram_received(json.dumps(m).encode())
     kinds = [a["kind"] for a in alarms]
-    # late replies at most once a second; the watchdog and malformed packets each time
-    assert kinds == ["late-packets", "watchdog", "malformed-packets"]
+    # late replies at most once a second, malformed packets each time; the pose watchdog
+    # flag is the service's own alarm (sent once, with its cause), not a link alarm here
+    assert kinds == ["late-packets", "malformed-packets"]
 
 
 def test_fit_summary_reads_mode_period_confidence_and_measures_the_width():
@@ -208,8 +209,6 @@ def test_pose_switch_relays_the_welder_then_pauses_then_forwards_the_pen(fake_se
     switch = PoseSwitch(
         "127.0.0.1", fake_service.pose_port, InputBox(), "welder-sim", switch_gap_s=0.5, clock=clock
     )
-    from teleweld.gui import encode_pose
-
     for k in range(3):
         switch.relay(
             encode_pose(k + 40, 7.0 + 0.02 * k, [150.0, 1.0, 2.0, 0.0, 15.0, 0.0], "welder-sim")
@@ -226,14 +225,14 @@ def test_pose_switch_relays_the_welder_then_pauses_then_forwards_the_pen(fake_se
     received = []
     fake_service.pose_sock.settimeout(2.0)
     for _ in range(5):
-        received.append(parse_pose(fake_service.pose_sock.recv(4096)))
-    assert [r["seq"] for r in received] == [1, 2, 3, 4, 5]
-    assert [r["source"] for r in received] == ["welder-sim"] * 3 + ["pen"] * 2
+        received.append(decode_pose(fake_service.pose_sock.recv(4096)))
+    assert [r.seq for r in received] == [1, 2, 3, 4, 5]
+    assert [r.source for r in received] == ["welder-sim"] * 3 + ["pen"] * 2
     # the welder's spacing is kept; the pen's stream starts on the switch's clock
-    assert np.diff([r["t"] for r in received[:3]]) == pytest.approx([0.02, 0.02])
-    assert received[3]["t"] == pytest.approx(100.6)
-    assert received[4]["t"] - received[3]["t"] == pytest.approx(0.02)
-    assert received[4]["pose"][1] == pytest.approx(131.75)
+    assert np.diff([r.t for r in received[:3]]) == pytest.approx([0.02, 0.02])
+    assert received[3].t == pytest.approx(100.6)
+    assert received[4].t - received[3].t == pytest.approx(0.02)
+    assert received[4].pose[1] == pytest.approx(131.75)
 
 
 def test_the_plotted_hand_is_in_the_robot_frame_and_re_anchored_at_the_resumption():

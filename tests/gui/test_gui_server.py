@@ -10,8 +10,9 @@ import pytest
 from conftest import BOX_SIZE, telemetry_message
 from fastapi.testclient import TestClient
 
-from teleweld.gui import STATIC_DIR, GuiConfig, create_app, parse_pose
+from teleweld.gui import STATIC_DIR, GuiConfig, create_app
 from teleweld.session import STATE_COLOURS
+from teleweld.wire import decode_pose
 
 
 @pytest.fixture
@@ -104,7 +105,7 @@ def test_the_websocket_says_hello_then_streams_frames_and_status(client):
         assert frame["refusal"] == {"t": 0.4, "message": "too little history"}
         status = client.get("/api/status").json()
         assert status["telemetry"]["accepted"] == 200
-        assert status["telemetry"]["dropped"] == {"not-json": 1}
+        assert status["telemetry"]["dropped"] == {"json": 1}
         assert status["clients"] == 1
 
 
@@ -146,9 +147,9 @@ def test_pen_messages_become_pose_datagrams_once_the_pen_is_selected(client, fak
         ws.send_json({"type": "pen", "u": "left", "v": 0.5, "t": 1.0})  # malformed: ignored
         ws.send_json({"type": "source", "source": "pen"})
         ws.send_json({"type": "pen", "u": 1.0, "v": 0.0, "t": 2.0})
-        pose = parse_pose(fake_service.pose_sock.recv(4096))
-    assert pose["source"] == "pen" and pose["seq"] == 1
-    assert pose["pose"][:3] == [150.0, BOX_SIZE[1] / 2, BOX_SIZE[2] / 2]
+        pose = decode_pose(fake_service.pose_sock.recv(4096))
+    assert pose.source == "pen" and pose.seq == 1
+    assert list(pose.pose[:3]) == [150.0, BOX_SIZE[1] / 2, BOX_SIZE[2] / 2]
     assert client.get("/api/status").json()["pose_source"] == "pen"
 
 
@@ -164,9 +165,9 @@ def test_the_relay_forwards_the_welder_only_while_it_is_selected(client, fake_se
         "source": "welder-sim",
     }
     relay.sendto(json.dumps(frame).encode(), client.app.state.relay_address)
-    forwarded = parse_pose(fake_service.pose_sock.recv(4096))
-    assert forwarded["pose"] == [150.0, 1.0, 2.0, 0.0, 15.0, 0.0]
-    assert forwarded["source"] == "welder-sim"
+    forwarded = decode_pose(fake_service.pose_sock.recv(4096))
+    assert forwarded.pose == (150.0, 1.0, 2.0, 0.0, 15.0, 0.0)
+    assert forwarded.source == "welder-sim"
     assert client.post("/api/source", json={"source": "pen"}).json() == {"pose_source": "pen"}
     relay.sendto(json.dumps(frame).encode(), client.app.state.relay_address)
     relay.close()

@@ -14,22 +14,24 @@ from teleweld.control import ControllerParams, InputBox, MotionLimits
 from teleweld.extrapolation import ExtrapolationParams
 from teleweld.filtering import FilterParams
 from teleweld.service import (
-    MESSAGE_REASONS,
     ConfigError,
     LinkConfig,
     MappingConfig,
-    MessageError,
     ProcessConfig,
     RsiSettings,
     ServiceConfig,
+    example_config_path,
+    load_config,
+    parse_config,
+)
+from teleweld.wire import (
+    MESSAGE_REASONS,
+    MessageError,
     TelemetryEncoder,
     decode_footswitch,
     decode_pose,
     encode_footswitch,
     encode_pose,
-    example_config_path,
-    load_config,
-    parse_config,
 )
 
 runner = CliRunner()
@@ -181,9 +183,9 @@ def test_serve_check_bad_config_prints_one_error_line(tmp_path):
 
 def test_pose_round_trip_and_footswitch_round_trip():
     pose = (150.0, -2.5, 30.25, 0.5, 15.0, -0.125)
-    seq, t, values = decode_pose(encode_pose(12, 3.5, pose))
-    assert (seq, t, values) == (12, 3.5, pose)
-    assert decode_pose(b'{"v":1,"type":"pose","seq":0,"t":0,"pose":[1,2,3,4,5,6]}')[2] == (
+    message = decode_pose(encode_pose(12, 3.5, pose))
+    assert (message.seq, message.t, message.pose) == (12, 3.5, pose)
+    assert decode_pose(b'{"v":1,"type":"pose","seq":0,"t":0,"pose":[1,2,3,4,5,6]}').pose == (
         1.0,
         2.0,
         3.0,
@@ -191,7 +193,8 @@ def test_pose_round_trip_and_footswitch_round_trip():
         5.0,
         6.0,
     )
-    assert decode_footswitch(encode_footswitch(7, "gui")) == ("gui", 7)
+    press = decode_footswitch(encode_footswitch(7, "gui"))
+    assert (press.source, press.seq) == ("gui", 7)
 
 
 BAD_POSES = {
@@ -270,8 +273,8 @@ def test_telemetry_has_the_documented_fields():
     box = InputBox()
     message = json.loads(encode_one(TelemetryEncoder(box)))
     assert set(message) == {
-        "v", "type", "cycle", "t", "state", "hand", "command", "margin_mm", "near_edge",
-        "box", "events", "alarms", "link",
+        "v", "type", "cycle", "t", "state", "phase", "hand", "command", "margin_mm",
+        "near_edge", "box", "events", "alarms", "link",
     }  # fmt: skip
     assert message["v"] == 1 and message["type"] == "telemetry"
     assert message["box"] == {"center": [150.0, 0.0, 0.0], "size": [300.0, 527.0, 296.0],

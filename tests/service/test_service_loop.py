@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 from teleweld.robot import DEFAULT_START_POSE, RobotSimulator, parse_sen_reply
-from teleweld.service import Service, encode_footswitch, encode_pose, parse_config
+from teleweld.service import Service, parse_config
+from teleweld.wire import encode_footswitch, encode_pose
 
 START = np.array(DEFAULT_START_POSE)
 AXES = ("X", "Y", "Z", "A", "B", "C")
@@ -100,7 +101,9 @@ def test_handshake_echoes_ipoc_and_holds_without_a_pose_source():
     summary = result["summary"]
     assert summary.packets == 5 and summary.replies == 5 and summary.cycles == 5
     assert summary.start_pose == tuple(START)
-    assert summary.watchdog and summary.watchdog_alarms == 1  # no pose frame, ever
+    # no pose frame, ever: the robot holds, and that is a start-up phase, not an alarm
+    assert summary.watchdog and summary.watchdog_alarms == 0 and summary.alarms == ()
+    assert summary.phase == "waiting-for-camera"
     assert summary.ipoc_gaps == 0 and summary.malformed == 0
 
 
@@ -264,6 +267,8 @@ def test_telemetry_reports_every_cycle_without_blocking():
     assert [m["cycle"] for m in messages] == list(range(1, 21))
     assert all(m["link"]["watchdog"] for m in messages)  # no pose source
     assert [m["link"]["packets"] for m in messages] == list(range(1, 21))
-    assert messages[0]["alarms"][0]["kind"] == "watchdog"
+    assert all(m["phase"] == "waiting-for-camera" for m in messages)
+    assert all(m["alarms"] == [] for m in messages)  # waiting is not an alarm
+    assert [e["details"]["to"] for e in messages[0]["events"]] == ["waiting-for-camera"]
     assert all(math.isclose(m["t"], 0.004 * m["cycle"]) for m in messages)
     assert result["summary"].telemetry["sent"] == 20

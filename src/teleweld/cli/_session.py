@@ -9,17 +9,18 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from teleweld.cell import CellSettings
 from teleweld.cli._app import app, ensure_writable, fail
 from teleweld.control import ControllerParams
 from teleweld.extrapolation import DEFAULT_METHOD, METHODS, ExtrapolationParams
 from teleweld.motion import PATTERNS
-from teleweld.recording import RecordingError, read_recording, resample
+from teleweld.recording import RecordingError, read_recording
 from teleweld.session import (
     DEFAULT_CAMERA,
     SessionResult,
     SessionWelder,
     plot_session,
-    run_session,
+    run_cell_session,
     simulate_welder_session,
     write_session_csv,
 )
@@ -109,8 +110,6 @@ def session(
             fail("--input needs at least one --press time")
         try:
             rec = read_recording(input_csv)
-            grid = np.arange(rec.t[0], rec.t[-1] + 1e-9, dt)
-            hand, _ = resample(rec.t, rec.poses, grid)
         except (RecordingError, ValueError) as exc:
             fail(str(exc))
         late = [p for p in presses if not rec.t[0] < p <= rec.t[-1]]
@@ -118,7 +117,16 @@ def session(
             fail(
                 f"--press {late[0]:g} s is outside the recording ({rec.t[0]:g} to {rec.t[-1]:g} s)"
             )
-        result = run_session(hand, [p - rec.t[0] for p in presses], params)
+        finite = np.flatnonzero(np.all(np.isfinite(rec.poses), axis=1))
+        if finite.size == 0:
+            fail(f"{input_csv}: no row with 6 finite numbers to start from")
+        settings = CellSettings(
+            controller=params, start_pose=tuple(float(v) for v in rec.poses[finite[0]])
+        )
+        n_cycles = int(np.floor((rec.t[-1] - rec.t[0]) / dt + 1e-9)) + 1
+        result = run_cell_session(
+            rec.t - rec.t[0], rec.poses, [p - rec.t[0] for p in presses], settings, n_cycles
+        )
         title = f"{input_csv.name}: session"
     else:
         if pattern not in PATTERNS:

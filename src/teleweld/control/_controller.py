@@ -171,6 +171,8 @@ class Command:
         Safety conditions that started this cycle.
     limited : frozenset of str
         Limits that acted this cycle.
+    conditions : frozenset of AlarmKind
+        Every alarm condition present this cycle (``alarms`` holds only those that started).
     compute_ns : int
         Time this step took (ns).
     """
@@ -183,6 +185,7 @@ class Command:
     alarms: tuple[Alarm, ...] = ()
     limited: frozenset[str] = frozenset()
     compute_ns: int = 0
+    conditions: frozenset[AlarmKind] = frozenset()
 
 
 class HandoverController:
@@ -299,6 +302,7 @@ class HandoverController:
             events=tuple(out_events),
             alarms=alarms,
             limited=frozenset(limited),
+            conditions=frozenset(conditions),
             compute_ns=time.perf_counter_ns() - started - self._inline_ns,
         )
 

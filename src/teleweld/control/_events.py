@@ -1,49 +1,17 @@
-"""Typed events, alarms and states of the handover controller, each with a timestamp."""
+"""Typed events, alarms and states of the handover controller, each with a timestamp.
+
+The kinds are the wire's closed enums (:mod:`teleweld.wire`), re-exported here.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
+from teleweld.wire import AlarmKind, ControlState, EventKind
+
 __all__ = ["Alarm", "AlarmKind", "ControlState", "ControllerEvent", "EventKind", "Footswitch"]
-
-
-class ControlState(StrEnum):
-    """Who commands the robot."""
-
-    TRACKING = "tracking"
-    """The robot follows the hand (plus the offset left by the last handover)."""
-    EXTRAPOLATING = "extrapolating"
-    """The robot continues the fitted motion by itself; the hand is free to reposition."""
-    RESUMING = "resuming"
-    """Translation follows the hand again; orientation blends towards the hand, Eq. (21)."""
-
-
-class EventKind(StrEnum):
-    """What a :class:`ControllerEvent` reports."""
-
-    STATE = "state"
-    """The state changed."""
-    REFUSED = "refused"
-    """A footswitch press was refused; the message says why."""
-    FITTING = "fitting"
-    """A press started a fit (outside the cycle); the switch follows."""
-    WAITING = "waiting"
-    """A press to take over waits for the holding position of the pattern."""
-    FIT = "fit"
-    """An extrapolation was fitted and the robot now follows it; ``details`` holds its summary."""
-
-
-class AlarmKind(StrEnum):
-    """What went wrong."""
-
-    VELOCITY_LIMIT = "velocity-limit"
-    ACCELERATION_LIMIT = "acceleration-limit"
-    WORKSPACE = "workspace"
-    INPUT_LOST = "input-lost"
-    INVALID_INPUT = "invalid-input"
 
 
 @dataclass(frozen=True, slots=True)

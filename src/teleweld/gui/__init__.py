@@ -9,11 +9,11 @@ over time (uPlot), the state in the colours of :data:`teleweld.session.STATE_COL
 last extrapolation's summary and any refusal, the input box with an edge warning (colour
 and sound) and the alarms. It sends the footswitch (space bar, button, or a USB footswitch
 that types a key) as ``footswitch`` datagrams and a pen, touch or mouse on the box canvas as
-``pose`` datagrams (:class:`PoseSwitch`).
+``pose`` datagrams (:class:`PoseSwitch`). The messages are :mod:`teleweld.wire`.
 """
 
 from teleweld.gui._app import STATIC_DIR, GuiServer, create_app
-from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
+from teleweld.gui._frames import STATES, ClientChannel, FrameDecimator, frame_point
 from teleweld.gui._hub import (
     POSE_SOURCES,
     FootswitchSender,
@@ -23,49 +23,24 @@ from teleweld.gui._hub import (
     fit_summary,
     pen_pose,
 )
-from teleweld.gui._protocol import (
-    DEFAULT_FOOTSWITCH_PORT,
-    DEFAULT_POSE_PORT,
-    DEFAULT_TELEMETRY_PORT,
-    MAX_DATAGRAM,
-    STATES,
-    WIRE_VERSION,
-    DropCounter,
-    TelemetryError,
-    encode_footswitch,
-    encode_pose,
-    parse_pose,
-    parse_telemetry,
-)
 from teleweld.gui._record import RecordedSession, TelemetryRecorder, session_from_telemetry
 
 __all__ = [
-    "DEFAULT_FOOTSWITCH_PORT",
-    "DEFAULT_POSE_PORT",
-    "DEFAULT_TELEMETRY_PORT",
-    "MAX_DATAGRAM",
     "POSE_SOURCES",
     "STATES",
     "STATIC_DIR",
-    "WIRE_VERSION",
     "ClientChannel",
-    "DropCounter",
     "FootswitchSender",
     "FrameDecimator",
     "GuiConfig",
     "GuiServer",
     "PoseSwitch",
     "RecordedSession",
-    "TelemetryError",
     "TelemetryHub",
     "TelemetryRecorder",
     "create_app",
-    "encode_footswitch",
-    "encode_pose",
     "fit_summary",
     "frame_point",
-    "parse_pose",
-    "parse_telemetry",
     "pen_pose",
     "session_from_telemetry",
 ]

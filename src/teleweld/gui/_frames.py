@@ -16,9 +16,11 @@ import math
 from collections import deque
 from typing import Any
 
-from teleweld.gui._protocol import STATES
+from teleweld.wire import ControlState
 
-__all__ = ["ClientChannel", "FrameDecimator", "frame_point"]
+STATES = tuple(state.value for state in ControlState)
+
+__all__ = ["STATES", "ClientChannel", "FrameDecimator", "frame_point"]
 
 _LATEST = ("cycle", "t", "state", "hand", "command", "margin_mm", "near_edge", "box", "link")
 

@@ -25,16 +25,16 @@ import numpy as np
 
 from teleweld.control import InputBox
 from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
-from teleweld.gui._protocol import (
+from teleweld.wire import (
     DEFAULT_FOOTSWITCH_PORT,
     DEFAULT_POSE_PORT,
     DEFAULT_TELEMETRY_PORT,
     DropCounter,
-    TelemetryError,
+    MessageError,
+    decode_pose,
+    decode_telemetry,
     encode_footswitch,
     encode_pose,
-    parse_pose,
-    parse_telemetry,
 )
 
 __all__ = [
@@ -394,14 +394,14 @@ class PoseSwitch:
     def relay(self, data: bytes) -> None:
         """A datagram from the synthetic welder; forwarded when the welder is the source."""
         try:
-            message = parse_pose(data)
-        except TelemetryError as exc:
+            message = decode_pose(data)
+        except MessageError as exc:
             self.ignored.dropped[exc.reason] += 1
             return
         if self._source != "welder-sim":
             self.ignored.dropped["welder-not-selected"] += 1
             return
-        self._forward(message["t"], message["pose"], message["source"] or "welder-sim")
+        self._forward(message.t, list(message.pose), message.source or "welder-sim")
 
     def close(self) -> None:
         """Close the socket."""
@@ -463,14 +463,16 @@ class TelemetryHub:
     def datagram_received(self, data: bytes, addr: Any = None) -> None:
         """Take one telemetry datagram (count and drop it if it breaks the contract)."""
         try:
-            message = parse_telemetry(data)
-        except TelemetryError as exc:
+            message = decode_telemetry(data)
+        except MessageError as exc:
             self.counter.dropped[exc.reason] += 1
             log.debug("telemetry dropped (%s): %s", exc.reason, exc)
             return
         self.counter.accepted += 1
         self._last_arrival = self.clock()
-        message["alarms"] = list(message["alarms"]) + self._link_alarms(message)
+        # cleared conditions are for the record (issue 14's alarm panel), not new alarms
+        raised = [a for a in message["alarms"] if a.get("active", True) is not False]
+        message["alarms"] = raised + self._link_alarms(message)
         self._plot_hand(message)
         if self.on_message is not None:
             self.on_message(message)
@@ -500,12 +502,13 @@ class TelemetryHub:
         message["hand_plot"] = [hand[1] + self._hand_offset[0], hand[2] + self._hand_offset[1]]
 
     def _link_alarms(self, message: dict[str, Any]) -> list[dict[str, Any]]:
-        """Alarms for the robot link: watchdog tripped, late or malformed packets."""
+        """Alarms for the robot link: late or malformed packets.
+
+        The pose watchdog is the service's own alarm, raised once with its cause.
+        """
         link, previous, t = message["link"], self._link, message["t"]
         self._link = link
         out = []
-        if link.get("watchdog") and not previous.get("watchdog"):
-            out.append({"t": t, "kind": "watchdog", "message": "robot link watchdog tripped"})
         for key, kind, words in (
             ("late", "late-packets", "late replies"),
             ("malformed", "malformed-packets", "malformed packets"),

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from teleweld.control import ControllerEvent, EventKind
-from teleweld.gui._protocol import TelemetryError, parse_telemetry
 from teleweld.motion import SyntheticWeld
 from teleweld.session import SessionResult
+from teleweld.wire import MessageError, decode_telemetry
 
 __all__ = ["RecordedSession", "TelemetryRecorder", "session_from_telemetry"]
 
@@ -86,8 +86,8 @@ class TelemetryRecorder:
             except OSError:
                 break
             try:
-                self.record(parse_telemetry(data))
-            except TelemetryError:
+                self.record(decode_telemetry(data))
+            except MessageError:
                 self.dropped += 1
 
     def stop(self) -> list[dict[str, Any]]:

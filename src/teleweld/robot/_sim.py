@@ -33,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 
-from teleweld.recording import write_recording
 from teleweld.robot._config import RsiConfig, default_rsi_config
 from teleweld.robot._limits import AXES, CorrectionLimits
 from teleweld.robot._rsi import (
@@ -445,6 +444,8 @@ class RobotSimulator:
             delays=delays[:cycles].copy(),
         )
         if output is not None and cycles:
+            from teleweld.recording import write_recording  # scipy: only when writing
+
             write_recording(
                 output,
                 result.t,

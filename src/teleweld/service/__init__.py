@@ -1,15 +1,19 @@
 """The real-time service of the cell (``teleweld serve``), its pose source and the whole cell.
 
 * :mod:`~teleweld.service._config` -- the TOML configuration into frozen dataclasses.
-* :mod:`~teleweld.service._messages` -- the ``pose`` and ``footswitch`` datagrams
-  (``docs/wire-formats.md``).
-* :mod:`~teleweld.service._telemetry` -- the per-cycle ``telemetry`` datagram, sent without
-  blocking.
-* :mod:`~teleweld.service._loop` -- the 4 ms loop: the robot is the clock; filter, controller
-  and RSI reply once per ``<Rob>`` packet; watchdog and counters.
+* :mod:`~teleweld.service._rsilink` -- :class:`RsiLink`: KUKA RSI behind the
+  :class:`~teleweld.cell.RobotLink` protocol (socket, parse, reply, IPOC and late counts).
+* :mod:`~teleweld.service._inputs` -- :class:`InputSockets`: pose and footswitch datagrams
+  into a cycle's input.
+* :mod:`~teleweld.service._telemetry` -- :class:`CycleReporter` (journal and ``telemetry``)
+  and :class:`TelemetrySender` (never blocks).
+* :mod:`~teleweld.service._loop` -- :class:`Service`: receive → :class:`~teleweld.cell.CellCycle`
+  → reply → telemetry, once per ``<Rob>`` packet.
 * :mod:`~teleweld.service._posesim` -- a synthetic welder streamed as ``pose`` datagrams.
 * :mod:`~teleweld.service._process` -- service, robot simulator and pose simulator as
   processes (:func:`run_cell`, :class:`Cell`).
+
+The messages themselves are :mod:`teleweld.wire`.
 """
 
 from teleweld.service._config import (
@@ -20,59 +24,46 @@ from teleweld.service._config import (
     ProcessConfig,
     RsiSettings,
     ServiceConfig,
+    cell_settings,
     describe_config,
     example_config_path,
     load_config,
     parse_config,
 )
-from teleweld.service._loop import FrameClock, LatencyStats, Service, ServiceSummary, run_service
-from teleweld.service._messages import (
-    MAX_DATAGRAM,
-    MESSAGE_REASONS,
-    WIRE_VERSION,
-    MessageError,
-    decode_footswitch,
-    decode_pose,
-    encode_footswitch,
-    encode_pose,
-)
+from teleweld.service._inputs import InputSockets
+from teleweld.service._loop import LatencyStats, Service, ServiceSummary, run_service, warm_up
 from teleweld.service._posesim import PoseSimResult, PoseSimulator
 from teleweld.service._process import Cell, CellError, CellResult, ServiceProcess, run_cell
-from teleweld.service._telemetry import TelemetryEncoder, TelemetrySender, jsonable
+from teleweld.service._rsilink import RsiLink
+from teleweld.service._telemetry import CycleReporter, TelemetrySender
 
 __all__ = [
     "BUILT_IN",
-    "MAX_DATAGRAM",
-    "MESSAGE_REASONS",
-    "WIRE_VERSION",
     "Cell",
     "CellError",
     "CellResult",
     "ConfigError",
-    "FrameClock",
+    "CycleReporter",
+    "InputSockets",
     "LatencyStats",
     "LinkConfig",
     "MappingConfig",
-    "MessageError",
     "PoseSimResult",
     "PoseSimulator",
     "ProcessConfig",
+    "RsiLink",
     "RsiSettings",
     "Service",
     "ServiceConfig",
     "ServiceProcess",
     "ServiceSummary",
-    "TelemetryEncoder",
     "TelemetrySender",
-    "decode_footswitch",
-    "decode_pose",
+    "cell_settings",
     "describe_config",
-    "encode_footswitch",
-    "encode_pose",
     "example_config_path",
-    "jsonable",
     "load_config",
     "parse_config",
     "run_cell",
     "run_service",
+    "warm_up",
 ]

@@ -38,6 +38,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from teleweld.cell import CellSettings
 from teleweld.control import ControllerParams, InputBox, MotionLimits
 from teleweld.extrapolation import ExtrapolationParams
 from teleweld.filtering import FilterParams
@@ -58,6 +59,7 @@ __all__ = [
     "ProcessConfig",
     "RsiSettings",
     "ServiceConfig",
+    "cell_settings",
     "describe_config",
     "example_config_path",
     "load_config",
@@ -654,3 +656,17 @@ def describe_config(config: ServiceConfig) -> list[str]:
             f"motion limits allow per cycle ({per_cycle:g} mm): fast moves will be cut"
         )
     return lines
+
+
+def cell_settings(config: ServiceConfig) -> CellSettings:
+    """The :class:`~teleweld.cell.CellSettings` of a service configuration."""
+    start = config.rsi.start_pose
+    return CellSettings(
+        controller=config.controller,
+        filter=config.filter,
+        box=config.box,
+        watchdog_timeout_s=config.link.watchdog_timeout_s,
+        relative_angles=config.mapping.angles == "relative",
+        start_pose=None if isinstance(start, str) else tuple(float(v) for v in start),
+        max_late=config.link.max_late,
+    )

@@ -1,33 +1,13 @@
-"""The service's real-time loop: the robot is the clock, one cycle per ``<Rob>`` packet.
+"""The service's real-time loop: receive → cycle → reply → telemetry, once per robot packet.
 
-The loop blocks on the RSI socket. For every packet it
-
-1. takes the newest packet if several are queued (the older ones' replies could only be
-   late; each is still parsed, and counted as *superseded* and late, or as malformed);
-2. parses it with :func:`teleweld.robot.parse_robot_packet` (size-checked, ``<!``
-   refused before any XML parser sees it);
-3. drains the pose and footswitch sockets without blocking and pushes each frame into the
-   :class:`~teleweld.filtering.PoseFilter` at its arrival time on the service's own
-   ``perf_counter`` clock (see :class:`FrameClock`);
-4. steps the filter and the :class:`~teleweld.control.HandoverController` once;
-5. answers with the ``<Sen>`` reply that :class:`~teleweld.robot.RsiResponder` builds from
-   ``command − start pose`` (correction limits applied, IPOC echoed unchanged);
-6. then, after the reply is out, sends one ``telemetry`` datagram without blocking.
-
-Bad ``<Rob>`` packets, per reason code of :data:`teleweld.robot.REASONS`:
-
-* ``bad-value`` (well-formed, safe XML with a readable IPOC but a NaN or non-number pose,
-  axis or delay value): answered with a *hold* -- the last good correction (absolute mode)
-  or zero change (relative mode) -- so the robot does not count a late reply for a packet
-  it sent itself; the controller does not step (no new information arrived).
-* ``oversize``, ``unsafe``, ``encoding``, ``malformed``, ``wrong-root``: dropped. The
-  bytes were refused before (or by) the XML parser, so nothing in them -- the IPOC
-  included -- can be trusted; echoing a guessed IPOC could acknowledge a packet the robot
-  never sent. The robot counts one late reply, which is what it is for.
-* ``missing-ipoc``, ``bad-ipoc``: dropped; there is no IPOC to echo.
-
-Every one is counted (``malformed`` in telemetry, per reason in the summary), and the loop
-goes on.
+The robot is the clock. :meth:`Service.run` binds nothing itself (the constructor did),
+warms every code path up by running a :class:`~teleweld.cell.CellCycle` on a synthetic
+hand, and then serves: for every packet the :class:`~teleweld.service.RsiLink` returns
+(newest wins, bad packets counted and answered with a hold or dropped), it drains the pose
+and footswitch sockets into the cycle's input (:class:`~teleweld.service.InputSockets`),
+runs one :meth:`CellCycle.update <teleweld.cell.CellCycle.update>`, replies, and only then
+journals the cycle and sends one ``telemetry`` datagram without blocking
+(:class:`~teleweld.service.CycleReporter`).
 """
 
 from __future__ import annotations
@@ -37,85 +17,30 @@ import gc
 import logging
 import math
 import os
-import re
-import select
 import signal
 import socket
 import sys
 import time
-from collections import Counter, OrderedDict, deque
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
-from teleweld.control import ControllerParams, ControlState, Footswitch, HandoverController
-from teleweld.filtering import FilterOutput, FilterStatus, PoseFilter
-from teleweld.robot import (
-    DEFAULT_START_POSE,
-    RobotPacket,
-    RsiPacketError,
-    RsiResponder,
-    parse_robot_packet,
-)
-from teleweld.service._config import ServiceConfig
-from teleweld.service._messages import MessageError, decode_footswitch, decode_pose
-from teleweld.service._telemetry import TelemetryEncoder, TelemetrySender
+from teleweld.cell import CellCycle, CellSettings, CycleInput, CycleOutput, LinkCounters, RobotLink
+from teleweld.robot import DEFAULT_START_POSE
+from teleweld.service._config import ServiceConfig, cell_settings
+from teleweld.service._inputs import InputSockets
+from teleweld.service._rsilink import RsiLink
+from teleweld.service._telemetry import CycleReporter, TelemetrySender
+from teleweld.wire import AlarmKind, CellPhase
 
-__all__ = ["FrameClock", "LatencyStats", "Service", "ServiceSummary", "run_service"]
+__all__ = ["LatencyStats", "Service", "ServiceSummary", "run_service", "warm_up"]
 
 _log = logging.getLogger("teleweld.service")
 
-_IPOC = re.compile(rb"<IPOC>\s*(\d{1,20})\s*</IPOC>", re.IGNORECASE)
-_MAX_POSE_PER_CYCLE = 64
-_MAX_FOOTSWITCH_PER_CYCLE = 16
-_MAX_SOURCES = 32
-_SEEN_PER_SOURCE = 256
-_MAX_KEPT_EVENTS = 2000
 _RECV_TIMEOUT_S = 0.1
-_RECV_BYTES = 65536
 _SWITCH_INTERVAL_S = 0.0002
-
-
-class FrameClock:
-    """Puts pose frames on the service's clock: arrival time, de-jittered by the sender's.
-
-    A frame is read when the loop drains the socket, up to one cycle after it arrived,
-    so its read time alone jitters by 4 ms. The sender's capture time ``t`` is exact in
-    spacing but on another clock. The frame time is ``t + offset`` with ``offset`` the
-    smallest ``read − t`` seen so far, allowed to creep up by ``drift`` per second of
-    sender time (clock-rate difference), and reset when the sender's clock goes backwards
-    or jumps by more than ``resync_s``. So a frame's time is never later than its read time
-    and its spacing is the sender's.
-
-    Parameters
-    ----------
-    drift : float
-        Allowed clock-rate difference (s/s), default 1e-4.
-    resync_s : float
-        A sender-time gap after which the offset is measured afresh (s).
-    """
-
-    def __init__(self, drift: float = 1e-4, resync_s: float = 1.0) -> None:
-        self.drift = drift
-        self.resync_s = resync_s
-        self.offset: float | None = None
-        self._last = -math.inf
-        self.resyncs = 0
-
-    def map(self, t_sender: float, read: float) -> float:
-        """The service time of a frame captured at ``t_sender`` and read at ``read``."""
-        gap = t_sender - self._last
-        measured = read - t_sender
-        if self.offset is None or gap <= 0.0 or gap > self.resync_s:
-            if self.offset is not None:
-                self.resyncs += 1
-            self.offset = measured
-        else:
-            self.offset = min(self.offset + self.drift * gap, measured)
-        self._last = t_sender
-        return t_sender + self.offset
 
 
 @dataclass(frozen=True)
@@ -177,15 +102,19 @@ class ServiceSummary:
     malformed_reasons : dict of str to int
         Refused packets by reason code.
     missing_pose : int
-        Packets without RIst/RSol before the start pose was known (answered with zero).
+        Packets answered with zero correction because the robot's start pose was not known.
     pose, footswitch, telemetry : dict
         Counters of the other sockets.
     watchdog_alarms : int
-        Times the pose watchdog went off.
+        Times the pose watchdog alarm was raised (a pose source that never started is the
+        ``waiting-for-camera`` phase, not an alarm).
     watchdog : bool
         The watchdog state at the end.
     state : str
         The controller's state at the end.
+    phase : str
+        The cell's start-up phase at the end (``waiting-for-robot``, ``waiting-for-camera``,
+        ``running``).
     events, alarms : tuple of dict
         Controller events and alarms (and the service's own alarms), in order.
     start_pose : tuple of float or None
@@ -220,6 +149,7 @@ class ServiceSummary:
     watchdog_alarms: int
     watchdog: bool
     state: str
+    phase: str
     events: tuple[dict[str, Any], ...]
     alarms: tuple[dict[str, Any], ...]
     start_pose: tuple[float, ...] | None
@@ -237,7 +167,8 @@ class ServiceSummary:
         robot = "not reported" if self.robot_late is None else str(self.robot_late)
         reasons = ", ".join(f"{k} {v}" for k, v in sorted(self.malformed_reasons.items()))
         return [
-            f"stopped: {self.stop_reason} after {self.run_s:.1f} s; final state {self.state}",
+            f"stopped: {self.stop_reason} after {self.run_s:.1f} s; final state {self.state} "
+            f"({self.phase})",
             f"packets {self.packets}, cycles {self.cycles}, replies {self.replies} "
             f"(holds {self.held}), late {self.late} (robot's Delay: {robot}; own: "
             f"{self.own_late}, superseded {self.superseded}), IPOC gaps {self.ipoc_gaps}",
@@ -255,53 +186,40 @@ class ServiceSummary:
         ]
 
 
-def _warm_up(config: ServiceConfig) -> None:
-    """Run every code path of a cycle once (imports, caches, a fit) before the loop."""
-    params: ControllerParams = config.controller
-    if hasattr(params, "fit_worker"):  # fit in this process: warm the fit's code too
-        params = dataclasses.replace(params, fit_worker="inline")
-    dt = config.cycle_time
-    controller = HandoverController(np.asarray(DEFAULT_START_POSE), params)
-    pose_filter = PoseFilter(config.filter)
-    out = FilterOutput()
-    n = params.extrapolation.fit_window_samples + 50
-    period = 1.2
-    for k in range(n):
-        t = (k + 1) * dt
-        if k % 5 == 0:
-            y = 5.0 * math.sin(2 * math.pi * t / period) + 2.0 * t
-            pose_filter.push_frame(t, np.array([150.0, y, 0.5 * t, 0.0, 15.0, 0.0]))
-        pose_filter.step(t, out)
-        hand = out.position.copy() if out.status in (FilterStatus.OK, "bridging") else None
-        controller.step(hand, [Footswitch(t, "warm-up")] if k == n - 20 else ())
-    for _ in range(getattr(params, "fit_delay_cycles", 0) + 5):
-        controller.step(None)
-    _close_controller(controller)
-    encoder = TelemetryEncoder(config.box)
-    encoder.add_event(0.0, "state", "warm-up", {"x": 1.0})
-    encoder.encode(1, 0.0, "tracking", [0.0] * 6, [0.0] * 6, 1.0, False, 0, 0, 0, False)
+def warm_up(settings: CellSettings) -> None:
+    """Run every code path of a cycle once (imports, caches, a fit) before the loop.
 
-
-def _close_controller(controller: HandoverController | None) -> None:
-    """Stop the controller's fit worker and make sure no worker process outlives us.
-
-    ``HandoverController.close`` shuts its executor down without waiting. A
-    ``ProcessPoolExecutor`` shut down that way sometimes leaves its worker running (seen
-    under load: the service process then hangs at exit joining it, and the worker is
-    orphaned when the service is killed), so the service joins the worker itself and
-    terminates it if it has not ended within 2 s.
+    A :class:`~teleweld.cell.CellCycle` (its fit inline) on a synthetic weave filmed at
+    50 Hz, with one press; then one telemetry datagram is formatted.
     """
-    executor = getattr(controller, "_executor", None)
-    workers = list((getattr(executor, "_processes", None) or {}).values())
-    close = getattr(controller, "close", None)
-    if close is not None:
-        close()
-    for worker in workers:
-        worker.join(2.0)
-        if worker.is_alive():
-            _log.warning("fit worker %s did not stop by itself: terminating it", worker.pid)
-            worker.terminate()
-            worker.join(2.0)
+    controller = settings.controller
+    if hasattr(controller, "fit_worker"):  # fit in this process: warm the fit's code too
+        controller = dataclasses.replace(controller, fit_worker="inline")
+    settings = dataclasses.replace(settings, controller=controller, start_pose=None)
+    cycle = CellCycle(settings)
+    cycle_input, out = CycleInput(), CycleOutput()
+    dt = settings.cycle_time
+    n = controller.extrapolation.fit_window_samples + 60
+    center = np.asarray(settings.box.center, dtype=float)
+    reporter = CycleReporter(settings.box, None)
+    try:
+        for k in range(n + getattr(controller, "fit_delay_cycles", 0) + 5):
+            t = (k + 1) * dt
+            if k % 5 == 0 and k < n:
+                y = 5.0 * math.sin(2 * math.pi * t / 1.2) + 2.0 * t
+                pose = (center[0], center[1] + y, center[2] + 0.5 * t, 0.0, 15.0, 0.0)
+                cycle_input.add_frame(t, t, pose)
+            if k == n - 20:
+                cycle_input.add_press("warm-up", t)
+            cycle_input.t = t
+            cycle_input.robot_pose = DEFAULT_START_POSE
+            cycle.update(cycle_input, out)
+            reporter.report(out, _NO_LINK)
+        reporter.encoder.encode(
+            1, 0.0, "tracking", [0.0] * 6, [0.0] * 6, 1.0, False, 0, 0, 0, False
+        )
+    finally:
+        cycle.close()
 
 
 def _bind(host: str, port: int, *, blocking: bool) -> socket.socket:
@@ -342,6 +260,7 @@ class Service:
         self.config = config
         link = config.link
         self.rsi_config = config.rsi.load()
+        self.link: RsiLink | None = None
         self._sockets: list[socket.socket] = []
         try:
             self.rsi = _bind(link.rsi_host, link.rsi_port, blocking=True)
@@ -431,11 +350,21 @@ class Service:
         if duration is not None and not (math.isfinite(duration) and duration > 0):
             raise ValueError(f"duration must be finite and > 0 seconds, got {duration!r}")
         self._apply_process_settings()
-        _warm_up(self.config)
-        # Built before the loop (its fit worker, if any, starts with it); placed at the robot's
-        # start pose when the first packet says where that is -- before its first step, which
-        # is what the constructor's own ``limiter.reset(initial_pose)`` does.
-        controller = HandoverController(np.asarray(DEFAULT_START_POSE), self.config.controller)
+        settings = cell_settings(self.config)
+        warm_up(settings)
+        rsi = self.config.rsi
+        link = RsiLink(
+            self.rsi,
+            self.rsi_config,
+            cycle_time=self.config.cycle_time,
+            limits=rsi.limits,
+            mode=rsi.mode,
+            precision=rsi.precision,
+            values=dict(rsi.values),
+            max_packet=self.config.link.max_packet_bytes,
+        )
+        self.link = link
+        cycle = CellCycle(settings)  # its fit worker, if any, starts now
         previous_interval = sys.getswitchinterval()
         sys.setswitchinterval(_SWITCH_INTERVAL_S)  # a fit thread must not hold the GIL 5 ms
         gc.collect()
@@ -443,434 +372,171 @@ class Service:
         gc_was_enabled = gc.isenabled()
         if self.config.process.gc_disable:
             gc.disable()
+        timing = _Timing(self._capacity)
+        reporter = CycleReporter(self.config.box, self.telemetry)
+        inputs = InputSockets(self.pose_sock, self.foot_sock)
         try:
             if on_ready is not None:
                 on_ready(self.addresses)
-            return self._loop(duration, controller)
+            epoch = time.perf_counter_ns()
+            end_ns = None if duration is None else epoch + round(duration * 1e9)
+            self._log_start()
+            out, missing = self._serve(link, cycle, inputs, reporter, timing, end_ns)
+            run_s = (time.perf_counter_ns() - epoch) / 1e9
+            return self._summary(run_s, link, cycle, out, inputs, reporter, timing, missing)
         finally:
-            _close_controller(controller)
+            cycle.close()
             sys.setswitchinterval(previous_interval)
             if gc_was_enabled:
                 gc.enable()
             gc.unfreeze()
 
-    # The loop is one long function on purpose: locals are the fastest names in CPython.
-    def _loop(self, duration: float | None, controller: HandoverController) -> ServiceSummary:
-        config = self.config
-        link = config.link
-        dt = config.cycle_time
-        cycle_ns = round(dt * 1e9)
-        watchdog_ns = round(link.watchdog_timeout_s * 1e9)
-        max_packet = link.max_packet_bytes
-        relative_angles = config.mapping.angles == "relative"
-        absolute_mode = config.rsi.mode == "absolute"
-        gc_interval_ns = (
-            round(config.process.gc_collect_interval_s * 1e9)
-            if config.process.gc_disable and config.process.gc_collect_interval_s > 0
-            else 0
-        )
-        responder = RsiResponder(
-            self.rsi_config,
-            limits=config.rsi.limits,
-            mode=config.rsi.mode,  # type: ignore[arg-type]
-            precision=config.rsi.precision,
-            values=dict(config.rsi.values),
-        )
-        builder = responder.builder
-        pose_filter = PoseFilter(config.filter)
-        out = FilterOutput()
-        frame_clock = FrameClock()
-        encoder = TelemetryEncoder(config.box)
-        sender = self.telemetry
-        box_low = [float(v) for v in config.box.low]
-        box_high = [float(v) for v in config.box.high]
-        warning_margin = float(config.box.warning_margin_mm)
-        usable_status = (FilterStatus.OK, FilterStatus.BRIDGING)
-        stale_status = FilterStatus.STALE
-
-        rsi, pose_sock, foot_sock = self.rsi, self.pose_sock, self.foot_sock
-        waiting = [rsi]
+    def _serve(
+        self,
+        link: RobotLink,
+        cycle: CellCycle,
+        inputs: InputSockets,
+        reporter: CycleReporter,
+        timing: _Timing,
+        end_ns: int | None,
+    ) -> tuple[CycleOutput, int]:
+        """The loop: receive → cycle.update → reply → telemetry, until stopped."""
+        cycle_input, out = CycleInput(), CycleOutput()
+        counters = link.counters()
         perf = time.perf_counter_ns
-        zeros6 = [0.0] * 6
+        gc_every = self._gc_interval_ns()
+        last_gc = perf()
+        clamped, missing, silent_logged = "", 0, False
+        while self._stop_reason is None:
+            packet = link.receive(_RECV_TIMEOUT_S)
+            if packet is None:
+                if end_ns is not None and perf() >= end_ns:
+                    self._stop_reason = "duration"
+                elif counters.packets and not silent_logged:
+                    _log.warning("no <Rob> packet for %.0f ms: the robot is silent", 100.0)
+                    silent_logged = True
+                continue
+            silent_logged = False
+            if end_ns is not None and packet.t_recv_ns >= end_ns:
+                self._stop_reason = "duration"
+            inputs.drain(cycle_input, packet.t)
+            cycle_input.t, cycle_input.robot_pose = packet.t, packet.pose
+            cycle_input.robot_late, cycle_input.link_clamped = packet.late, clamped
+            cycle.update(cycle_input, out)
+            t1 = perf()
+            if out.phase is CellPhase.WAITING_FOR_ROBOT:
+                link.hold(packet)
+                missing += 1
+                clamped = ""
+            else:
+                clamped = link.reply(packet, out.correction)
+            t2 = perf()
+            timing.cycle(packet.t_recv_ns, t1, t2)
+            reporter.report(out, counters)
+            timing.telemetry(perf() - t2)
+            if gc_every and t2 - last_gc > gc_every:
+                gc.collect(0)
+                last_gc = perf()
+        return out, missing
 
-        capacity = self._capacity
-        reply_ns = np.zeros(capacity, dtype=np.int64)
-        compute_ns = np.zeros(capacity, dtype=np.int64)
-        tele_ns = np.zeros(capacity, dtype=np.int64)
-        n_timed = 0
-        n_tele = 0
+    def _gc_interval_ns(self) -> int:
+        process = self.config.process
+        if process.gc_disable and process.gc_collect_interval_s > 0:
+            return round(process.gc_collect_interval_s * 1e9)
+        return 0
 
-        started = False
-        start_pose: np.ndarray | None = None
-        angle_ref: np.ndarray | None = None
-        start_angles = np.zeros(3)
-        configured_start = (
-            None if isinstance(config.rsi.start_pose, str) else np.asarray(config.rsi.start_pose)
-        )
-
-        packets = replies = held = superseded = own_late = ipoc_gaps = 0
-        correction_clamped = False
-        missing_pose = 0
-        malformed = 0
-        reasons: Counter[str] = Counter()
-        robot_late = 0
-        last_delay: int | None = None
-        late_limit_reported = False
-        last_ipoc: int | None = None
-        pose_counts: Counter[str] = Counter()
-        pose_reasons: Counter[str] = Counter()
-        foot_counts: Counter[str] = Counter()
-        foot_reasons: Counter[str] = Counter()
-        seen: OrderedDict[str, tuple[deque[int], set[int]]] = OrderedDict()
-        watchdog = False
-        watchdog_alarms = 0
-        last_frame_ns: int | None = None
-        events: list[dict[str, Any]] = []
-        alarms: list[dict[str, Any]] = []
-        warned_reasons: set[str] = set()
-        state = ControlState.TRACKING.value
-
-        epoch = perf()
-        end_ns = None if duration is None else epoch + round(duration * 1e9)
-        last_gc = epoch
-        robot_silent_logged = False
+    def _log_start(self) -> None:
+        link = self.config.link
         _log.info(
             "serving: RSI on %s, pose on %s, footswitch on %s, telemetry %s",
             self.addresses["rsi"],
             self.addresses["pose"],
             self.addresses["footswitch"],
-            f"to {link.telemetry_host}:{link.telemetry_port}" if sender else "off",
+            f"to {link.telemetry_host}:{link.telemetry_port}" if self.telemetry else "off",
         )
 
-        def keep(store: list[dict[str, Any]], item: dict[str, Any]) -> None:
-            if len(store) < _MAX_KEPT_EVENTS:
-                store.append(item)
-
-        while self._stop_reason is None:
-            try:
-                data, address = rsi.recvfrom(_RECV_BYTES)
-            except TimeoutError:
-                now = perf()
-                if end_ns is not None and now >= end_ns:
-                    self._stop_reason = "duration"
-                elif packets and not robot_silent_logged:
-                    _log.warning("no <Rob> packet for %.0f ms: the robot is silent", 100.0)
-                    robot_silent_logged = True
-                continue
-            except OSError as exc:  # e.g. ICMP errors surfacing on the socket
-                _log.debug("RSI socket: %s", exc)
-                continue
-            t_ns = perf()
-            packets += 1
-            robot_silent_logged = False
-            # A newer packet waiting makes this one's reply pointless (a zero-timeout select:
-            # recvfrom on a socket with a timeout would wait that timeout for nothing).
-            while select.select(waiting, (), (), 0.0)[0]:
-                try:
-                    newer, newer_address = rsi.recvfrom(_RECV_BYTES)
-                except OSError:
-                    break
-                packets += 1
-                try:  # the skipped packet is still classified: bad ones count as malformed
-                    parse_robot_packet(data, max_size=max_packet)
-                except RsiPacketError as exc:
-                    malformed += 1
-                    reasons[exc.reason] += 1
-                else:
-                    superseded += 1
-                    own_late += 1
-                data, address = newer, newer_address
-                t_ns = perf()
-            if end_ns is not None and t_ns >= end_ns:
-                self._stop_reason = "duration"
-
-            try:
-                packet: RobotPacket = parse_robot_packet(data, max_size=max_packet)
-            except RsiPacketError as exc:
-                malformed += 1
-                reason = exc.reason
-                reasons[reason] += 1
-                level = logging.DEBUG if reason in warned_reasons else logging.WARNING
-                warned_reasons.add(reason)
-                _log.log(level, "<Rob> packet refused (%s)", exc)
-                if reason == "bad-value":
-                    found = _IPOC.findall(data)
-                    if len(found) == 1:
-                        hold = responder.last_wire if absolute_mode else zeros6
-                        reply = builder.build(found[0].decode(), hold)
-                        try:
-                            rsi.sendto(reply, address)
-                            replies += 1
-                            held += 1
-                        except OSError as send_error:
-                            _log.debug("RSI reply not sent: %s", send_error)
-                continue
-
-            ipoc = packet.ipoc
-            if last_ipoc is not None and ipoc != last_ipoc + 4:
-                ipoc_gaps += 1
-            last_ipoc = ipoc
-            delay = packet.delay
-            if delay is not None:
-                if last_delay is not None and delay > last_delay:
-                    robot_late += delay - last_delay
-                last_delay = delay
-                if delay >= link.max_late and not late_limit_reported:
-                    late_limit_reported = True
-                    message = (
-                        f"the robot reports {delay} late replies, its limit is "
-                        f"{link.max_late}: it has stopped"
-                    )
-                    _log.error(message)
-                    t_now = controller.t
-                    encoder.add_alarm(t_now, "late-limit", message)
-                    keep(alarms, {"t": t_now, "kind": "late-limit", "message": message})
-
-            if not started:
-                seen_pose = packet.rist if packet.rist is not None else packet.rsol
-                if configured_start is not None:
-                    start_pose = configured_start.astype(float)
-                elif seen_pose is not None:
-                    start_pose = np.asarray(seen_pose, dtype=float)
-                else:
-                    missing_pose += 1
-                    reply = responder.respond(packet, zeros6)
-                    try:
-                        rsi.sendto(reply, address)
-                        replies += 1
-                    except OSError:
-                        pass
-                    continue
-                controller.limiter.reset(start_pose)
-                started = True
-                start_angles = start_pose[3:].copy()
-                _log.info(
-                    "robot start pose %s (IPOC %d)",
-                    ", ".join(f"{v:g}" for v in start_pose),
-                    ipoc,
-                )
-
-            # -- pose frames and footswitch presses since the last cycle --------------------
-            for _ in range(_MAX_POSE_PER_CYCLE):
-                try:
-                    datagram = pose_sock.recv(_RECV_BYTES)
-                except (BlockingIOError, InterruptedError):
-                    break
-                except OSError:
-                    break
-                read_ns = perf()
-                pose_counts["received"] += 1
-                try:
-                    _seq, t_sender, values = decode_pose(datagram)
-                except MessageError as exc:
-                    pose_counts["malformed"] += 1
-                    pose_reasons[exc.reason] += 1
-                    _log.debug("pose datagram dropped (%s)", exc)
-                    continue
-                t_frame = frame_clock.map(t_sender, (read_ns - epoch) / 1e9)
-                if pose_filter.push_frame(t_frame, np.asarray(values)):
-                    pose_counts["accepted"] += 1
-                    last_frame_ns = read_ns
-                else:
-                    pose_counts["rejected"] += 1
-            presses: list[Footswitch] = []
-            for _ in range(_MAX_FOOTSWITCH_PER_CYCLE):
-                try:
-                    datagram = foot_sock.recv(_RECV_BYTES)
-                except (BlockingIOError, InterruptedError):
-                    break
-                except OSError:
-                    break
-                foot_counts["received"] += 1
-                try:
-                    source, seq = decode_footswitch(datagram)
-                except MessageError as exc:
-                    foot_counts["malformed"] += 1
-                    foot_reasons[exc.reason] += 1
-                    continue
-                entry = seen.get(source)
-                if entry is None:
-                    if len(seen) >= _MAX_SOURCES:
-                        seen.popitem(last=False)
-                    entry = (deque(), set())
-                    seen[source] = entry
-                order, members = entry
-                if seq in members:
-                    foot_counts["duplicates"] += 1
-                    continue
-                order.append(seq)
-                members.add(seq)
-                if len(order) > _SEEN_PER_SOURCE:
-                    members.discard(order.popleft())
-                foot_counts["presses"] += 1
-                presses.append(Footswitch((controller.cycle + 1) * dt, source))
-                _log.info("footswitch press %d from %s", seq, source)
-
-            # -- filter, watchdog, controller ------------------------------------------------
-            t = (t_ns - epoch) / 1e9
-            pose_filter.step(t, out)
-            status = out.status
-            silent = last_frame_ns is None or t_ns - last_frame_ns > watchdog_ns
-            now_watchdog = silent or status == stale_status
-            if now_watchdog != watchdog:
-                watchdog = now_watchdog
-                t_ctrl = (controller.cycle + 1) * dt
-                if watchdog:
-                    watchdog_alarms += 1
-                    if last_frame_ns is None:
-                        message = "no pose frame received yet: the robot holds"
-                    else:
-                        age = (t_ns - last_frame_ns) / 1e6
-                        message = f"pose source silent for {age:.0f} ms: the robot holds"
-                    _log.warning("watchdog: %s", message)
-                    encoder.add_alarm(t_ctrl, "watchdog", message)
-                    keep(alarms, {"t": t_ctrl, "kind": "watchdog", "message": message})
-                else:
-                    _log.info("watchdog cleared: pose frames arrive again")
-            hand_device = out.position if (status in usable_status and not watchdog) else None
-            hand: np.ndarray | None = None
-            if hand_device is not None:
-                hand = hand_device.copy()
-                if relative_angles:
-                    if angle_ref is None:
-                        angle_ref = hand_device[3:].copy()
-                    hand[3:] = start_angles + (hand_device[3:] - angle_ref)
-            command = controller.step(hand, presses)
-            correction = (command.pose - start_pose).tolist()  # type: ignore[operator]
-            reply = responder.respond(packet, correction)
-            t1 = perf()
-            try:
-                rsi.sendto(reply, address)
-                replies += 1
-            except OSError as exc:
-                _log.debug("RSI reply not sent: %s", exc)
-            t2 = perf()
-            if t2 - t_ns > cycle_ns:
-                own_late += 1
-            slot = n_timed % capacity
-            reply_ns[slot] = t2 - t_ns
-            compute_ns[slot] = t1 - t_ns
-            n_timed += 1
-
-            # -- after the reply: events, telemetry, housekeeping ------------------------------
-            state = command.state.value
-            for event in command.events:
-                kind = event.kind.value
-                encoder.add_event(event.t, kind, event.message, event.details)
-                keep(events, {"t": event.t, "kind": kind, "message": event.message})
-                _log.info("t=%.3f s %s: %s", event.t, kind, event.message)
-            for alarm in command.alarms:
-                kind = alarm.kind.value
-                encoder.add_alarm(alarm.t, kind, alarm.message)
-                keep(alarms, {"t": alarm.t, "kind": kind, "message": alarm.message})
-                _log.warning("t=%.3f s alarm %s: %s", alarm.t, kind, alarm.message)
-            # The RSI correction limits cap what the robot is sent; when they act, the
-            # command and the robot part ways, so say so (once per occurrence).
-            limited_rsi = responder.last
-            clamping = limited_rsi is not None and (
-                limited_rsi.clamped_total or limited_rsi.clamped_step
-            )
-            if clamping and not correction_clamped:
-                which = "total" if limited_rsi.clamped_total else "per-cycle step"  # type: ignore[union-attr]
-                message = (
-                    f"the RSI correction {which} limit capped the command; the robot no "
-                    f"longer follows it exactly"
-                )
-                encoder.add_alarm(command.t, "correction-limit", message)
-                keep(alarms, {"t": command.t, "kind": "correction-limit", "message": message})
-                _log.warning("t=%.3f s alarm correction-limit: %s", command.t, message)
-            correction_clamped = bool(clamping)
-            if sender is not None:
-                if hand_device is not None:
-                    x, y, z = hand_device[0], hand_device[1], hand_device[2]
-                    margin = min(
-                        x - box_low[0],
-                        y - box_low[1],
-                        z - box_low[2],
-                        box_high[0] - x,
-                        box_high[1] - y,
-                        box_high[2] - z,
-                    )
-                    hand_list = hand_device.tolist()
-                else:
-                    margin = None
-                    hand_list = None
-                datagram = encoder.encode(
-                    controller.cycle,
-                    command.t,
-                    state,
-                    hand_list,
-                    command.pose.tolist(),
-                    margin,
-                    margin is not None and margin <= warning_margin,
-                    packets,
-                    robot_late if last_delay is not None else own_late,
-                    malformed,
-                    watchdog,
-                )
-                sender.send(datagram)
-                t3 = perf()
-                tele_ns[n_tele % capacity] = t3 - t2
-                n_tele += 1
-            if gc_interval_ns and t2 - last_gc > gc_interval_ns:
-                gc.collect(0)
-                last_gc = perf()
-
-        run_s = (perf() - epoch) / 1e9
-        kept = min(n_timed, capacity)
-        kept_tele = min(n_tele, capacity)
-        reply_stats = LatencyStats.from_ns(reply_ns[:kept])
-        compute_stats = LatencyStats.from_ns(compute_ns[:kept])
-        tele_stats = LatencyStats.from_ns(tele_ns[:kept_tele])
+    def _summary(
+        self,
+        run_s: float,
+        link: RsiLink,
+        cycle: CellCycle,
+        out: CycleOutput,
+        inputs: InputSockets,
+        reporter: CycleReporter,
+        timing: _Timing,
+        missing: int,
+    ) -> ServiceSummary:
+        counters = link.counters()
+        cell = cycle.counters
+        pose, footswitch = inputs.summary(
+            cell.frames_accepted, cell.frames_rejected, cycle.frame_clock.resyncs
+        )
+        sender = self.telemetry
+        start = cycle.start_pose
         summary = ServiceSummary(
             stop_reason=self._stop_reason or "stopped",
             run_s=run_s,
-            packets=packets,
-            cycles=controller.cycle,
-            replies=replies,
-            held=held,
-            late=robot_late if last_delay is not None else own_late,
-            robot_late=robot_late if last_delay is not None else None,
-            own_late=own_late,
-            superseded=superseded,
-            ipoc_gaps=ipoc_gaps,
-            malformed=malformed,
-            malformed_reasons=dict(reasons),
-            missing_pose=missing_pose,
-            pose={
-                "received": pose_counts["received"],
-                "accepted": pose_counts["accepted"],
-                "malformed": pose_counts["malformed"],
-                "rejected": pose_counts["rejected"],
-                "malformed_reasons": dict(pose_reasons),
-                "clock_resyncs": frame_clock.resyncs,
-            },
-            footswitch={
-                "received": foot_counts["received"],
-                "presses": foot_counts["presses"],
-                "duplicates": foot_counts["duplicates"],
-                "malformed": foot_counts["malformed"],
-                "malformed_reasons": dict(foot_reasons),
-            },
+            packets=counters.packets,
+            cycles=cycle.controller.cycle,
+            replies=counters.replies,
+            held=counters.held,
+            late=counters.late,
+            robot_late=counters.robot_late,
+            own_late=counters.own_late,
+            superseded=counters.superseded,
+            ipoc_gaps=counters.sequence_gaps,
+            malformed=counters.malformed,
+            malformed_reasons=dict(counters.malformed_reasons),
+            missing_pose=missing,
+            pose=pose,
+            footswitch=footswitch,
             telemetry={
                 "sent": sender.sent if sender else 0,
                 "dropped": sender.dropped if sender else 0,
-                "truncated": encoder.truncated,
-                "pending": encoder.pending,
+                "truncated": reporter.encoder.truncated,
+                "pending": reporter.encoder.pending,
             },
-            watchdog_alarms=watchdog_alarms,
-            watchdog=watchdog,
-            state=state,
-            events=tuple(events),
-            alarms=tuple(alarms),
-            start_pose=None if start_pose is None else tuple(float(v) for v in start_pose),
-            reply_latency=reply_stats,
-            compute=compute_stats,
-            telemetry_cost=tele_stats,
+            watchdog_alarms=cycle.alarms.raised.get(AlarmKind.WATCHDOG, 0),
+            watchdog=out.watchdog,
+            state=out.state.value,
+            phase=out.phase.value,
+            events=tuple(reporter.events),
+            alarms=tuple(reporter.alarms),
+            start_pose=None if start is None else tuple(float(v) for v in start),
+            reply_latency=timing.stats(timing.reply_ns, timing.n),
+            compute=timing.stats(timing.compute_ns, timing.n),
+            telemetry_cost=timing.stats(timing.tele_ns, timing.n_tele),
             addresses=self.addresses,
         )
         _log.info("service stopped (%s) after %.1f s", summary.stop_reason, run_s)
         return summary
+
+
+_NO_LINK = LinkCounters()
+
+
+class _Timing:
+    """Rings of per-cycle durations (ns) for the summary's percentiles."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity
+        self.reply_ns = np.zeros(capacity, dtype=np.int64)
+        self.compute_ns = np.zeros(capacity, dtype=np.int64)
+        self.tele_ns = np.zeros(capacity, dtype=np.int64)
+        self.n = self.n_tele = 0
+
+    def cycle(self, received_ns: int, ready_ns: int, sent_ns: int) -> None:
+        slot = self.n % self.capacity
+        self.reply_ns[slot] = sent_ns - received_ns
+        self.compute_ns[slot] = ready_ns - received_ns
+        self.n += 1
+
+    def telemetry(self, ns: int) -> None:
+        self.tele_ns[self.n_tele % self.capacity] = ns
+        self.n_tele += 1
+
+    def stats(self, values: np.ndarray, n: int) -> LatencyStats:
+        return LatencyStats.from_ns(values[: min(n, self.capacity)])
 
 
 def run_service(

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 from teleweld.control import InputBox
 from teleweld.motion import PATTERNS, CameraModel, camera_frames
-from teleweld.service._messages import encode_footswitch, encode_pose
 from teleweld.session import SessionWelder
+from teleweld.wire import encode_footswitch, encode_pose
 
 __all__ = ["PoseSimResult", "PoseSimulator"]
 

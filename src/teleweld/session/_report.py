@@ -4,12 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
+from teleweld.figures import pyplot
 from teleweld.recording import COLUMNS
 from teleweld.session._run import SessionResult
 
@@ -53,6 +50,7 @@ def plot_session(result: SessionResult, path: str | Path, *, title: str = "") ->
     title : str
         Figure title.
     """
+    plt = pyplot()
     fig = plt.figure(figsize=(13, 7), layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=(1, 1.7))
     plane = fig.add_subplot(grid[:, 0])

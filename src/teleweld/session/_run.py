@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from teleweld.cell import AlarmRecord, CellCycle, CellSettings, CycleInput, CycleOutput
 from teleweld.control import (
     Alarm,
     ControllerEvent,
@@ -24,6 +25,7 @@ __all__ = [
     "DEFAULT_CAMERA",
     "SessionResult",
     "filtered_hand",
+    "run_cell_session",
     "run_session",
     "simulate_welder_session",
 ]
@@ -48,9 +50,11 @@ class SessionResult:
     hand : ndarray, shape (N, 6)
         The hand pose given to the controller (NaN where the input was lost).
     events, alarms : list
-        Everything the controller reported, in order.
+        Everything the controller (or the cell) reported, in order; ``alarms`` holds the
+        raised conditions (:class:`~teleweld.control.Alarm` or
+        :class:`~teleweld.cell.AlarmRecord`, both with ``t``, ``kind`` and ``message``).
     compute_ns : ndarray, shape (N,)
-        Compute time of each controller step.
+        Compute time of each step (controller step, or the whole cell cycle).
     presses : tuple of float
         When the footswitch was pressed.
     weld : SyntheticWeld or None
@@ -63,7 +67,7 @@ class SessionResult:
     state: np.ndarray
     hand: np.ndarray
     events: list[ControllerEvent] = field(default_factory=list)
-    alarms: list[Alarm] = field(default_factory=list)
+    alarms: list[Alarm | AlarmRecord] = field(default_factory=list)
     compute_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     presses: tuple[float, ...] = ()
     weld: SyntheticWeld | None = None
@@ -235,7 +239,7 @@ def run_session(
     state = np.empty(n, dtype=object)
     compute = np.empty(n, dtype=np.int64)
     events: list[ControllerEvent] = []
-    alarms: list[Alarm] = []
+    alarms: list[Alarm | AlarmRecord] = []
     for i in range(n):
         row = hand[i]
         live = bool(np.all(np.isfinite(row)))
@@ -262,6 +266,100 @@ def run_session(
     )
 
 
+def run_cell_session(
+    frame_t: np.ndarray,
+    frame_poses: np.ndarray,
+    presses: Sequence[float],
+    settings: CellSettings,
+    n_cycles: int,
+    *,
+    weld: SyntheticWeld | None = None,
+) -> SessionResult:
+    """Drive a :class:`~teleweld.cell.CellCycle` -- the service's own cycle -- offline.
+
+    Cycle ``k`` (``k = 1 … n_cycles``) runs at ``t_k = k·T``; a frame is read in the first
+    cycle at or after its time, a press likewise: as the service reads them from its
+    sockets, with the robot as the clock.
+
+    Parameters
+    ----------
+    frame_t : ndarray, shape (M,)
+        Frame times (s), increasing; the sender's clock (the cell maps it, see
+        :class:`~teleweld.cell.FrameClock`).
+    frame_poses : ndarray, shape (M, 6)
+        The frames' poses, input-device frame; rows that are not finite are lost frames.
+    presses : sequence of float
+        Footswitch press times (s).
+    settings : CellSettings
+        The cell; ``start_pose`` must be set (the robot's pose with zero correction).
+    n_cycles : int
+        How many cycles to run.
+    weld : SyntheticWeld, optional
+        Kept in the result for scoring against ground truth.
+
+    Returns
+    -------
+    SessionResult
+        The commanded trajectory and everything the cell reported.
+    """
+    if settings.start_pose is None:
+        raise ValueError("settings.start_pose must be set for an offline session")
+    frame_t = np.asarray(frame_t, dtype=float)
+    frame_poses = np.asarray(frame_poses, dtype=float)
+    if frame_t.ndim != 1 or frame_poses.shape != (frame_t.size, 6):
+        raise ValueError(
+            f"frames must be times (M,) and poses (M, 6), got {frame_t.shape}, {frame_poses.shape}"
+        )
+    dt = settings.cycle_time
+    cycle = CellCycle(settings)
+    cycle_input, out = CycleInput(), CycleOutput()
+    command = np.empty((n_cycles, 6))
+    velocity = np.empty((n_cycles, 6))
+    hand = np.full((n_cycles, 6), np.nan)
+    state = np.empty(n_cycles, dtype=object)
+    compute = np.empty(n_cycles, dtype=np.int64)
+    events: list[ControllerEvent] = []
+    alarms: list[Alarm | AlarmRecord] = []
+    pending = sorted(float(p) for p in presses)
+    finite = np.all(np.isfinite(frame_poses), axis=1)
+    i = j = 0
+    try:
+        for k in range(n_cycles):
+            t = (k + 1) * dt
+            while i < frame_t.size and frame_t[i] <= t + 1e-9:
+                if finite[i]:
+                    cycle_input.add_frame(float(frame_t[i]), t, frame_poses[i].tolist())
+                i += 1
+            while j < len(pending) and pending[j] <= t + 1e-9:
+                cycle_input.add_press("session", t)
+                j += 1
+            cycle_input.t, cycle_input.robot_pose = t, settings.start_pose
+            cycle.update(cycle_input, out)
+            command[k] = out.command
+            velocity[k] = cycle.controller.limiter.velocity
+            if out.hand is not None:
+                hand[k] = out.hand
+            state[k] = out.state.value
+            compute[k] = out.compute_ns
+            events.extend(out.events)
+            alarms.extend(a for a in out.alarms if a.active)
+    finally:
+        cycle.close()
+    return SessionResult(
+        t=(np.arange(n_cycles) + 1) * dt,
+        command=command,
+        velocity=velocity,
+        state=state.astype(str),
+        hand=hand,
+        events=events,
+        alarms=alarms,
+        compute_ns=compute,
+        presses=tuple(pending),
+        weld=weld,
+        sample_time=dt,
+    )
+
+
 def filtered_hand(weld: SyntheticWeld, camera: CameraModel, *, seed: int) -> np.ndarray:
     """Film the weld at 50 Hz and filter it to one pose per 4 ms cycle (NaN while stale)."""
     frames = camera_frames(weld, camera, seed=seed)
@@ -279,7 +377,10 @@ def simulate_welder_session(
     *,
     camera: CameraModel | None = DEFAULT_CAMERA,
 ) -> SessionResult:
-    """The paper's experiment offline: welder → camera → input filter → controller.
+    """The paper's experiment offline: welder → camera → the service's cell cycle.
+
+    The frames go through :func:`run_cell_session` (frame clock, input filter, watchdog,
+    angle mapping, controller: the code that moves the robot).
 
     Parameters
     ----------
@@ -290,7 +391,7 @@ def simulate_welder_session(
     params : ControllerParams, optional
         Controller parameters.
     camera : CameraModel or None
-        The camera; None feeds the 250 Hz hand motion to the controller directly.
+        The camera; None sends the 250 Hz hand motion itself, one frame per cycle.
 
     Returns
     -------
@@ -299,5 +400,10 @@ def simulate_welder_session(
     """
     params = params if params is not None else ControllerParams()
     weld = welder.weld(params.extrapolation.sample_time)
-    hand = weld.poses if camera is None else filtered_hand(weld, camera, seed=welder.seed + 1)
-    return run_session(hand, presses, params, initial_pose=weld.truth[0], weld=weld)
+    if camera is None:  # the 250 Hz hand motion itself, one frame per cycle
+        frame_t, frame_poses = weld.t, weld.poses
+    else:
+        frames = camera_frames(weld, camera, seed=welder.seed + 1)
+        frame_t, frame_poses = frames.t, frames.poses
+    settings = CellSettings(controller=params, start_pose=tuple(float(v) for v in weld.truth[0]))
+    return run_cell_session(frame_t, frame_poses, presses, settings, weld.t.size, weld=weld)

@@ -1,0 +1,108 @@
+"""CellCycle alone: start-up phases, alarms as conditions, one watchdog for a silent source.
+
+Inputs are closed-form (a hand standing still or moving at a constant speed, frames at
+50 Hz on an exact clock), so every expected time and count follows from the input itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from teleweld.cell import AlarmBook, CellCycle, CellSettings, CycleInput, CycleOutput
+from teleweld.control import ControllerParams
+from teleweld.extrapolation import ExtrapolationParams
+from teleweld.wire import AlarmKind, CellPhase, EventKind, Severity
+
+DT = 0.004
+START = (445.0, 0.0, 892.0, 180.0, 0.0, 180.0)
+HAND = (150.0, 0.0, 0.0, 0.0, 15.0, 0.0)
+
+
+def settings(**changes) -> CellSettings:
+    params = ControllerParams(extrapolation=ExtrapolationParams(fit_window_s=2.0))
+    return CellSettings(controller=params, **changes)
+
+
+def run(cycle, cycles, frames_until=None, first=1, robot_pose=START, late=None):
+    """Cycles first..first+cycles-1; a frame every 5th cycle up to ``frames_until`` (s)."""
+    cycle_input, out = CycleInput(), CycleOutput()
+    records = []
+    for k in range(first, first + cycles):
+        t = k * DT
+        if k % 5 == 0 and (frames_until is None or t <= frames_until):
+            cycle_input.add_frame(t, t, HAND)
+        cycle_input.t, cycle_input.robot_pose, cycle_input.robot_late = t, robot_pose, late
+        cycle.update(cycle_input, out)
+        records.append(
+            (k, out.phase, list(out.alarms), list(out.events), out.watchdog, out.correction.copy())
+        )
+    return records
+
+
+def test_start_up_is_phases_not_alarms():
+    cycle = CellCycle(settings())
+    records = run(cycle, 3, robot_pose=None) + run(cycle, 300, first=4)
+    phases = [r[1] for r in records]
+    assert phases[:3] == [CellPhase.WAITING_FOR_ROBOT] * 3  # no robot pose reported
+    assert phases[3] is CellPhase.WAITING_FOR_CAMERA  # the first packet with a pose
+    assert phases[-1] is CellPhase.RUNNING
+    assert all(not r[2] for r in records)  # no alarm at all: neither robot nor camera
+    changes = [e.details["to"] for r in records for e in r[3] if e.kind is EventKind.PHASE]
+    assert changes == ["waiting-for-camera", "running"]
+    np.testing.assert_array_equal(cycle.start_pose, START)
+    cycle.close()
+
+
+def test_a_silent_pose_source_is_one_watchdog_alarm_raised_then_cleared():
+    cycle = CellCycle(settings(watchdog_timeout_s=0.1))
+    records = run(cycle, 500, frames_until=1.0)  # frames stop after 1 s, cycles go on to 2 s
+    records += run(cycle, 500, first=501)  # frames again from 2.004 s
+    alarms = [a for r in records for a in r[2]]
+    raised = [a for a in alarms if a.active]
+    assert [a.kind for a in raised] == [AlarmKind.WATCHDOG]  # no input-lost beside it
+    (watchdog,) = raised
+    assert watchdog.severity is Severity.CRITICAL
+    assert "pose source silent" in watchdog.message and "robot link" not in watchdog.message
+    # the last frame is read at t = 1.0 s; the filter calls itself stale after 0.1 s without
+    # a frame (FilterParams' default), at t = 1.1 s, cycle 275: cell time 275 x 4 ms
+    assert watchdog.t == pytest.approx(1.1)
+    cleared = [a for a in alarms if not a.active]
+    assert [a.kind for a in cleared] == [AlarmKind.WATCHDOG]
+    assert cleared[0].count == 1 and cleared[0].first_t == pytest.approx(1.1)
+    # frames come back at 2.02 s (k = 505); the condition clears 0.5 s after it was last seen
+    assert cleared[0].t > 2.02 + 0.5 - DT
+    cycle.close()
+
+
+def test_the_robots_late_limit_is_one_condition_not_one_alarm_per_cycle():
+    cycle = CellCycle(settings(max_late=100))
+    records = run(cycle, 50, late=100)
+    raised = [a for r in records for a in r[2] if a.active]
+    assert [a.kind for a in raised] == [AlarmKind.LATE_LIMIT]
+    assert "100 late replies" in raised[0].message
+    cycle.close()
+
+
+def test_alarm_book_counts_reoccurrences_and_clears_after_the_hold_off():
+    book = AlarmBook(DT, clear_after_s=0.02)
+    pattern = [1, 1, 0, 1, 0, 0, 0, 0, 0, 0, 0]  # on, off one cycle, on, then gone
+    out = []
+    for k, present in enumerate(pattern, start=1):
+        book.tick(k * DT)
+        if present:
+            book.raise_alarm(AlarmKind.ACCELERATION_LIMIT, "clamped")
+        book.expire()
+        out += list(book.changes)
+    assert [(a.active, a.count) for a in out] == [(True, 1), (False, 2)]
+    # last seen at cycle 4 (0.016 s); cleared at the first cycle more than 0.02 s later
+    assert out[1].t == pytest.approx(0.04)
+    assert book.raised == {AlarmKind.ACCELERATION_LIMIT: 1}
+
+
+def test_the_same_inputs_give_the_same_outputs():
+    first, second = CellCycle(settings()), CellCycle(settings())
+    a, b = run(first, 400), run(second, 400)
+    np.testing.assert_array_equal([r[5] for r in a], [r[5] for r in b])
+    first.close()
+    second.close()
