@@ -94,7 +94,7 @@ def test_arbitrary_json_values_raise_only_message_error(value):
 @given(st.sampled_from(sorted(VALID)), st.data())
 def test_a_valid_message_with_one_field_replaced_raises_only_message_error(kind, data):
     message = json.loads(json.dumps(VALID[kind]))
-    key = data.draw(st.sampled_from(sorted(message) + ["extra"]))
+    key = data.draw(st.sampled_from([*sorted(message), "extra"]))
     message[key] = data.draw(json_values)
     _only_declared(DECODER_OF[kind], _dumps(message))
 

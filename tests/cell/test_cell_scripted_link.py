@@ -1,0 +1,98 @@
+"""A second RobotLink, written only against the protocol, drives the service's loop.
+
+A robot session is recorded from :class:`teleweld.service.RsiLink` over real loopback UDP
+(an independent client sends RSI packets), written as a packet log, and replayed by
+:class:`teleweld.cell.ScriptedLink` through the very loop that serves the real robot. The
+truths come from the recorded packets: holds exactly while the robot's pose was unknown, the
+late-limit alarm at the packet whose Delay reached the limit, and a correction that follows
+a hand moving at a known constant speed.
+"""
+
+from __future__ import annotations
+
+import socket
+
+import numpy as np
+import pytest
+
+from teleweld.cell import CellCycle, CycleInput, RobotLink, ScriptedLink, write_packet_log
+from teleweld.robot import DEFAULT_START_POSE, RobotSimulator, default_rsi_config
+from teleweld.service import CycleReporter, RsiLink, Service, cell_settings, parse_config
+from teleweld.service._loop import _Timing
+
+DT = 0.004
+N = 400
+NO_POSE = 3  # the first packets carry no pose
+LATE_AT = 250  # the packet whose Delay reaches the limit (100)
+SPEED = 10.0  # mm/s of the hand in y
+
+
+def record_session(path) -> list:
+    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    server.bind(("127.0.0.1", 0))
+    link = RsiLink(server, default_rsi_config())
+    robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    robot.settimeout(5.0)
+    formatter = RobotSimulator(port=server.getsockname()[1])
+    packets = []
+    for k in range(N):
+        ipoc = 5000 + 4 * k
+        if k < NO_POSE:
+            data = f'<Rob Type="KUKA"><IPOC>{ipoc}</IPOC></Rob>'.encode()
+        else:
+            data = formatter.rob_packet(ipoc, DEFAULT_START_POSE, 100 if k >= LATE_AT else 0)
+        robot.sendto(data, server.getsockname())
+        packet = link.receive(5.0)
+        assert packet is not None
+        link.hold(packet)
+        robot.recv(65536)
+        packets.append(packet)
+    robot.close()
+    server.close()
+    assert write_packet_log(path, packets) == N
+    return packets
+
+
+class HandScript:
+    """Stands in for the pose socket: a frame every 20 ms of a hand moving at SPEED in y."""
+
+    def drain(self, cycle_input: CycleInput, t_read: float) -> None:
+        k = round(t_read / DT)
+        if k % 5 == 0:
+            cycle_input.add_frame(t_read, t_read, (150.0, SPEED * t_read, 0.0, 0.0, 15.0, 0.0))
+
+
+def test_rsi_link_records_the_robots_clock_pose_and_late_count(tmp_path):
+    packets = record_session(tmp_path / "robot.jsonl")
+    assert [p.t for p in packets] == pytest.approx(DT * (1 + np.arange(N)))  # IPOC in ms
+    assert [p.pose is None for p in packets] == [k < NO_POSE for k in range(N)]
+    assert [p.late for p in packets[NO_POSE:]] == [
+        100 if k >= LATE_AT else 0 for k in range(NO_POSE, N)
+    ]
+    assert len({p.sender for p in packets}) == 1  # the sender is kept with each packet
+
+
+def test_a_scripted_link_drives_the_service_loop(tmp_path):
+    record_session(tmp_path / "robot.jsonl")
+    config = parse_config(
+        {"link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False}},
+        source="test",
+    )
+    settings = cell_settings(config)
+    with Service(config) as service:
+        link = ScriptedLink(tmp_path / "robot.jsonl", on_end=service.stop)
+        assert isinstance(link, RobotLink)  # it has the protocol's four methods
+        cycle = CellCycle(settings)
+        reporter = CycleReporter(config.box, None)
+        try:
+            service._serve(link, cycle, HandScript(), reporter, _Timing(N), None)
+        finally:
+            cycle.close()
+    holds = [k for k, (_, correction) in enumerate(link.answers) if correction is None]
+    assert holds == list(range(NO_POSE))  # held exactly while the robot's pose was unknown
+    assert len(link.answers) == N
+    late = [a for a in reporter.alarms if a["kind"] == "late-limit"]
+    assert len(late) == 1
+    assert late[0]["t"] == pytest.approx((LATE_AT + 1 - NO_POSE) * DT)  # cell time of that cycle
+    y = np.array([c[1] for _, c in link.answers[NO_POSE:]])
+    assert np.mean(np.diff(y[-100:])) / DT == pytest.approx(SPEED, rel=0.05)
