@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal
@@ -173,6 +173,16 @@ def _safe_root(data: bytes | bytearray | memoryview, max_size: int) -> ET.Elemen
         raise RsiPacketError("malformed", f"packet is not well-formed XML ({exc})") from None
 
 
+def _root(data: bytes | bytearray | memoryview, max_size: int, tag: str) -> ET.Element:
+    """The packet's safe root element, which must be ``<tag>`` (any case)."""
+    if max_size < 64:
+        raise ValueError(f"max_size must be >= 64 bytes, got {max_size}")
+    root = _safe_root(data, max_size)
+    if root.tag.lower() != tag.lower():
+        raise RsiPacketError("wrong-root", f"root element is <{root.tag}>, expected <{tag}>")
+    return root
+
+
 def _attribute(element: ET.Element, name: str) -> str | None:
     """An attribute looked up without regard to case (``Type``, ``TYPE``, ``type``)."""
     value = element.get(name)
@@ -287,11 +297,7 @@ def parse_robot_packet(
     RsiPacketError
         With :attr:`~RsiPacketError.reason` one of :data:`REASONS`.
     """
-    if max_size < 64:
-        raise ValueError(f"max_size must be >= 64 bytes, got {max_size}")
-    root = _safe_root(data, max_size)
-    if root.tag.lower() != "rob":
-        raise RsiPacketError("wrong-root", f"root element is <{root.tag}>, expected <Rob>")
+    root = _root(data, max_size, "Rob")
     fields: dict[str, object] = {}
     children = list(root)
     found: list[ET.Element] = []
@@ -343,11 +349,7 @@ def parse_sen_reply(
     RsiPacketError
         With :attr:`~RsiPacketError.reason` one of :data:`REASONS`.
     """
-    if max_size < 64:
-        raise ValueError(f"max_size must be >= 64 bytes, got {max_size}")
-    root = _safe_root(data, max_size)
-    if root.tag.lower() != "sen":
-        raise RsiPacketError("wrong-root", f"root element is <{root.tag}>, expected <Sen>")
+    root = _root(data, max_size, "Sen")
     ipoc, ipoc_text = _ipoc([c for c in root if c.tag.lower() == "ipoc"], "<Sen> reply")
     values: dict[str, str] = {}
     for child in root:
@@ -614,34 +616,3 @@ class RsiResponder:
         self._sent = limited.steps
         self.last_wire = wire
         return self.builder.build(packet.ipoc_text, wire)
-
-    def handle(
-        self,
-        data: bytes,
-        command: Callable[[RobotPacket], Sequence[float]],
-        *,
-        max_size: int = DEFAULT_MAX_PACKET,
-    ) -> bytes:
-        """Parse a packet, ask ``command`` for the wanted offset, and reply.
-
-        Parameters
-        ----------
-        data : bytes
-            The UDP payload from the robot.
-        command : callable
-            ``command(packet)`` returns the wanted total offset (6 floats).
-        max_size : int
-            Largest accepted packet in bytes.
-
-        Returns
-        -------
-        bytes
-            The ``<Sen>`` reply.
-
-        Raises
-        ------
-        RsiPacketError
-            If the packet is refused (then nothing is sent and the limiter keeps its state).
-        """
-        packet = parse_robot_packet(data, max_size=max_size)
-        return self.respond(packet, command(packet))

@@ -512,40 +512,16 @@ def parse_config(
     def sub(name: str) -> Mapping[str, Any]:
         return table.get(name, {})
 
-    link = _build(
-        LinkConfig, _section_kwargs(sub("link"), "link", LinkConfig, source), "link", source
-    )
+    def section(name: str, kind: Any) -> Any:
+        return _build(kind, _section_kwargs(sub(name), name, kind, source), name, source)
+
+    link = section("link", LinkConfig)
     rsi = _rsi_section(sub("rsi"), source, base_dir)
-    mapping = _build(
-        MappingConfig,
-        _section_kwargs(sub("mapping"), "mapping", MappingConfig, source),
-        "mapping",
-        source,
-    )
-    process = _build(
-        ProcessConfig,
-        _section_kwargs(sub("process"), "process", ProcessConfig, source),
-        "process",
-        source,
-    )
-    filter_params = _build(
-        FilterParams,
-        _section_kwargs(sub("filter"), "filter", FilterParams, source),
-        "filter",
-        source,
-    )
-    extrapolation = _build(
-        ExtrapolationParams,
-        _section_kwargs(sub("extrapolation"), "extrapolation", ExtrapolationParams, source),
-        "extrapolation",
-        source,
-    )
-    limits = _build(
-        MotionLimits,
-        _section_kwargs(sub("limits"), "limits", MotionLimits, source),
-        "limits",
-        source,
-    )
+    mapping = section("mapping", MappingConfig)
+    process = section("process", ProcessConfig)
+    filter_params = section("filter", FilterParams)
+    extrapolation = section("extrapolation", ExtrapolationParams)
+    limits = section("limits", MotionLimits)
     controller_kwargs = _section_kwargs(
         sub("controller"), "controller", ControllerParams, source, skip=_NESTED_CONTROLLER
     )
@@ -555,7 +531,7 @@ def parse_config(
         "controller",
         source,
     )
-    box = _build(InputBox, _section_kwargs(sub("box"), "box", InputBox, source), "box", source)
+    box = section("box", InputBox)
     return ServiceConfig(
         link=link,
         rsi=rsi,

@@ -58,13 +58,10 @@ def _service_main(config: ServiceConfig, duration: float | None, queue: Any, lev
     queue.put(("done", summary))
 
 
-def _robot_main(options: dict[str, Any], queue: Any, go: Any, level: int) -> None:
-    _logging(level)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the cell
+def _child_main(make: Any, queue: Any, go: Any) -> None:
+    """Build a simulator, say ready, wait for go, run it; report its result or its error."""
     try:
-        from teleweld.robot import RobotSimulator
-
-        simulator = RobotSimulator(**options)
+        simulator = make()
         queue.put(("ready", None))
         go.wait()
         result = simulator.run()
@@ -72,21 +69,30 @@ def _robot_main(options: dict[str, Any], queue: Any, go: Any, level: int) -> Non
         queue.put(("error", f"{type(exc).__name__}: {exc}"))
         return
     queue.put(("done", result))
+
+
+def _robot_main(options: dict[str, Any], queue: Any, go: Any, level: int) -> None:
+    _logging(level)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the cell
+
+    def make() -> Any:
+        from teleweld.robot import RobotSimulator
+
+        return RobotSimulator(**options)
+
+    _child_main(make, queue, go)
 
 
 def _posesim_main(options: dict[str, Any], queue: Any, go: Any, level: int) -> None:
     _logging(level)
-    try:
+
+    def make() -> PoseSimulator:
         simulator = PoseSimulator(**options)
         for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(signum, lambda *_: simulator.stop())
-        queue.put(("ready", None))
-        go.wait()
-        result = simulator.run()
-    except BaseException as exc:
-        queue.put(("error", f"{type(exc).__name__}: {exc}"))
-        return
-    queue.put(("done", result))
+        return simulator
+
+    _child_main(make, queue, go)
 
 
 def _expect(queue: Any, what: str, name: str, timeout: float, process: Any) -> Any:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from teleweld.figures import pyplot
+from teleweld.figures import path_and_time_axes, save_figure
 from teleweld.recording import COLUMNS
 from teleweld.session._run import SessionResult
 
@@ -50,10 +50,7 @@ def plot_session(result: SessionResult, path: str | Path, *, title: str = "") ->
     title : str
         Figure title.
     """
-    plt = pyplot()
-    fig = plt.figure(figsize=(13, 7), layout="constrained")
-    grid = fig.add_gridspec(2, 2, width_ratios=(1, 1.7))
-    plane = fig.add_subplot(grid[:, 0])
+    fig, plane, axes = path_and_time_axes((13, 7), 1.7)
     finite = np.all(np.isfinite(result.hand), axis=1)
     plane.plot(result.hand[finite, 1], result.hand[finite, 2], color="0.75", lw=0.6, label="hand")
     sections = result.sections()
@@ -66,14 +63,10 @@ def plot_session(result: SessionResult, path: str | Path, *, title: str = "") ->
             else None
         )
         plane.plot(result.command[sl, 1], result.command[sl, 2], color=colour, lw=0.9, label=label)
-    plane.set_xlabel("y / mm")
-    plane.set_ylabel("z / mm")
-    plane.set_aspect("equal", adjustable="datalim")
     plane.set_title("robot path in the y-z plane")
     plane.legend(loc="best", fontsize="small")
     numerals = ["I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X"]
-    for row, (index, name) in enumerate(((1, "y"), (2, "z"))):
-        ax = fig.add_subplot(grid[row, 1])
+    for row, (ax, index) in enumerate(zip(axes, (1, 2), strict=True)):
         ax.plot(result.t[finite], result.hand[finite, index], color="0.75", lw=0.6, label="hand")
         for number, section in enumerate(sections):
             sl = slice(section["start"], section["end"])
@@ -90,13 +83,4 @@ def plot_session(result: SessionResult, path: str | Path, *, title: str = "") ->
                     va="bottom",
                     fontsize="small",
                 )
-        ax.set_ylabel(f"{name} / mm")
-        ax.grid(alpha=0.3)
-        if row == 1:
-            ax.set_xlabel("t / s")
-    if title:
-        fig.suptitle(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, title)

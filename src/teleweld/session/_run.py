@@ -234,36 +234,15 @@ def run_session(
     for t_press in presses:
         cycle = max(1, int(np.ceil(t_press / dt - 1e-9)))
         press_cycles.setdefault(cycle, []).append(Footswitch(float(t_press)))
-    command = np.empty((n, 6))
-    velocity = np.empty((n, 6))
-    state = np.empty(n, dtype=object)
-    compute = np.empty(n, dtype=np.int64)
-    events: list[ControllerEvent] = []
-    alarms: list[Alarm | AlarmRecord] = []
+    trace = _Trace(n)
     for i in range(n):
         row = hand[i]
         live = bool(np.all(np.isfinite(row)))
-        events_now = press_cycles.get(i + 1, [])
-        result = controller.step(row if live else None, events_now)
-        command[i] = result.pose
-        velocity[i] = result.velocity
-        state[i] = result.state.value
-        compute[i] = result.compute_ns
-        events.extend(result.events)
-        alarms.extend(result.alarms)
-    return SessionResult(
-        t=(np.arange(n) + 1) * dt,
-        command=command,
-        velocity=velocity,
-        state=state.astype(str),
-        hand=hand,
-        events=events,
-        alarms=alarms,
-        compute_ns=compute,
-        presses=tuple(float(p) for p in presses),
-        weld=weld,
-        sample_time=dt,
-    )
+        result = controller.step(row if live else None, press_cycles.get(i + 1, []))
+        trace.record(i, result.pose, result.velocity, result.state.value, result.compute_ns)
+        trace.events.extend(result.events)
+        trace.alarms.extend(result.alarms)
+    return trace.result(dt, hand, presses, weld)
 
 
 def run_cell_session(
@@ -313,13 +292,8 @@ def run_cell_session(
     dt = settings.cycle_time
     cycle = CellCycle(settings)
     cycle_input, out = CycleInput(), CycleOutput()
-    command = np.empty((n_cycles, 6))
-    velocity = np.empty((n_cycles, 6))
+    trace = _Trace(n_cycles)
     hand = np.full((n_cycles, 6), np.nan)
-    state = np.empty(n_cycles, dtype=object)
-    compute = np.empty(n_cycles, dtype=np.int64)
-    events: list[ControllerEvent] = []
-    alarms: list[Alarm | AlarmRecord] = []
     pending = sorted(float(p) for p in presses)
     finite = np.all(np.isfinite(frame_poses), axis=1)
     i = j = 0
@@ -335,29 +309,56 @@ def run_cell_session(
                 j += 1
             cycle_input.t, cycle_input.robot_pose = t, settings.start_pose
             cycle.update(cycle_input, out)
-            command[k] = out.command
-            velocity[k] = cycle.controller.limiter.velocity
+            velocity = cycle.controller.limiter.velocity
+            trace.record(k, out.command, velocity, out.state.value, out.compute_ns)
             if out.hand is not None:
                 hand[k] = out.hand
-            state[k] = out.state.value
-            compute[k] = out.compute_ns
-            events.extend(out.events)
-            alarms.extend(a for a in out.alarms if a.active)
+            trace.events.extend(out.events)
+            trace.alarms.extend(a for a in out.alarms if a.active)
     finally:
         cycle.close()
-    return SessionResult(
-        t=(np.arange(n_cycles) + 1) * dt,
-        command=command,
-        velocity=velocity,
-        state=state.astype(str),
-        hand=hand,
-        events=events,
-        alarms=alarms,
-        compute_ns=compute,
-        presses=tuple(pending),
-        weld=weld,
-        sample_time=dt,
-    )
+    return trace.result(dt, hand, pending, weld)
+
+
+class _Trace:
+    """The per-cycle arrays of a session, filled cycle by cycle."""
+
+    def __init__(self, n: int) -> None:
+        self.command = np.empty((n, 6))
+        self.velocity = np.empty((n, 6))
+        self.state = np.empty(n, dtype=object)
+        self.compute = np.empty(n, dtype=np.int64)
+        self.events: list[ControllerEvent] = []
+        self.alarms: list[Alarm | AlarmRecord] = []
+
+    def record(
+        self, i: int, pose: np.ndarray, velocity: np.ndarray, state: str, compute_ns: int
+    ) -> None:
+        self.command[i] = pose
+        self.velocity[i] = velocity
+        self.state[i] = state
+        self.compute[i] = compute_ns
+
+    def result(
+        self,
+        dt: float,
+        hand: np.ndarray,
+        presses: Sequence[float],
+        weld: SyntheticWeld | None,
+    ) -> SessionResult:
+        return SessionResult(
+            t=(np.arange(self.command.shape[0]) + 1) * dt,
+            command=self.command,
+            velocity=self.velocity,
+            state=self.state.astype(str),
+            hand=hand,
+            events=self.events,
+            alarms=self.alarms,
+            compute_ns=self.compute,
+            presses=tuple(float(p) for p in presses),
+            weld=weld,
+            sample_time=dt,
+        )
 
 
 def filtered_hand(weld: SyntheticWeld, camera: CameraModel, *, seed: int) -> np.ndarray:
