@@ -313,7 +313,7 @@ class HandoverController:
             conditions[AlarmKind.INPUT_LOST] = "no live hand pose: holding, no extrapolation"
             return None
         hand = np.asarray(hand_pose, dtype=float)
-        if hand.shape != (6,) or not np.all(np.isfinite(hand)):
+        if hand.shape != (6,) or not np.isfinite(hand).all():
             conditions[AlarmKind.INVALID_INPUT] = "hand pose not 6 finite numbers: ignored"
             return None
         return hand

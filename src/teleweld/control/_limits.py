@@ -110,7 +110,7 @@ class MotionLimiter:
     def outside(self) -> bool:
         """True while the commanded position is outside the workspace box."""
         p = self.pose[:3]
-        return bool(np.any(p < self._low) or np.any(p > self._high))
+        return bool((p < self._low).any() or (p > self._high).any())
 
     def step(self, target: np.ndarray) -> tuple[np.ndarray, set[str]]:
         """Advance one cycle towards ``target``.
@@ -134,7 +134,7 @@ class MotionLimiter:
         dt = self.sample_time
         lim = self.limits
         target = np.asarray(target, dtype=float)
-        if target.shape != (6,) or not np.all(np.isfinite(target)):
+        if target.shape != (6,) or not np.isfinite(target).all():
             target = self.pose
             limited.add("invalid")
         wanted = target.copy()
@@ -144,7 +144,7 @@ class MotionLimiter:
         if self.outside():
             limited.add("workspace")
         clipped = np.clip(wanted[:3], low, high)
-        if np.any(clipped != wanted[:3]):
+        if (clipped != wanted[:3]).any():
             limited.add("workspace")
             wanted[:3] = clipped
         velocity = (wanted - self.pose) / dt
@@ -153,7 +153,7 @@ class MotionLimiter:
             velocity[:3] *= lim.max_speed_mm_s / speed
             limited.add("velocity")
         angular = velocity[3:]
-        if np.any(np.abs(angular) > lim.max_angular_speed_deg_s):
+        if (np.abs(angular) > lim.max_angular_speed_deg_s).any():
             np.clip(angular, -lim.max_angular_speed_deg_s, lim.max_angular_speed_deg_s, angular)
             limited.add("velocity")
         change = velocity - self.velocity
@@ -163,13 +163,13 @@ class MotionLimiter:
             change[:3] *= step_limit / norm
             limited.add("acceleration")
         angular_limit = lim.max_angular_acceleration_deg_s2 * dt
-        if np.any(np.abs(change[3:]) > angular_limit):
+        if (np.abs(change[3:]) > angular_limit).any():
             np.clip(change[3:], -angular_limit, angular_limit, change[3:])
             limited.add("acceleration")
         velocity = self.velocity + change
         pose = self.pose + velocity * dt
         outside = np.clip(pose[:3], low, high)
-        if np.any(outside != pose[:3]):
+        if (outside != pose[:3]).any():
             # Braking could not keep the box: stop at its wall (the only place a velocity
             # step is allowed, since leaving the workspace is worse).
             limited.add("workspace")
