@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import socket
 from collections import Counter, OrderedDict, deque
+from collections.abc import Iterator
 from typing import Any
 
 from teleweld.cell import CycleInput
@@ -47,29 +48,18 @@ class InputSockets:
 
     def drain(self, cycle_input: CycleInput, t_read: float) -> None:
         """Move what has arrived into ``cycle_input``, read at ``t_read`` (the cycle's time)."""
-        for _ in range(_MAX_POSE_PER_CYCLE):
-            datagram = _recv(self.pose_sock)
-            if datagram is None:
-                break
-            self.pose["received"] += 1
+        for datagram in _datagrams(self.pose_sock, _MAX_POSE_PER_CYCLE, self.pose):
             try:
                 message = decode_pose(datagram)
             except MessageError as exc:
-                self.pose["malformed"] += 1
-                self.pose_reasons[exc.reason] += 1
-                _log.debug("pose datagram dropped (%s)", exc)
+                self._dropped(self.pose, self.pose_reasons, exc)
                 continue
             cycle_input.add_frame(message.t, t_read, message.pose)
-        for _ in range(_MAX_FOOTSWITCH_PER_CYCLE):
-            datagram = _recv(self.foot_sock)
-            if datagram is None:
-                break
-            self.foot["received"] += 1
+        for datagram in _datagrams(self.foot_sock, _MAX_FOOTSWITCH_PER_CYCLE, self.foot):
             try:
                 press = decode_footswitch(datagram)
             except MessageError as exc:
-                self.foot["malformed"] += 1
-                self.foot_reasons[exc.reason] += 1
+                self._dropped(self.foot, self.foot_reasons, exc)
                 continue
             if self._first_time(press.source, press.seq):
                 self.foot["presses"] += 1
@@ -77,6 +67,12 @@ class InputSockets:
                 _log.info("footswitch press %d from %s", press.seq, press.source)
             else:
                 self.foot["duplicates"] += 1
+
+    @staticmethod
+    def _dropped(counts: Counter[str], reasons: Counter[str], exc: MessageError) -> None:
+        counts["malformed"] += 1
+        reasons[exc.reason] += 1
+        _log.debug("datagram dropped (%s)", exc)
 
     def _first_time(self, source: str, seq: int) -> bool:
         entry = self._seen.get(source)
@@ -112,6 +108,16 @@ class InputSockets:
             "malformed_reasons": dict(self.foot_reasons),
         }
         return pose, foot
+
+
+def _datagrams(sock: socket.socket, limit: int, counts: Counter[str]) -> Iterator[bytes]:
+    """What is waiting on a non-blocking socket, at most ``limit`` datagrams, counted."""
+    for _ in range(limit):
+        datagram = _recv(sock)
+        if datagram is None:
+            return
+        counts["received"] += 1
+        yield datagram
 
 
 def _recv(sock: socket.socket) -> bytes | None:
