@@ -2,7 +2,6 @@
 
 import numpy as np
 
-from teleweld.service import decode_pose
 from teleweld.tracking import (
     MarkerTracker,
     camera_frames,
@@ -10,6 +9,7 @@ from teleweld.tracking import (
     stream_poses,
     welder_scene,
 )
+from teleweld.wire import decode_pose
 
 
 class FakeCamera:
@@ -58,5 +58,5 @@ def test_stream_sends_only_accepted_poses_with_their_capture_times():
     run = stream_poses(frames, tracker, sent.append)
     assert run.sent == 2 and run.report.counts == {"ok": 2, "no-marker": 1}
     decoded = [decode_pose(d) for d in sent]
-    assert [(seq, t) for seq, t, _ in decoded] == [(0, 1.00), (2, 1.04)]
+    assert [(m.seq, m.t) for m in decoded] == [(0, 1.00), (2, 1.04)]
     assert np.isnan(run.poses[1]).all() and np.isfinite(run.poses[[0, 2]]).all()

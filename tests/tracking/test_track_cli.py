@@ -7,8 +7,8 @@ import pytest
 from typer.testing import CliRunner
 
 from teleweld.cli._app import app
-from teleweld.service import decode_pose
 from teleweld.tracking import render_marker_video, welder_scene, write_calibration
+from teleweld.wire import decode_pose
 
 runner = CliRunner()
 
@@ -54,12 +54,12 @@ def test_track_video_sends_one_datagram_per_pose(clip):
     assert result.exit_code == 0, result.output
     assert "60 frames, 57 poses; lost: no-marker 3, reprojection 0, jump 0" in result.output
     assert len(received) == 57
-    seqs = [seq for seq, _, _ in received]
+    seqs = [m.seq for m in received]
     assert seqs == [k for k in range(60) if k not in (7, 8, 9)]
     # Without --camera-pose the pose is the marker in the camera frame: z is the distance.
-    depth = np.array([pose[2] for _, _, pose in received])
+    depth = np.array([m.pose[2] for m in received])
     assert np.all((depth > 450) & (depth < 560))
-    times = np.array([t for _, t, _ in received])
+    times = np.array([m.t for m in received])
     np.testing.assert_allclose(times, np.array(seqs) / 50.0)
 
 

@@ -11,7 +11,7 @@ import math
 import socket
 from pathlib import Path
 from types import ModuleType
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -132,18 +132,7 @@ def track(
     except (tracking.CalibrationError, tracking.VideoError, ValueError) as exc:
         fail(str(exc))
     height, width = first.shape[:2]
-    if cal is None:
-        cal = tracking.CameraCalibration.pinhole(width, height, float(width))
-        typer.echo(
-            f"warning: no --calibration; assuming an undistorted camera with a focal length of "
-            f"{width} px (positions are only as right as that guess)",
-            err=True,
-        )
-    elif cal.image_size != (width, height):
-        try:
-            cal = cal.scaled_to(width, height)
-        except tracking.CalibrationError as exc:
-            fail(f"{calibration}: {exc}")
+    cal = _calibration_for(cal, calibration, width, height)
     tracker = tracking.MarkerTracker(
         cal,
         params,
@@ -185,6 +174,25 @@ def track(
     if len(run.cost_s):
         p50, p99 = np.percentile(run.cost_s, [50, 99]) * 1e3
         typer.echo(f"tracking cost per frame: median {p50:.2f} ms, p99 {p99:.2f} ms")
+
+
+def _calibration_for(cal: Any, path: Path | None, width: int, height: int) -> Any:
+    """The calibration for frames of ``width`` x ``height``: scaled, or a warned-of guess."""
+    from teleweld import tracking
+
+    if cal is None:
+        typer.echo(
+            f"warning: no --calibration; assuming an undistorted camera with a focal length of "
+            f"{width} px (positions are only as right as that guess)",
+            err=True,
+        )
+        return tracking.CameraCalibration.pinhole(width, height, float(width))
+    if cal.image_size == (width, height):
+        return cal
+    try:
+        return cal.scaled_to(width, height)
+    except tracking.CalibrationError as exc:
+        fail(f"{path}: {exc}")
 
 
 @app.command("calibrate-camera", help=_CALIBRATE_HELP)

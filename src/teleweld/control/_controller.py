@@ -171,6 +171,8 @@ class Command:
         Safety conditions that started this cycle.
     limited : frozenset of str
         Limits that acted this cycle.
+    conditions : frozenset of AlarmKind
+        Every alarm condition present this cycle (``alarms`` holds only those that started).
     compute_ns : int
         Time this step took (ns).
     """
@@ -183,6 +185,7 @@ class Command:
     alarms: tuple[Alarm, ...] = ()
     limited: frozenset[str] = frozenset()
     compute_ns: int = 0
+    conditions: frozenset[AlarmKind] = frozenset()
 
 
 class HandoverController:
@@ -299,6 +302,7 @@ class HandoverController:
             events=tuple(out_events),
             alarms=alarms,
             limited=frozenset(limited),
+            conditions=frozenset(conditions),
             compute_ns=time.perf_counter_ns() - started - self._inline_ns,
         )
 
@@ -309,7 +313,7 @@ class HandoverController:
             conditions[AlarmKind.INPUT_LOST] = "no live hand pose: holding, no extrapolation"
             return None
         hand = np.asarray(hand_pose, dtype=float)
-        if hand.shape != (6,) or not np.all(np.isfinite(hand)):
+        if hand.shape != (6,) or not np.isfinite(hand).all():
             conditions[AlarmKind.INVALID_INPUT] = "hand pose not 6 finite numbers: ignored"
             return None
         return hand

@@ -33,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 
-from teleweld.recording import write_recording
 from teleweld.robot._config import (
     CorrectionElement,
     RsiConfig,
@@ -544,6 +543,8 @@ class RobotSimulator:
         return result
 
     def _write(self, output: str | Path, result: SimulationResult) -> None:
+        from teleweld.recording import write_recording  # scipy: only when writing
+
         extra: dict[str, np.ndarray] = {}
         if self.kinematics is not None:
             extra.update({f"A{i + 1}": result.joints[:, i] for i in range(6)})

@@ -38,6 +38,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from teleweld.cell import CellSettings
 from teleweld.control import ControllerParams, InputBox, MotionLimits
 from teleweld.extrapolation import ExtrapolationParams
 from teleweld.filtering import FilterParams
@@ -58,6 +59,7 @@ __all__ = [
     "ProcessConfig",
     "RsiSettings",
     "ServiceConfig",
+    "cell_settings",
     "describe_config",
     "example_config_path",
     "load_config",
@@ -510,40 +512,16 @@ def parse_config(
     def sub(name: str) -> Mapping[str, Any]:
         return table.get(name, {})
 
-    link = _build(
-        LinkConfig, _section_kwargs(sub("link"), "link", LinkConfig, source), "link", source
-    )
+    def section(name: str, kind: Any) -> Any:
+        return _build(kind, _section_kwargs(sub(name), name, kind, source), name, source)
+
+    link = section("link", LinkConfig)
     rsi = _rsi_section(sub("rsi"), source, base_dir)
-    mapping = _build(
-        MappingConfig,
-        _section_kwargs(sub("mapping"), "mapping", MappingConfig, source),
-        "mapping",
-        source,
-    )
-    process = _build(
-        ProcessConfig,
-        _section_kwargs(sub("process"), "process", ProcessConfig, source),
-        "process",
-        source,
-    )
-    filter_params = _build(
-        FilterParams,
-        _section_kwargs(sub("filter"), "filter", FilterParams, source),
-        "filter",
-        source,
-    )
-    extrapolation = _build(
-        ExtrapolationParams,
-        _section_kwargs(sub("extrapolation"), "extrapolation", ExtrapolationParams, source),
-        "extrapolation",
-        source,
-    )
-    limits = _build(
-        MotionLimits,
-        _section_kwargs(sub("limits"), "limits", MotionLimits, source),
-        "limits",
-        source,
-    )
+    mapping = section("mapping", MappingConfig)
+    process = section("process", ProcessConfig)
+    filter_params = section("filter", FilterParams)
+    extrapolation = section("extrapolation", ExtrapolationParams)
+    limits = section("limits", MotionLimits)
     controller_kwargs = _section_kwargs(
         sub("controller"), "controller", ControllerParams, source, skip=_NESTED_CONTROLLER
     )
@@ -553,7 +531,7 @@ def parse_config(
         "controller",
         source,
     )
-    box = _build(InputBox, _section_kwargs(sub("box"), "box", InputBox, source), "box", source)
+    box = section("box", InputBox)
     return ServiceConfig(
         link=link,
         rsi=rsi,
@@ -654,3 +632,17 @@ def describe_config(config: ServiceConfig) -> list[str]:
             f"motion limits allow per cycle ({per_cycle:g} mm): fast moves will be cut"
         )
     return lines
+
+
+def cell_settings(config: ServiceConfig) -> CellSettings:
+    """The :class:`~teleweld.cell.CellSettings` of a service configuration."""
+    start = config.rsi.start_pose
+    return CellSettings(
+        controller=config.controller,
+        filter=config.filter,
+        box=config.box,
+        watchdog_timeout_s=config.link.watchdog_timeout_s,
+        relative_angles=config.mapping.angles == "relative",
+        start_pose=None if isinstance(start, str) else tuple(float(v) for v in start),
+        max_late=config.link.max_late,
+    )

@@ -46,7 +46,7 @@ def encode_pose_datagram(
     bytes
         The datagram.
     """
-    from teleweld.service._messages import encode_pose
+    from teleweld.wire import encode_pose
 
     return encode_pose(seq, t, pose, source)
 
