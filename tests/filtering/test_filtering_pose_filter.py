@@ -101,7 +101,7 @@ def test_beats_the_baselines_on_a_jittered_noisy_sine():
 
 # -- exact tracking of polynomials ----------------------------------------------------------
 def test_constant_is_held_exactly():
-    base = np.array([120.0, -35.5, 410.25, 179.0, -12.5, 3.0])
+    base = np.array([120.0, -35.5, 110.25, 179.0, -12.5, 3.0])  # inside the gate box
     ft, fp = sample(lambda t: np.full_like(t, -35.5), 2.0, base=base)
     run = run_filter(PoseFilter(), ft, fp, cycles(2.0))
     seen = run.t >= ft[0]

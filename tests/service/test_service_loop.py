@@ -215,7 +215,12 @@ def test_bad_pose_and_footswitch_datagrams_are_counted_and_dropped():
 
 
 def test_corrections_stay_within_the_limits_whatever_the_pose_source_sends():
-    """A hand that jumps 500 mm and spins: the robot only ever gets limited steps."""
+    """A hand that jumps by up to 500 mm and spins: the robot only ever gets limited steps.
+
+    Each wild pose lies inside the filter's magnitude gate and is held for 50 frames, so the
+    filter takes it as a relocation after its innovation gate has refused it
+    ``gate_reinit_frames`` times (a single wild frame never reaches the controller at all).
+    """
     receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     receiver.bind(("127.0.0.1", 0))
     receiver.settimeout(2.0)
@@ -231,10 +236,11 @@ def test_corrections_stay_within_the_limits_whatever_the_pose_source_sends():
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         previous = np.zeros(6)
         t0 = time.monotonic()
+        low, high = [0, -263, -148, -170, -170, -170], [300, 263, 148, 170, 170, 170]
         for k in range(400):
-            if k % 5 == 0:
-                wild = rng.uniform(-500, 500, 6)
-                sender.sendto(encode_pose(k, time.monotonic() - t0, wild), pose_address)
+            if k % 50 == 0:
+                wild = rng.uniform(low, high)
+            sender.sendto(encode_pose(k, time.monotonic() - t0, wild), pose_address)
             reply = client.exchange(4 * k)
             now = correction(reply)
             assert np.all(np.isfinite(now))

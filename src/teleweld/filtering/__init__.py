@@ -14,10 +14,17 @@ from teleweld.filtering._base import FrameFilter
 from teleweld.filtering._baselines import HoldLastFrame, LinearInterpolationLate
 from teleweld.filtering._kalman import PoseFilter, observer_transition
 from teleweld.filtering._metrics import lag_by_cross_correlation, peak_jerk, rms_error
-from teleweld.filtering._params import FilterOutput, FilterParams, FilterStatus
+from teleweld.filtering._params import (
+    FilterCounters,
+    FilterOutput,
+    FilterParams,
+    FilterStatus,
+    RejectReason,
+)
 from teleweld.filtering._run import FilterRun, run_filter
 
 __all__ = [
+    "FilterCounters",
     "FilterOutput",
     "FilterParams",
     "FilterRun",
@@ -26,6 +33,7 @@ __all__ = [
     "HoldLastFrame",
     "LinearInterpolationLate",
     "PoseFilter",
+    "RejectReason",
     "lag_by_cross_correlation",
     "observer_transition",
     "peak_jerk",

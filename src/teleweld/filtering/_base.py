@@ -11,9 +11,11 @@ import numpy as np
 from teleweld.filtering._params import (
     ANGLE_AXES,
     N_AXES,
+    FilterCounters,
     FilterOutput,
     FilterParams,
     FilterStatus,
+    RejectReason,
 )
 
 __all__ = ["FrameFilter"]
@@ -40,7 +42,10 @@ class _GatedFilter:
     Subclass contract
     -----------------
     ``_fuse(t, z, reinit)`` receives every accepted frame (angles already unwrapped),
-    ``reinit`` True for the first frame and for the first frame after a stale period.
+    ``reinit`` True for the first frame, the first frame after a stale period or a longer
+    interval, and the frame after ``gate_reinit_frames`` innovation rejects in a row.
+    ``_innovation_ok(t, z)`` is asked about every frame that would continue the estimate,
+    immediately before its ``_fuse(t, z, False)`` (so it may leave its prediction for it).
     ``_evaluate(t, out)`` writes position, velocity and acceleration of a cycle that is not
     stale; the stale hold and the status are done here.
     """
@@ -53,14 +58,11 @@ class _GatedFilter:
                 f"params must be a FilterParams instance or None, got {type(params).__name__}"
             )
         self.params = params
-        self.n_accepted = 0
-        """Frames used."""
-        self.n_rejected_nonfinite = 0
-        """Frames rejected because the time or a pose value was NaN or infinite."""
-        self.n_rejected_out_of_order = 0
-        """Frames rejected because their time was not after the newest accepted frame's."""
-        self.n_reinitialised = 0
-        """Starts from a single frame: the first frame and each first frame after stale."""
+        self.counters = FilterCounters()
+        """Frames accepted, refused per reason, re-initialisations (updated in place)."""
+        margin = params.gate_margin_mm
+        self._gate_low = np.asarray(params.gate_low_mm, dtype=float) - margin
+        self._gate_high = np.asarray(params.gate_high_mm, dtype=float) + margin
         self._t_frame = -math.inf  # newest accepted frame time
         self._last_z = np.zeros(N_AXES)
         self._frames_since_init = 0
@@ -70,7 +72,44 @@ class _GatedFilter:
         self._hold = np.zeros(N_AXES)  # position held while stale
         self._z = np.zeros(N_AXES)  # scratch
 
+    # -- counters (the names before FilterCounters existed) ---------------------------------
+    @property
+    def n_accepted(self) -> int:
+        """Frames used (``counters.accepted``)."""
+        return self.counters.accepted
+
+    @property
+    def n_rejected_nonfinite(self) -> int:
+        """Frames with a NaN or infinite time or value (``counters.rejected_nonfinite``)."""
+        return self.counters.rejected_nonfinite
+
+    @property
+    def n_rejected_out_of_order(self) -> int:
+        """Frames not after the newest accepted one (``counters.rejected_out_of_order``)."""
+        return self.counters.rejected_out_of_order
+
+    @property
+    def n_reinitialised(self) -> int:
+        """Starts from a single frame (``counters.reinitialised``)."""
+        return self.counters.reinitialised
+
     # -- frames ---------------------------------------------------------------------------
+    def _refusal(self, t: float, z: np.ndarray) -> RejectReason | None:
+        """The reason to refuse a frame before any model sees it, or None."""
+        if not (math.isfinite(t) and np.isfinite(z).all()):
+            return RejectReason.NONFINITE
+        if (
+            (z[:3] < self._gate_low).any()
+            or (z[:3] > self._gate_high).any()
+            or (np.abs(z[ANGLE_AXES]) > self.params.gate_angle_limit_deg).any()
+        ):
+            return RejectReason.MAGNITUDE
+        if t <= self._t_frame:
+            return RejectReason.OUT_OF_ORDER
+        if self._t_step > -math.inf and t - self._t_step > self.params.max_dropout_s:
+            return RejectReason.FUTURE
+        return None
+
     def push_frame(self, t: float, pose: np.ndarray) -> bool:
         """Offer a camera frame.
 
@@ -84,11 +123,16 @@ class _GatedFilter:
         Returns
         -------
         bool
-            True if the frame was used. A frame whose time or pose is NaN or infinite, or
-            whose time is not after the newest accepted frame's (out of order or duplicate),
-            is rejected and counted (``n_rejected_nonfinite``, ``n_rejected_out_of_order``).
-            The first frame after a cycle reported ``stale`` re-initialises the filter
-            (``n_reinitialised``).
+            True if the frame was used. Refused and counted (``counters``, one counter per
+            :class:`RejectReason`): a NaN or infinite time or value; a position outside the
+            gate box plus margin or an angle beyond ``gate_angle_limit_deg`` (magnitude
+            gate); a time not after the newest accepted frame's (out of order or
+            duplicate); a time more than ``max_dropout_s`` after the newest cycle's
+            (future); a frame that fails the χ² innovation test (:class:`PoseFilter` only),
+            unless it is the first after ``gate_reinit_frames`` consecutive such refusals,
+            which re-initialises the filter on it. The first frame, the first after a cycle
+            reported ``stale`` and a frame more than ``max_dropout_s`` after the previous
+            one re-initialise the filter (``counters.reinitialised``).
 
         Raises
         ------
@@ -101,36 +145,48 @@ class _GatedFilter:
                 f"pose must have shape (6,) (x, y, z in mm; a, b, c in deg), got {z.shape}"
             )
         t = float(t)
-        if not (math.isfinite(t) and np.isfinite(z).all()):
-            self.n_rejected_nonfinite += 1
-            _log.debug("frame at t=%r rejected: not finite", t)
+        counters = self.counters
+        reason = self._refusal(t, z)
+        if reason is not None:
+            counters.count_reject(reason)
+            _log.debug("frame at t=%r rejected: %s", t, reason.value)
             return False
-        if t <= self._t_frame:
-            self.n_rejected_out_of_order += 1
-            _log.debug(
-                "frame at t=%.6f s rejected: not after the newest frame (%.6f s)", t, self._t_frame
-            )
-            return False
-        # Re-initialise only when a cycle has reported stale: a longer frame interval that no
-        # cycle saw as stale was bridged, and the model's prediction over it is still valid.
-        reinit = (not self._started) or self._stale
+        # Re-initialise when a cycle has reported stale, or when the interval itself exceeds
+        # the dropout limit: a longer interval that no cycle saw as stale was bridged, and the
+        # model's prediction over it is still valid.
+        reinit = (not self._started) or self._stale or t - self._t_frame > self.params.max_dropout_s
         zz = self._z
         zz[:] = z
         if self.params.wrap_angles and self._started:
             d = zz[ANGLE_AXES] - self._last_z[ANGLE_AXES]
             zz[ANGLE_AXES] = self._last_z[ANGLE_AXES] + (d + 180.0) % 360.0 - 180.0
+        if not reinit and not self._innovation_ok(t, zz):
+            if counters.consecutive_rejects < self.params.gate_reinit_frames:
+                counters.consecutive_rejects += 1
+                counters.rejected_innovation += 1
+                _log.debug("frame at t=%.6f s rejected: innovation gate", t)
+                return False
+            reinit = True
+            counters.reinit_after_rejects += 1
+            _log.warning(
+                "%d frames in a row failed the innovation gate: re-initialising on the frame "
+                "at t=%.6f s",
+                counters.consecutive_rejects,
+                t,
+            )
+        counters.consecutive_rejects = 0
         if reinit:
-            self.n_reinitialised += 1
+            counters.reinitialised += 1
             self._frames_since_init = 0
             if self._started:
-                _log.info("first frame after a stale period at t=%.6f s: re-initialising", t)
+                _log.info("re-initialising on the frame at t=%.6f s", t)
         self._fuse(t, zz, reinit)
         self._started = True
         self._stale = False
         self._t_frame = t
         self._last_z[:] = zz
         self._frames_since_init += 1
-        self.n_accepted += 1
+        counters.accepted += 1
         return True
 
     # -- cycles ---------------------------------------------------------------------------
@@ -164,6 +220,7 @@ class _GatedFilter:
         if out is None:
             out = FilterOutput()
         out.t = t
+        out.counters = self.counters
         self._t_step = t
         if not self._started:
             out.position.fill(0.0)
@@ -174,9 +231,15 @@ class _GatedFilter:
             return out
         age = t - self._t_frame
         out.frame_age_s = age
-        if self._stale or age > self.params.max_dropout_s:
+        if age < -self.params.max_dropout_s and not self._stale:
+            # frames pushed before the first cycle, stamped later than it: nothing to
+            # predict from; hold, and let the next frame after this cycle start afresh
+            _log.warning("newest frame %.3f s after the cycle at t=%.6f s: stale", -age, t)
+            self._t_frame = -math.inf
+        if self._stale or not -self.params.max_dropout_s <= age <= self.params.max_dropout_s:
             if not self._stale:
-                _log.warning("no frame for %.3f s at t=%.6f s: stale, holding", age, t)
+                if age > 0:
+                    _log.warning("no frame for %.3f s at t=%.6f s: stale, holding", age, t)
                 self._enter_stale(self._hold)
                 self._stale = True
             out.position[:] = self._hold
@@ -194,6 +257,10 @@ class _GatedFilter:
         return out
 
     # -- subclass hooks -------------------------------------------------------------------
+    def _innovation_ok(self, t: float, z: np.ndarray) -> bool:
+        """Whether a frame that continues the estimate passes the model's outlier test."""
+        return True
+
     def _fuse(self, t: float, z: np.ndarray, reinit: bool) -> None:  # pragma: no cover
         raise NotImplementedError
 

@@ -98,18 +98,46 @@ continuous; the acceleration steps by at most :math:`\omega_n^2` times the dista
 frame (a 10 mm jump with the default 10 Hz observer: 39 m/s² peak acceleration, 0.23 m/s peak
 velocity, 0.15 s to settle within 0.01 mm). The status is ``not_initialised`` until
 ``init_frames`` frames have been fused; the consumer must hold until it is ``ok``.
+
+Gating (a frame is evidence, not a command)
+-------------------------------------------
+Every frame passes two gates before it reaches the state (counted per reason in
+:class:`~teleweld.filtering.FilterCounters`). The *magnitude gate* refuses a position outside
+the hand's workspace plus a margin and an angle beyond a limit, so no value larger than about
+a metre ever enters the arithmetic (a frame of 1e308 mm once turned this state to NaN for the
+rest of a session). The *innovation gate* is the χ² test of the Kalman innovation
+:math:`\nu = z - \hat z^-` with its predicted covariance, per axis :math:`S_i = P^-_{00} +
+r^2`, widened by the variance :math:`e_i^2` of the hand motion the model does not predict:
+
+.. math::
+
+    d^2 = \sum_{i=1}^{6} \frac{\nu_i^2}{S_i + e_i^2} \le \chi^2_6(1 - p),
+
+with :math:`p` = ``gate_false_reject_probability``. A refused frame changes nothing; the next
+one is predicted over the longer interval, so the gate widens as :math:`\Delta t^5`. After
+``gate_reinit_frames`` refusals in a row the next refused frame re-initialises the filter on
+itself: a real relocation is followed after N frames, a glitch of up to N frames is not.
+Frame times more than ``max_dropout_s`` ahead of the newest cycle are refused, and an
+interval longer than ``max_dropout_s`` restarts the filter instead of predicting across it,
+so :math:`\Delta t` (and :math:`\Delta t^5` in Q) stays bounded; with these bounds no input
+of any value or time makes the state or the output NaN or infinite (a property test feeds
+every double).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
+import scipy.stats
 
 from teleweld.filtering._base import _GatedFilter
 from teleweld.filtering._params import N_AXES, FilterOutput, FilterParams
 
 __all__ = ["PoseFilter", "observer_transition"]
+
+_log = logging.getLogger("teleweld.filtering")
 
 _GROUP = np.array([0, 0, 0, 1, 1, 1])
 """Covariance group of each axis: translations (mm) share one, angles (deg) the other."""
@@ -215,6 +243,21 @@ class PoseFilter(_GatedFilter):
         self._fexp = np.where(self._upper, i[None, :] - i[:, None], 0)  # powers of dt in F
         self._eye = np.eye(m)
         self._taylor = np.zeros(m)
+        # innovation gate (Eq. of the module docstring) and the prediction it leaves
+        self.gate_threshold = (
+            math.inf
+            if p.gate_false_reject_probability == 0.0
+            else float(scipy.stats.chi2.isf(p.gate_false_reject_probability, N_AXES))
+        )
+        """χ²₆ quantile that the innovation's d² must not exceed (inf: gate off)."""
+        self._model_error2 = np.array([p.gate_model_error_mm, p.gate_model_error_deg]) ** 2
+        self.innovation_d2 = math.nan
+        """d² of the newest frame tested against the prediction (NaN before the first)."""
+        self._x_pred = np.zeros((N_AXES, m))
+        self._P_pred = np.zeros((2, m, m))
+        self._S = np.ones(2)
+        self._K = np.zeros((2, m))
+        self._innov = np.zeros(N_AXES)
         # observer (output) state
         self._y = np.zeros(N_AXES)
         self._yd = np.zeros(N_AXES)
@@ -229,41 +272,60 @@ class PoseFilter(_GatedFilter):
         """F(dt) of the integrator chain: F_ij = dt^(j-i) / (j-i)! for j >= i, else 0."""
         return np.where(self._upper, dt**self._fexp / self._fact[self._fexp], 0.0)
 
-    def _fuse(self, t: float, z: np.ndarray, reinit: bool) -> None:
-        p = self.params
-        if reinit:
-            self._x.fill(0.0)
-            self._x[:, 0] = z
-            self._P.fill(0.0)
-            self._P[:, 0, 0] = self._r2
-            self._P[:, 1, 1] = p.initial_velocity_std**2
-            self._P[:, 2, 2] = p.initial_acceleration_std**2
-            if self._m > 3:
-                self._P[:, 3, 3] = p.initial_jerk_std**2
-            if not self._started:
-                self._y[:] = z  # very first frame: the output starts on it, at rest
-                self._yd.fill(0.0)
-                self._t_out = None
-            elif self._stale:
-                self._yd.fill(0.0)  # held at rest; y is the held position
-                self._t_out = self._t_step
-            return
+    def _innovation_ok(self, t: float, z: np.ndarray) -> bool:
+        r"""Predict to the frame and apply the χ² gate :math:`d^2 = \sum_i \nu_i^2/S_i`."""
         dt = t - self._t_frame
         F = self._transition(dt)
         Qn = dt**self._qexp / self._qden
-        # predict: x <- F x, P <- F P F^T + Q
-        self._x = self._x @ F.T
-        P = F @ self._P @ F.T + self._q[:, None, None] * Qn
-        # update with z = p + v (Joseph form)
-        S = P[:, 0, 0] + self._r2  # (2,)
-        K = P[:, :, 0] / S[:, None]  # (2, m)
-        innov = z - self._x[:, 0]
-        self._x += K[_GROUP] * innov[:, None]
+        # predict: x <- F x, P <- F P F^T + Q (kept for _fuse)
+        np.matmul(self._x, F.T, out=self._x_pred)
+        self._P_pred = F @ self._P @ F.T + self._q[:, None, None] * Qn
+        S = self._P_pred[:, 0, 0] + self._r2  # (2,) innovation variance per group
+        self._S = S
+        nu = self._innov
+        np.subtract(z, self._x_pred[:, 0], out=nu)
+        d2 = float(np.dot(nu * nu, 1.0 / (S + self._model_error2)[_GROUP]))
+        self.innovation_d2 = d2
+        return d2 <= self.gate_threshold
+
+    def _fuse(self, t: float, z: np.ndarray, reinit: bool) -> None:
+        if reinit:
+            self._restart(z)
+            return
+        P, S, K = self._P_pred, self._S, self._K
+        np.divide(P[:, :, 0], S[:, None], out=K)  # (2, m)
+        # update with z = p + v (Joseph form), from the prediction _innovation_ok left
+        self._x[:] = self._x_pred
+        self._x += K[_GROUP] * self._innov[:, None]
         IKH = self._eye - K[:, :, None] * self._eye[0][None, None, :]
         self._P = (
             IKH @ P @ IKH.transpose(0, 2, 1)
             + self._r2[:, None, None] * K[:, :, None] * K[:, None, :]
         )
+        if not (np.isfinite(self._x).all() and np.isfinite(self._P).all()):  # pragma: no cover
+            # cannot happen with the gated inputs (a property test feeds every double); a
+            # guard so that the state is never NaN even if the gates are ever loosened
+            _log.error("Kalman state not finite after the frame at t=%r: restarting on it", t)
+            self._restart(z)
+
+    def _restart(self, z: np.ndarray) -> None:
+        """Start the Kalman filter from one frame; the observer keeps (or takes) its state."""
+        p = self.params
+        self._x.fill(0.0)
+        self._x[:, 0] = z
+        self._P.fill(0.0)
+        self._P[:, 0, 0] = self._r2
+        self._P[:, 1, 1] = p.initial_velocity_std**2
+        self._P[:, 2, 2] = p.initial_acceleration_std**2
+        if self._m > 3:
+            self._P[:, 3, 3] = p.initial_jerk_std**2
+        if not self._started:
+            self._y[:] = z  # very first frame: the output starts on it, at rest
+            self._yd.fill(0.0)
+            self._t_out = None
+        elif self._stale:
+            self._yd.fill(0.0)  # held at rest; y is the held position
+            self._t_out = self._t_step
 
     def _predict_at(
         self, tau: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray | None

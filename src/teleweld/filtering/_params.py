@@ -8,7 +8,7 @@ from enum import StrEnum
 
 import numpy as np
 
-__all__ = ["FilterOutput", "FilterParams", "FilterStatus"]
+__all__ = ["FilterCounters", "FilterOutput", "FilterParams", "FilterStatus", "RejectReason"]
 
 N_AXES = 6
 """x, y, z (mm) and a, b, c (deg)."""
@@ -33,6 +33,81 @@ class FilterStatus(StrEnum):
     STALE = "stale"
     """No frame for longer than ``max_dropout_s``: alarm. The output holds still; the consumer
     must hold and must not extrapolate from it."""
+
+
+class RejectReason(StrEnum):
+    """Why a filter refused a camera frame (one counter each in :class:`FilterCounters`)."""
+
+    NONFINITE = "nonfinite"
+    """The time or a pose value was NaN or infinite."""
+    OUT_OF_ORDER = "out_of_order"
+    """The time was not after the newest accepted frame's (duplicate or reordered)."""
+    FUTURE = "future"
+    """The time was more than ``max_dropout_s`` after the newest cycle's time."""
+    MAGNITUDE = "magnitude"
+    """A position outside the gate workspace plus its margin, or an angle beyond
+    ``gate_angle_limit_deg``: finite but physically impossible for the hand."""
+    INNOVATION = "innovation"
+    """The χ² test on the Kalman innovation failed (an outlier for the motion model)."""
+
+
+@dataclass(slots=True)
+class FilterCounters:
+    """What a filter did with the frames it was offered, since it was made.
+
+    One instance lives in each filter (``filter.counters``) and is updated in place; every
+    :class:`FilterOutput` a filter writes refers to it, so the cell can report the counts each
+    cycle without an allocation. Copy it with :meth:`as_dict` to keep a snapshot.
+
+    Attributes
+    ----------
+    accepted : int
+        Frames used (fused into the estimate).
+    rejected_nonfinite, rejected_out_of_order, rejected_future : int
+        Frames refused, per :class:`RejectReason`.
+    rejected_magnitude, rejected_innovation : int
+        Frames refused by the magnitude and the innovation gate.
+    reinitialised : int
+        Starts of the estimate from a single frame: the first frame, the first frame after a
+        stale period, and every re-initialisation after persistent innovation rejects.
+    reinit_after_rejects : int
+        The part of ``reinitialised`` caused by ``gate_reinit_frames`` consecutive innovation
+        rejects (a real relocation of the hand, or of the tracker's origin).
+    consecutive_rejects : int
+        Innovation rejects since the last accepted frame (0 after an accepted one).
+    """
+
+    accepted: int = 0
+    rejected_nonfinite: int = 0
+    rejected_out_of_order: int = 0
+    rejected_future: int = 0
+    rejected_magnitude: int = 0
+    rejected_innovation: int = 0
+    reinitialised: int = 0
+    reinit_after_rejects: int = 0
+    consecutive_rejects: int = 0
+
+    @property
+    def rejected(self) -> int:
+        """Frames refused for any reason."""
+        return (
+            self.rejected_nonfinite
+            + self.rejected_out_of_order
+            + self.rejected_future
+            + self.rejected_magnitude
+            + self.rejected_innovation
+        )
+
+    def count_reject(self, reason: RejectReason) -> None:
+        """Add one frame refused for ``reason``."""
+        name = f"rejected_{reason.value}"
+        setattr(self, name, getattr(self, name) + 1)
+
+    def as_dict(self) -> dict[str, int]:
+        """A snapshot: every counter by its attribute name, plus ``rejected`` (the total)."""
+        out = {name: getattr(self, name) for name in self.__slots__}
+        out["rejected"] = self.rejected
+        return out
 
 
 def _check_range(
@@ -62,7 +137,7 @@ def _check_range(
 
 @dataclass(frozen=True)
 class FilterParams:
-    """Tuning of the input filter (Kalman filter + PT-2 error observer) and its status logic.
+    r"""Tuning of the input filter (Kalman filter + PT-2 error observer) and its status logic.
 
     The baselines (:class:`HoldLastFrame`, :class:`LinearInterpolationLate`) use only the
     timing fields (``frame_period_s``, ``bridging_after_s``, ``max_dropout_s``,
@@ -115,6 +190,52 @@ class FilterParams:
         Treat a, b, c as angles in degrees: a frame's angle is unwrapped to within 180° of the
         previous frame's, so a crossing of ±180° is no jump. The output angles are then
         continuous and may leave (-180, 180]; wrap them where a bounded angle is needed.
+    gate_low_mm, gate_high_mm : tuple of 3 floats
+        Corners (x, y, z, mm, input-device frame) of the space the hand can physically reach
+        -- by default the paper's input box (:class:`teleweld.control.InputBox`'s default,
+        300 × 527 × 296 mm from x = 0, centred on y = z = 0). Magnitude gate: a frame whose
+        position lies further than ``gate_margin_mm`` outside this box is refused
+        (``rejected_magnitude``), whatever its time; so is a frame with an angle beyond
+        ``gate_angle_limit_deg``. This bounds every value that reaches the Kalman state.
+        Each low must be below its high; every value finite within ±1e6 mm.
+    gate_margin_mm : float
+        How far outside the gate box a frame may still lie, mm (tracker calibration error,
+        a hand just beyond the wall). Range [0, 1e6].
+    gate_angle_limit_deg : float
+        Largest magnitude of a frame's raw angle a, b, c, deg (trackers report (-180, 180] or
+        [0, 360)). Range (0, 1e6].
+    gate_false_reject_probability : float
+        Innovation gate: the probability that a frame which does follow the motion model is
+        refused. The test is :math:`d^2 = \sum_i \nu_i^2 / (S_i + e_i^2) > \chi^2_6(1 - p)`,
+        the 6-degree-of-freedom χ² quantile (``scipy.stats.chi2.isf(p, 6)``), with
+        :math:`\nu_i` the Kalman innovation of axis *i*, :math:`S_i` its predicted variance
+        and :math:`e_i` the model error below. 0 switches the innovation gate off. Range
+        [0, 0.5]. The default 1e-6 puts the threshold at d² = 39.4 (6.3 σ on one axis).
+        Only :class:`PoseFilter` has an innovation; the baselines ignore it.
+    gate_model_error_mm, gate_model_error_deg : float
+        Standard deviation :math:`e_i` of the hand motion the Kalman model does not predict,
+        added to the innovation variance in the gate only (mm for x, y, z; deg for a, b, c).
+        A hand is not a constant-acceleration model driven by the tuned white jerk: its
+        8-12 Hz tremor and the camera's timing jitter make innovations of up to 2.8 mm and
+        0.9 deg on the synthetic welder (30 s of each pattern, three camera seeds), about
+        14 times the model's own innovation std (0.2 mm). With the defaults (1 mm, 0.5 deg)
+        the gate passes all of those and refuses a frame more than 6.4 mm (3.2 deg) off the
+        prediction in one axis. With both 0 the test is the exact χ² test of the model
+        (a false-reject rate equal to ``gate_false_reject_probability`` when the motion
+        follows the model, which the tests check). Range [0, 1000].
+    gate_reinit_frames : int
+        After this many consecutive innovation rejects the filter re-initialises on the
+        newest frame (``reinit_after_rejects``): a hand (or a tracker origin) that really
+        moved is followed again on the frame after N refused ones -- 80 ms at 50 Hz with the
+        default 3 -- while a single glitch, or a burst of at most N frames, never reaches the
+        state. (The gate also widens by itself: the predicted variance grows with the time
+        since the last accepted frame, so a move of a few tens of mm is taken back before.)
+        N frame periods should stay below ``max_dropout_s`` (3 × 20 ms < 100 ms): refused
+        frames do not refresh the frame age, so a longer N lets the filter go ``stale``
+        first -- which restarts it from the next frame too, but with the watchdog's hold.
+        The output is pulled onto the new position by the PT-2 observer without a position
+        or velocity step, and the status is ``not_initialised`` for ``init_frames`` frames,
+        as after a dropout. Range [1, 1000].
     """
 
     cycle_time_s: float = 0.004
@@ -133,6 +254,14 @@ class FilterParams:
     initial_jerk_std: float = 20000.0
     init_frames: int = 3
     wrap_angles: bool = True
+    gate_low_mm: tuple[float, ...] = (0.0, -263.5, -148.0)
+    gate_high_mm: tuple[float, ...] = (300.0, 263.5, 148.0)
+    gate_margin_mm: float = 200.0
+    gate_angle_limit_deg: float = 360.0
+    gate_false_reject_probability: float = 1e-6
+    gate_model_error_mm: float = 1.0
+    gate_model_error_deg: float = 0.5
+    gate_reinit_frames: int = 3
 
     def __post_init__(self) -> None:
         _check_range("cycle_time_s", self.cycle_time_s, 0.0, 0.1, unit=" s")
@@ -176,6 +305,45 @@ class FilterParams:
             )
         if not isinstance(self.wrap_angles, bool | np.bool_):
             raise ValueError(f"wrap_angles must be True or False, got {self.wrap_angles!r}")
+        self._check_gate()
+
+    def _check_gate(self) -> None:
+        for name in ("gate_low_mm", "gate_high_mm"):
+            corner = getattr(self, name)
+            if not (
+                isinstance(corner, tuple)
+                and len(corner) == 3
+                and all(
+                    isinstance(v, int | float)
+                    and not isinstance(v, bool)
+                    and math.isfinite(v)
+                    and abs(v) <= 1e6
+                    for v in corner
+                )
+            ):
+                raise ValueError(
+                    f"{name} must be 3 finite numbers (x, y, z) within ±1e6 mm, got {corner!r}"
+                )
+        for axis, lo, hi in zip("xyz", self.gate_low_mm, self.gate_high_mm, strict=True):
+            if not lo < hi:
+                raise ValueError(
+                    f"gate_low_mm must be below gate_high_mm on every axis, got {axis} "
+                    f"{lo:g} >= {hi:g}"
+                )
+        _check_range("gate_margin_mm", self.gate_margin_mm, 0.0, 1e6, low_open=False, unit=" mm")
+        _check_range("gate_angle_limit_deg", self.gate_angle_limit_deg, 0.0, 1e6, unit=" deg")
+        _check_range(
+            "gate_false_reject_probability",
+            self.gate_false_reject_probability,
+            0.0,
+            0.5,
+            low_open=False,
+        )
+        _check_range("gate_model_error_mm", self.gate_model_error_mm, 0.0, 1000.0, low_open=False)
+        _check_range("gate_model_error_deg", self.gate_model_error_deg, 0.0, 1000.0, low_open=False)
+        n = self.gate_reinit_frames
+        if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 1 <= n <= 1000:
+            raise ValueError(f"gate_reinit_frames must be an integer in [1, 1000], got {n!r}")
 
 
 @dataclass(slots=True)
@@ -199,6 +367,9 @@ class FilterOutput:
         What the output may be used for.
     frame_age_s : float
         Time since the newest accepted frame's timestamp, s (inf before the first frame).
+    counters : FilterCounters
+        The filter's frame counters (accepted, refused per reason, re-initialisations): the
+        filter's own live instance, not a copy.
     """
 
     t: float = math.nan
@@ -207,3 +378,4 @@ class FilterOutput:
     acceleration: np.ndarray = field(default_factory=lambda: np.zeros(N_AXES))
     status: FilterStatus = FilterStatus.NOT_INITIALISED
     frame_age_s: float = math.inf
+    counters: FilterCounters = field(default_factory=FilterCounters)
