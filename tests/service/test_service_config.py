@@ -15,11 +15,13 @@ from teleweld.extrapolation import ExtrapolationParams
 from teleweld.filtering import FilterParams
 from teleweld.service import (
     MESSAGE_REASONS,
+    AuthConfig,
     ConfigError,
     LinkConfig,
     MappingConfig,
     MessageError,
     ProcessConfig,
+    RobotLimits,
     RsiSettings,
     ServiceConfig,
     TelemetryEncoder,
@@ -44,6 +46,8 @@ SECTIONS = {
     "controller": ControllerParams,
     "limits": MotionLimits,
     "box": InputBox,
+    "auth": AuthConfig,
+    "robot": RobotLimits,
 }
 NESTED = {"extrapolation", "limits"}
 
@@ -58,6 +62,8 @@ BAD_VALUES = {
     "controller": ("method", "guess"),
     "limits": ("max_speed_mm_s", -5.0),
     "box": ("warning_margin_mm", 1000.0),
+    "auth": ("key_env", "not a name"),
+    "robot": ("max_speed_mm_s", 0.0),
 }
 
 
@@ -117,8 +123,8 @@ def test_wrong_type_names_key_and_section(section):
 
 
 def test_unknown_section_and_bad_toml():
-    with pytest.raises(ConfigError, match=r"unknown section \[robot\]"):
-        parse_config({"robot": {}})
+    with pytest.raises(ConfigError, match=r"unknown section \[robots\]"):
+        parse_config({"robots": {}})
     with pytest.raises(ConfigError, match="not valid TOML"):
         parse_config("[link\nrsi_port = 1")
 
@@ -146,7 +152,7 @@ def test_values_reach_their_dataclasses(tmp_path):
     path.write_text(
         '[rsi]\nconfig = "robot.xml"\ncorrection_total = 50\nvalues = { DiO = 3 }\n'
         "[extrapolation]\nfit_window_s = 7.5\n[limits]\nworkspace_max = [1, 2, 3]\n"
-        "[process]\ncpu_affinity = [0]\n",
+        "[process]\ncpu_affinity = [0]\n[robot]\ncorrection_limit_deg = 50.0\n",
         encoding="utf-8",
     )
     config = load_config(path)

@@ -1,6 +1,8 @@
 """The real-time service of the cell (``teleweld serve``), its pose source and the whole cell.
 
 * :mod:`~teleweld.service._config` -- the TOML configuration into frozen dataclasses.
+* :mod:`~teleweld.service._safety` -- what a configuration must not do: keys, non-loopback
+  bindings without one, two roles on a port, limits above the robot's own, oversize files.
 * :mod:`~teleweld.service._messages` -- the ``pose`` and ``footswitch`` datagrams
   (``docs/wire-formats.md``).
 * :mod:`~teleweld.service._telemetry` -- the per-cycle ``telemetry`` datagram, sent without
@@ -14,10 +16,13 @@
 
 from teleweld.service._config import (
     BUILT_IN,
+    MAX_CONFIG_BYTES,
+    AuthConfig,
     ConfigError,
     LinkConfig,
     MappingConfig,
     ProcessConfig,
+    RobotLimits,
     RsiSettings,
     ServiceConfig,
     describe_config,
@@ -42,9 +47,11 @@ from teleweld.service._telemetry import TelemetryEncoder, TelemetrySender, jsona
 
 __all__ = [
     "BUILT_IN",
+    "MAX_CONFIG_BYTES",
     "MAX_DATAGRAM",
     "MESSAGE_REASONS",
     "WIRE_VERSION",
+    "AuthConfig",
     "Cell",
     "CellError",
     "CellResult",
@@ -57,6 +64,7 @@ __all__ = [
     "PoseSimResult",
     "PoseSimulator",
     "ProcessConfig",
+    "RobotLimits",
     "RsiSettings",
     "Service",
     "ServiceConfig",

@@ -21,6 +21,15 @@ Sections (every key optional, an unknown key is an error naming the key and its 
     :class:`teleweld.control.MotionLimits`, key by key.
 ``[box]``
     :class:`teleweld.control.InputBox`, key by key.
+``[auth]``
+    The key of the ``pose`` and ``footswitch`` datagrams (:class:`AuthConfig`,
+    ``docs/security.md``).
+``[robot]``
+    The robot's own limits, the ceilings of ``[rsi]`` and ``[limits]`` (:class:`RobotLimits`).
+
+Refused as well, at start-up and by ``--check`` alike (:mod:`teleweld.service._safety`): a
+file larger than :data:`MAX_CONFIG_BYTES`, two roles on one port, pose or footswitch sockets
+on a non-loopback address without a key, and limits above the robot's own.
 
 The keys of the last five sections are read from the dataclasses themselves, so a new
 parameter of the algorithm, the filter or the controller is configurable without a change
@@ -49,13 +58,24 @@ from teleweld.robot import (
     default_rsi_config,
     read_rsi_config,
 )
+from teleweld.service._safety import (
+    MAX_CONFIG_BYTES,
+    AuthConfig,
+    RobotLimits,
+    check_bindings,
+    check_ceilings,
+    check_one_port_per_role,
+)
 
 __all__ = [
     "BUILT_IN",
+    "MAX_CONFIG_BYTES",
+    "AuthConfig",
     "ConfigError",
     "LinkConfig",
     "MappingConfig",
     "ProcessConfig",
+    "RobotLimits",
     "RsiSettings",
     "ServiceConfig",
     "describe_config",
@@ -155,6 +175,7 @@ class LinkConfig:
                 f"max_packet_bytes must be an integer in 64..{_MAX_UDP}, "
                 f"got {self.max_packet_bytes!r}"
             )
+        check_one_port_per_role(self)
 
 
 @dataclass(frozen=True)
@@ -291,6 +312,11 @@ class ServiceConfig:
         Holds the extrapolation parameters and the motion limits. The service's default
         differs from the offline one in one place: ``fit_worker = "process"``.
     box : InputBox
+    auth : AuthConfig
+        The datagram key (``[auth]``); resolved (environment included) when the
+        configuration is built, so a missing key is found by ``--check`` too.
+    robot : RobotLimits
+        The robot's own limits, ceilings of the correction and motion limits.
     source : str
         Where it was read from (``"built-in defaults"`` or the file).
     """
@@ -302,6 +328,8 @@ class ServiceConfig:
     filter: FilterParams = field(default_factory=FilterParams)
     controller: ControllerParams = field(default_factory=_service_controller)
     box: InputBox = field(default_factory=InputBox)
+    auth: AuthConfig = field(default_factory=AuthConfig)
+    robot: RobotLimits = field(default_factory=RobotLimits)
     source: str = field(default="built-in defaults", compare=False)
 
     def __post_init__(self) -> None:
@@ -311,6 +339,16 @@ class ServiceConfig:
                 f"{self.source}: [filter] cycle_time_s {self.filter.cycle_time_s:g} must equal "
                 f"[extrapolation] sample_time {cycle:g} (both are the robot's cycle)"
             )
+        try:
+            check_ceilings(self.rsi, self.controller.limits, self.robot, cycle)
+            check_bindings(self.link, self.auth.resolve())
+        except ValueError as exc:
+            raise ConfigError(f"{self.source}: {exc}") from None
+
+    @property
+    def key(self) -> bytes | None:
+        """The datagram key (``[auth]`` or its environment variable), or None."""
+        return self.auth.resolve()
 
     @property
     def cycle_time(self) -> float:
@@ -334,6 +372,8 @@ _SECTIONS = (
     "controller",
     "limits",
     "box",
+    "auth",
+    "robot",
 )
 _NESTED_CONTROLLER = ("extrapolation", "limits")
 
@@ -554,6 +594,12 @@ def parse_config(
         source,
     )
     box = _build(InputBox, _section_kwargs(sub("box"), "box", InputBox, source), "box", source)
+    auth = _build(
+        AuthConfig, _section_kwargs(sub("auth"), "auth", AuthConfig, source), "auth", source
+    )
+    robot = _build(
+        RobotLimits, _section_kwargs(sub("robot"), "robot", RobotLimits, source), "robot", source
+    )
     return ServiceConfig(
         link=link,
         rsi=rsi,
@@ -562,6 +608,8 @@ def parse_config(
         filter=filter_params,
         controller=controller,
         box=box,
+        auth=auth,
+        robot=robot,
         source=source,
     )
 
@@ -582,15 +630,25 @@ def load_config(path: str | Path) -> ServiceConfig:
     Raises
     ------
     ConfigError
-        If the file cannot be read or holds a bad key or value.
+        If the file cannot be read, is larger than :data:`MAX_CONFIG_BYTES` (at most that
+        many bytes are read: ``/dev/zero`` is refused, not swallowed), or holds a bad key or
+        value.
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        with path.open("rb") as stream:
+            data = stream.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
         raise ConfigError(f"cannot read the configuration {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not UTF-8 text") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{path}: larger than {MAX_CONFIG_BYTES // 1024} KiB, not a configuration "
+            "(the example with every key is under 10 KiB)"
+        )
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     return parse_config(text, source=str(path), base_dir=path.parent)
 
 
@@ -646,6 +704,11 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"{config.filter.max_dropout_s * 1e3:g} ms",
         f"angles: {config.mapping.angles}; input box centre {_fmt(config.box.center)}, size "
         f"{_fmt(config.box.size)} mm",
+        f"auth: {config.auth.describe()}",
+        f"robot's own limits (ceilings): {config.robot.max_speed_mm_s:g} mm/s = "
+        f"{config.robot.max_speed_mm_s * config.cycle_time:g} mm per cycle, "
+        f"{config.robot.max_angular_speed_deg_s:g} deg/s, correction "
+        f"±{config.robot.correction_limit_mm:g} mm / ±{config.robot.correction_limit_deg:g} deg",
     ]
     per_cycle = c.limits.max_speed_mm_s * config.cycle_time
     if min(rsi.correction_step[:3]) < per_cycle:

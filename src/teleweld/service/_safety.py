@@ -1,0 +1,225 @@
+"""Configuration checks that keep a cell safe to connect: keys, bindings, ports, ceilings.
+
+Each function raises :class:`ConfigError`-compatible ``ValueError`` subclasses with the
+section and key named; :mod:`teleweld.service._config` calls them when it builds a
+:class:`~teleweld.service.ServiceConfig`, so ``teleweld serve`` and ``teleweld serve
+--check`` refuse the same configurations.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+import os
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from teleweld.security import KEY_ENV, KeyFormatError, key_from_environment, parse_key
+
+if TYPE_CHECKING:
+    from teleweld.control import MotionLimits
+    from teleweld.service._config import LinkConfig, RsiSettings
+
+__all__ = [
+    "MAX_CONFIG_BYTES",
+    "AuthConfig",
+    "RobotLimits",
+    "check_bindings",
+    "check_ceilings",
+    "check_one_port_per_role",
+    "is_loopback",
+]
+
+MAX_CONFIG_BYTES = 1 << 20
+"""Largest configuration file read (1 MiB; the example with every key is under 10 kB)."""
+
+_ENV_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_LISTENERS = ("rsi", "pose", "footswitch")
+
+
+@dataclass(frozen=True)
+class AuthConfig:
+    """The cell's key for ``pose`` and ``footswitch`` datagrams (``docs/security.md``).
+
+    Parameters
+    ----------
+    key : str
+        The key itself, ``"hex:…"``, ``"base64:…"`` or bare hex, 32..64 bytes; empty: none
+        in the file (prefer ``key_env``, so the key stays out of copied files).
+    key_env : str
+        Environment variable to read the key from when ``key`` is empty (default
+        ``TELEWELD_KEY``); empty: none.
+    """
+
+    key: str = ""
+    key_env: str = KEY_ENV
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.key, str):
+            raise ValueError(f"key must be a string, got {type(self.key).__name__}")
+        if self.key:
+            try:
+                parse_key(self.key, where="key")
+            except KeyFormatError as exc:
+                raise ValueError(str(exc)) from None
+        if not isinstance(self.key_env, str) or (
+            self.key_env and not _ENV_NAME.fullmatch(self.key_env)
+        ):
+            raise ValueError(f"key_env must be an environment variable name, got {self.key_env!r}")
+
+    def resolve(self, environ: Mapping[str, str] | None = None) -> bytes | None:
+        """The key bytes, or None when neither ``key`` nor the variable holds one.
+
+        Raises
+        ------
+        ValueError
+            The variable is set but holds no usable key (the message names it).
+        """
+        if self.key:
+            return parse_key(self.key, where="key")
+        if not self.key_env:
+            return None
+        try:
+            return key_from_environment(self.key_env, os.environ if environ is None else environ)
+        except KeyFormatError as exc:
+            raise ValueError(str(exc)) from None
+
+    def describe(self, environ: Mapping[str, str] | None = None) -> str:
+        """Where the key comes from and its length -- never the key."""
+        key = self.resolve(environ)
+        if self.key:
+            return f"key from the configuration ({len(key or b'')} bytes)"
+        if key is not None:
+            return f"key from ${self.key_env} ({len(key)} bytes)"
+        where = f"${self.key_env} unset" if self.key_env else "no key_env"
+        return f"no key ({where}): pose and footswitch only on loopback"
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """The robot's own limits, from its data sheet and its RSI object configuration.
+
+    teleweld's limits must stay within these: ``--check`` and start-up refuse a
+    ``correction_step`` above what the robot can move in one cycle, a ``correction_total``
+    beyond the robot's correction limit, and motion limits above the robot's speeds.
+
+    Parameters
+    ----------
+    max_speed_mm_s : float
+        Largest Cartesian speed of the TCP, mm/s (KUKA KR series: 2000). (0, 10000].
+    max_angular_speed_deg_s : float
+        Largest orientation speed, deg/s. (0, 3600].
+    correction_limit_mm : float
+        The RSI correction limit of X, Y, Z (the POSCORR object's limits), mm. (0, 10000].
+    correction_limit_deg : float
+        The same for A, B, C, deg. (0, 360].
+    """
+
+    max_speed_mm_s: float = 2000.0
+    max_angular_speed_deg_s: float = 360.0
+    correction_limit_mm: float = 300.0
+    correction_limit_deg: float = 15.0
+
+    def __post_init__(self) -> None:
+        for name, high in (
+            ("max_speed_mm_s", 1e4),
+            ("max_angular_speed_deg_s", 3600.0),
+            ("correction_limit_mm", 1e4),
+            ("correction_limit_deg", 360.0),
+        ):
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and 0 < value <= high)
+            ):
+                raise ValueError(f"{name} must be a number in (0, {high:g}], got {value!r}")
+
+
+def is_loopback(host: str) -> bool:
+    """Whether binding ``host`` only reaches this machine (``localhost``, 127/8, ``::1``).
+
+    ``0.0.0.0``, ``::`` and every other name or address count as reachable from outside.
+    """
+    name = host.strip().strip("[]").lower()
+    if name == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
+
+
+def check_one_port_per_role(link: LinkConfig) -> None:
+    """Refuse two roles on one UDP port (port 0, ephemeral, is always distinct).
+
+    The service listens on the RSI, pose and footswitch ports and sends telemetry to the
+    telemetry port; on one port, datagrams of one role would reach the decoder of another
+    (or the service would send its telemetry to itself).
+    """
+    roles = [*_LISTENERS, "telemetry"]
+    for i, a in enumerate(roles):
+        for b in roles[i + 1 :]:
+            port = getattr(link, f"{a}_port")
+            if port and port == getattr(link, f"{b}_port"):
+                raise ValueError(
+                    f"{a}_port and {b}_port are both {port}: one port per role "
+                    "(rsi, pose, footswitch, telemetry)"
+                )
+
+
+def check_bindings(link: LinkConfig, key: bytes | None) -> None:
+    """Refuse pose or footswitch sockets reachable from the network without a key."""
+    if key is not None:
+        return
+    for role in ("pose", "footswitch"):
+        host = getattr(link, f"{role}_host")
+        if not is_loopback(host):
+            raise ValueError(
+                f"[link] {role}_host = {host!r} is not loopback, and there is no key: any "
+                f"machine on that network could move the robot. Set [auth] key or "
+                f"${KEY_ENV} (docs/security.md), or bind {role}_host to 127.0.0.1"
+            )
+
+
+def check_ceilings(
+    rsi: RsiSettings, limits: MotionLimits, robot: RobotLimits, cycle_time_s: float
+) -> None:
+    """Refuse correction and motion limits beyond what the robot itself allows.
+
+    Ceilings: ``correction_step`` X Y Z at most ``robot.max_speed_mm_s × cycle`` (A B C:
+    ``max_angular_speed_deg_s × cycle``); ``correction_total`` at most the robot's
+    correction limit; ``[limits] max_speed_mm_s`` and ``max_angular_speed_deg_s`` at most
+    the robot's.
+    """
+    step_mm = robot.max_speed_mm_s * cycle_time_s
+    step_deg = robot.max_angular_speed_deg_s * cycle_time_s
+    for i, axis in enumerate("XYZABC"):
+        mm = i < 3
+        step, total = rsi.correction_step[i], rsi.correction_total[i]
+        ceiling, unit = (step_mm, "mm") if mm else (step_deg, "deg")
+        if step > ceiling:
+            speed = robot.max_speed_mm_s if mm else robot.max_angular_speed_deg_s
+            raise ValueError(
+                f"[rsi] correction_step {axis} = {step:g} {unit} per cycle is above the "
+                f"ceiling {ceiling:g} {unit} ([robot] max_{'' if mm else 'angular_'}speed_"
+                f"{'mm' if mm else 'deg'}_s {speed:g} × cycle {cycle_time_s * 1e3:g} ms)"
+            )
+        limit = robot.correction_limit_mm if mm else robot.correction_limit_deg
+        if total > limit:
+            raise ValueError(
+                f"[rsi] correction_total {axis} = {total:g} {unit} is above the ceiling "
+                f"{limit:g} {unit} ([robot] correction_limit_{unit}, the robot's own limit)"
+            )
+    for key, ceiling_key in (
+        ("max_speed_mm_s", "max_speed_mm_s"),
+        ("max_angular_speed_deg_s", "max_angular_speed_deg_s"),
+    ):
+        value, ceiling = getattr(limits, key), getattr(robot, ceiling_key)
+        if value > ceiling:
+            raise ValueError(
+                f"[limits] {key} = {value:g} is above the ceiling {ceiling:g} "
+                f"([robot] {ceiling_key}, the robot's own)"
+            )
