@@ -13,6 +13,8 @@ from fastapi.testclient import TestClient
 from teleweld.gui import STATIC_DIR, GuiConfig, create_app, parse_pose
 from teleweld.session import STATE_COLOURS
 
+WS = "ws://127.0.0.1:8000/ws"  # the page's own origin (TestClient's default host is refused)
+
 
 @pytest.fixture
 def client(fake_service):
@@ -24,7 +26,9 @@ def client(fake_service):
         relay_port=0,
         switch_gap_s=0.0,
     )
-    with TestClient(create_app(config)) as test_client:
+    # the page's own origin and token (what the served page itself uses)
+    with TestClient(create_app(config), base_url="http://127.0.0.1:8000") as test_client:
+        test_client.headers["X-Teleweld-Token"] = test_client.app.state.page_token
         yield test_client
 
 
@@ -69,7 +73,7 @@ def test_the_page_and_its_vendored_files_are_served(client):
 
 
 def test_the_websocket_says_hello_then_streams_frames_and_status(client):
-    with client.websocket_connect("/ws") as ws:
+    with client.websocket_connect(WS) as ws:
         hello = ws.receive_json()
         assert hello["type"] == "hello"
         assert hello["state_colours"] == STATE_COLOURS
@@ -112,7 +116,7 @@ def test_a_new_page_receives_the_recent_path_and_alarms(client):
     messages = [telemetry_message(c) for c in range(1, 101)]
     messages[50]["alarms"] = [{"t": 0.2, "kind": "velocity-limit", "message": "clamped"}]
     _send(client, messages)
-    with client.websocket_connect("/ws") as ws:
+    with client.websocket_connect(WS) as ws:
         hello = ws.receive_json()
     assert hello["alarms"] == [{"t": 0.2, "kind": "velocity-limit", "message": "clamped"}]
     assert len(hello["history"]) == 20  # 0.4 s at 50 Hz
@@ -124,10 +128,10 @@ def test_a_new_page_receives_the_recent_path_and_alarms(client):
 
 def test_footswitch_over_http_and_websocket_sends_the_documented_datagram(client, fake_service):
     fake_service.footswitch_sock.settimeout(5.0)
-    seq = client.post("/api/footswitch").json()["seq"]
+    seq = client.post("/api/footswitch", json={}).json()["seq"]
     copies = [json.loads(fake_service.footswitch_sock.recv(4096)) for _ in range(3)]
     assert copies == [{"v": 1, "type": "footswitch", "seq": seq, "source": "gui"}] * 3
-    with client.websocket_connect("/ws") as ws:
+    with client.websocket_connect(WS) as ws:
         ws.receive_json()
         ws.send_json({"type": "footswitch"})
         second = json.loads(fake_service.footswitch_sock.recv(4096))
@@ -140,7 +144,7 @@ def test_footswitch_over_http_and_websocket_sends_the_documented_datagram(client
 
 def test_pen_messages_become_pose_datagrams_once_the_pen_is_selected(client, fake_service):
     fake_service.pose_sock.settimeout(5.0)
-    with client.websocket_connect("/ws") as ws:
+    with client.websocket_connect(WS) as ws:
         ws.receive_json()
         ws.send_json({"type": "pen", "u": 0.5, "v": 0.5, "t": 1.0})  # welder selected: ignored
         ws.send_json({"type": "pen", "u": "left", "v": 0.5, "t": 1.0})  # malformed: ignored

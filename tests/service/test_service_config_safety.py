@@ -8,9 +8,8 @@ import pytest
 from typer.testing import CliRunner
 
 from teleweld.cli import app
-from teleweld.security import KEY_ENV
+from teleweld.security import KEY_ENV, is_loopback
 from teleweld.service import MAX_CONFIG_BYTES, ConfigError, ServiceConfig, parse_config
-from teleweld.service._safety import is_loopback
 
 runner = CliRunner()
 KEY = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff"

@@ -122,6 +122,15 @@ def demo(
     ] = False,
     gui_host: Annotated[str, typer.Option(help="Address of the operator page.")] = "127.0.0.1",
     gui_port: Annotated[int, typer.Option(help="Port of the operator page.")] = 8000,
+    gui_token: Annotated[
+        str | None,
+        typer.Option(
+            envvar="TELEWELD_GUI_TOKEN",
+            help="Access token of the page (open it as /?token=…); needed for a "
+            "non-loopback --gui-host.",
+            show_default=False,
+        ),
+    ] = None,
     open_browser: Annotated[
         bool, typer.Option("--open", help="Open the operator page in the default browser.")
     ] = False,
@@ -161,14 +170,18 @@ def demo(
         telemetry_port = recorder.address[1]
     else:
         recorder = TelemetryRecorder()
-        gui_config = GuiConfig(
-            host=gui_host,
-            http_port=gui_port,
-            telemetry_port=0,
-            relay_port=0,
-            footswitch_relay_port=0,
-            box=config.box,
-        )
+        try:
+            gui_config = GuiConfig(
+                host=gui_host,
+                http_port=gui_port,
+                telemetry_port=0,
+                relay_port=0,
+                footswitch_relay_port=0,
+                box=config.box,
+                access_token=gui_token,
+            )
+        except ValueError as exc:
+            fail(str(exc).replace("--host", "--gui-host").replace("--token", "--gui-token"))
         try:
             gui = GuiServer(gui_config, on_message=recorder.record).start()
         except (OSError, RuntimeError) as exc:

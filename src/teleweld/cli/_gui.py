@@ -23,12 +23,27 @@ def gui(
     pose_port: Annotated[
         int, typer.Option(help="The service's pose port (for the pen as pose source).")
     ] = 49153,
+    token: Annotated[
+        str | None,
+        typer.Option(
+            envvar="TELEWELD_GUI_TOKEN",
+            help="Access token (at least 16 characters): the page is then opened as "
+            "/?token=…; required for a non-loopback --host.",
+            show_default=False,
+        ),
+    ] = None,
+    allowed_host: Annotated[
+        list[str] | None,
+        typer.Option(help="Another name the page is reached by (repeatable)."),
+    ] = None,
 ) -> None:
     """Serve the operator page for a running service until Ctrl+C.
 
     Receives the service's telemetry over UDP, sends the footswitch (space bar, the button,
     or a USB footswitch that types a key) and, when the page selects the pen, the pen's
-    poses. Ports as in docs/wire-formats.md.
+    poses. Ports as in docs/wire-formats.md. Same origin only (docs/security.md): the
+    websocket and the API need the page's own origin and the token embedded in it, and
+    telemetry is taken only from --service-host.
     """
     import uvicorn
 
@@ -50,10 +65,13 @@ def gui(
             service_host=service_host,
             footswitch_port=footswitch_port,
             pose_port=pose_port,
+            access_token=token,
+            allowed_hosts=tuple(allowed_host or ()),
         )
     except ValueError as exc:
         fail(str(exc))
-    typer.echo(f"operator page: http://{host}:{port}/  (telemetry on udp {telemetry_port})")
+    page = f"http://{host}:{port}/" + ("?token=<your token>" if token else "")
+    typer.echo(f"operator page: {page}  (telemetry on udp {telemetry_port})")
     try:
         uvicorn.run(create_app(config), host=host, port=port, log_level="warning")
     except OSError as exc:

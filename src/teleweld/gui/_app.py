@@ -1,7 +1,10 @@
 """The operator page's web server: FastAPI app, UDP endpoints, websocket fan-out.
 
 HTTP: ``/`` (the page), ``/static/…`` (its files, uPlot vendored), ``/api/status``,
-``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/source``.
+``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/source``. Same origin only
+(:mod:`teleweld.gui._guard`): every request's Host must be this server's; ``/ws`` and
+``/api/`` need the page token embedded in the served page and this server's Origin; a POST
+must be JSON.
 Websocket ``/ws``: the server sends ``hello`` (snapshot) once, then ``frame`` (about 30 per
 second), ``status`` (twice a second) and ``footswitch`` (an echo of each press); the page
 sends ``{"type": "footswitch"}``, ``{"type": "pen", "u", "v", "t"}`` and
@@ -13,17 +16,20 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import secrets
 import socket
 import threading
 import time
+from collections import Counter
 from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from typing import Any
 
 from fastapi import Body, FastAPI, HTTPException, WebSocket, WebSocketDisconnect
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from teleweld.gui._guard import PageGuard
 from teleweld.gui._hub import (
     POSE_SOURCES,
     FootswitchSender,
@@ -92,7 +98,9 @@ def create_app(
         (:class:`FootswitchSender`), ``app.state.poses`` (:class:`PoseSwitch`); after start-up
         ``app.state.telemetry_address``, ``app.state.relay_address`` and
         ``app.state.footswitch_relay_address`` hold the bound UDP addresses (useful with
-        port 0).
+        port 0). ``app.state.page_token`` is this start's page token (``/ws?token=`` and
+        the ``X-Teleweld-Token`` header); ``app.state.refused`` counts the requests the
+        same-origin guard refused, by reason.
     """
     config = config if config is not None else GuiConfig()
     hub = TelemetryHub(config, on_message=on_message)
@@ -122,6 +130,7 @@ def create_app(
             "welder_forwarded": poses.forwarded["welder-sim"],
             "footswitch_presses": footswitch.presses,
             "footswitch_relayed": footswitch.relayed,
+            "refused_requests": dict(refused),
         }
 
     def press(source: str = "gui") -> int:
@@ -179,7 +188,20 @@ def create_app(
             footswitch.close()
             poses.close()
 
+    page_token = secrets.token_urlsafe(32)
+    refused: Counter[str] = Counter()
+    page = (STATIC_DIR / "index.html").read_text(encoding="utf-8")
+    page = page.replace("<head>", f'<head>\n<meta name="teleweld-token" content="{page_token}">', 1)
     app = FastAPI(title="teleweld operator GUI", lifespan=lifespan)
+    app.add_middleware(
+        PageGuard,
+        page_token=page_token,
+        allowed_hosts=config.allowed_host_names(),
+        access_token=config.access_token,
+        refused=refused,
+    )
+    app.state.page_token = page_token
+    app.state.refused = refused
     app.state.hub = hub
     app.state.footswitch = footswitch
     app.state.poses = poses
@@ -189,8 +211,8 @@ def create_app(
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
     @app.get("/")
-    async def index() -> FileResponse:
-        return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-store"})
+    async def index() -> HTMLResponse:
+        return HTMLResponse(page, headers={"Cache-Control": "no-store"})
 
     @app.get("/api/status")
     async def api_status() -> dict[str, Any]:

@@ -36,6 +36,7 @@ from teleweld.gui._protocol import (
     parse_pose,
     parse_telemetry,
 )
+from teleweld.security import is_loopback
 
 __all__ = [
     "POSE_SOURCES",
@@ -93,6 +94,13 @@ class GuiConfig:
         The input box until telemetry reports one; the pen maps onto it.
     pen_orientation : tuple of 3 floats
         The a, b, c (deg) a pen pose carries.
+    access_token : str or None
+        When set, the page itself needs ``?token=<access_token>`` (at least 16 characters).
+        Required when ``host`` is not loopback: anyone on that network could otherwise
+        open the page and press the footswitch.
+    allowed_hosts : tuple of str
+        Further host names the page may be reached by (besides loopback names and
+        ``host``), e.g. the cell PC's name on the network.
     """
 
     host: str = "127.0.0.1"
@@ -113,6 +121,8 @@ class GuiConfig:
     footswitch_repeats: int = 3
     box: InputBox = field(default_factory=InputBox)
     pen_orientation: tuple[float, float, float] = (0.0, 15.0, 0.0)
+    access_token: str | None = None
+    allowed_hosts: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("http_port", "telemetry_port", "footswitch_port", "pose_port"):
@@ -140,6 +150,22 @@ class GuiConfig:
             )
         # the decimator checks the rates
         FrameDecimator(self.frame_rate_hz, self.point_rate_hz)
+        if self.access_token is not None and (
+            not isinstance(self.access_token, str) or len(self.access_token.strip()) < 16
+        ):
+            raise ValueError("the GUI access token must be at least 16 characters")
+        if not is_loopback(self.host) and self.access_token is None:
+            raise ValueError(
+                f"--host {self.host} is not loopback: anyone on that network could open the "
+                "page and press the footswitch; give --token (or $TELEWELD_GUI_TOKEN), at "
+                "least 16 characters"
+            )
+
+    def allowed_host_names(self) -> tuple[str, ...]:
+        """Host names the page answers to; ``("*",)`` for a wildcard bind (with a token)."""
+        if self.host in ("0.0.0.0", "::", ""):
+            return ("*",)
+        return ("127.0.0.1", "localhost", "::1", self.host, *self.allowed_hosts)
 
 
 def pen_pose(
@@ -408,6 +434,18 @@ class PoseSwitch:
         self._sock.close()
 
 
+def _addresses_of(host: str) -> frozenset[str]:
+    """The IP addresses ``host`` stands for (``localhost``: 127.0.0.1 and ::1)."""
+    try:
+        infos = socket.getaddrinfo(host, None, type=socket.SOCK_DGRAM)
+    except (OSError, UnicodeError):
+        log.error("cannot resolve the service host %r: no telemetry will be accepted", host)
+        return frozenset()
+    found = {str(info[4][0]) for info in infos}
+    found |= {a.removeprefix("::ffff:") for a in found}
+    return frozenset(found)
+
+
 class TelemetryHub:
     """Receives telemetry, keeps what a new page needs, fans frames out to the pages.
 
@@ -418,10 +456,13 @@ class TelemetryHub:
     tracking the hand's trace lies on the robot's, and while extrapolating it shows the hand
     moving back. The box canvas and the frames' ``hand`` keep the hand's own coordinates.
 
+    Telemetry is taken only from the service's address (``config.service_host``, resolved
+    once); a datagram from any other address is counted as ``foreign`` and dropped unread.
+
     Parameters
     ----------
     config : GuiConfig
-        Rates, history length, box.
+        Rates, history length, box, the service's host.
     on_message : callable, optional
         Called with every accepted telemetry message (e.g. a recorder); must be quick.
     clock : callable
@@ -438,6 +479,8 @@ class TelemetryHub:
         self.config = config
         self.on_message = on_message
         self.clock = clock
+        self.service_addresses = _addresses_of(config.service_host)
+        """The addresses telemetry is accepted from."""
         self.decimator = FrameDecimator(config.frame_rate_hz, config.point_rate_hz)
         self.counter = DropCounter()
         self.clients: set[ClientChannel] = set()
@@ -461,7 +504,18 @@ class TelemetryHub:
     # -- telemetry in -------------------------------------------------------------------------
 
     def datagram_received(self, data: bytes, addr: Any = None) -> None:
-        """Take one telemetry datagram (count and drop it if it breaks the contract)."""
+        """Take one telemetry datagram (count and drop it if it breaks the contract).
+
+        ``addr`` is the sender's address as the socket reports it; a sender other than the
+        service is counted (``dropped["foreign"]``) and its datagram is not parsed. None
+        (a direct call, not from a socket) is taken as the service.
+        """
+        if addr is not None and (not addr or addr[0] not in self.service_addresses):
+            self.counter.dropped["foreign"] += 1
+            log.debug(
+                "telemetry from %r dropped: not the service (%s)", addr, self.config.service_host
+            )
+            return
         try:
             message = parse_telemetry(data)
         except TelemetryError as exc:

@@ -8,9 +8,12 @@
 * :mod:`~teleweld.security._ratelimit`: token buckets per source, bounded, so that a flood
   from forged addresses can neither pass nor evict the authenticated camera.
 
+* :mod:`~teleweld.security._address`: which addresses only reach this machine.
+
 The framing on the wire is specified in ``docs/security.md``.
 """
 
+from teleweld.security._address import is_loopback
 from teleweld.security._mac import (
     KEY_ENV,
     MAC_BYTES,
@@ -45,6 +48,7 @@ __all__ = [
     "ReplayWindow",
     "TokenBucket",
     "hmac_sha256",
+    "is_loopback",
     "key_from_environment",
     "mac_input",
     "parse_key",

@@ -8,7 +8,6 @@ section and key named; :mod:`teleweld.service._config` calls them when it builds
 
 from __future__ import annotations
 
-import ipaddress
 import math
 import os
 import re
@@ -16,7 +15,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from teleweld.security import KEY_ENV, KeyFormatError, key_from_environment, parse_key
+from teleweld.security import (
+    KEY_ENV,
+    KeyFormatError,
+    is_loopback,
+    key_from_environment,
+    parse_key,
+)
 
 if TYPE_CHECKING:
     from teleweld.control import MotionLimits
@@ -29,7 +34,6 @@ __all__ = [
     "check_bindings",
     "check_ceilings",
     "check_one_port_per_role",
-    "is_loopback",
 ]
 
 MAX_CONFIG_BYTES = 1 << 20
@@ -136,20 +140,6 @@ class RobotLimits:
                 or not (math.isfinite(value) and 0 < value <= high)
             ):
                 raise ValueError(f"{name} must be a number in (0, {high:g}], got {value!r}")
-
-
-def is_loopback(host: str) -> bool:
-    """Whether binding ``host`` only reaches this machine (``localhost``, 127/8, ``::1``).
-
-    ``0.0.0.0``, ``::`` and every other name or address count as reachable from outside.
-    """
-    name = host.strip().strip("[]").lower()
-    if name == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(name).is_loopback
-    except ValueError:
-        return False
 
 
 def check_one_port_per_role(link: LinkConfig) -> None:

@@ -6,6 +6,10 @@
   const STATES = ["tracking", "extrapolating", "resuming"];
   const $ = (id) => document.getElementById(id);
   const params = new URLSearchParams(location.search);
+  // The server embeds a per-start token in the page; /ws needs it (another site's page
+  // cannot read this page, so it cannot open the websocket).
+  const tokenMeta = document.querySelector('meta[name="teleweld-token"]');
+  const PAGE_TOKEN = tokenMeta ? tokenMeta.content : "";
   // A USB footswitch types a key: Space always works; ?key=<KeyboardEvent.code> adds one.
   const footswitchCodes = new Set(["Space"]);
   if (params.get("key")) footswitchCodes.add(params.get("key"));
@@ -389,7 +393,8 @@
   // ---- websocket ---------------------------------------------------------------------------
   let retry = 250;
   function connect() {
-    const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
+    const ws = new WebSocket(
+      `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws?token=${encodeURIComponent(PAGE_TOKEN)}`);
     app.ws = ws;
     ws.onopen = () => { retry = 250; $("conn").textContent = "connected"; $("conn").className = "conn on"; };
     ws.onclose = () => {
