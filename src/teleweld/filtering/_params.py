@@ -219,7 +219,7 @@ class FilterParams:
         8-12 Hz tremor and the camera's timing jitter make innovations of up to 2.8 mm and
         0.9 deg on the synthetic welder (30 s of each pattern, three camera seeds), about
         14 times the model's own innovation std (0.2 mm). With the defaults (1 mm, 0.5 deg)
-        the gate passes all of those and refuses a frame more than 6.4 mm (3.2 deg) off the
+        the gate passes all of those and refuses a frame more than 6.4 mm (3.4 deg) off the
         prediction in one axis. With both 0 the test is the exact χ² test of the model
         (a false-reject rate equal to ``gate_false_reject_probability`` when the motion
         follows the model, which the tests check). Range [0, 1000].

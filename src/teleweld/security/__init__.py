@@ -8,6 +8,9 @@
 * :mod:`~teleweld.security._ratelimit`: token buckets per source, bounded, so that a flood
   from forged addresses can neither pass nor evict the authenticated camera.
 
+* :mod:`~teleweld.security._receiver`: the receiving order of docs/security.md in one
+  object (:class:`AuthenticatedReceiver`: size, tag, rate, then after decoding, replay) and
+  the sender's restart-safe :class:`SequenceCounter`.
 * :mod:`~teleweld.security._address`: which addresses only reach this machine.
 
 The framing on the wire is specified in ``docs/security.md``.
@@ -30,22 +33,26 @@ from teleweld.security._mac import (
     unseal,
 )
 from teleweld.security._ratelimit import RateLimiter, RateLimiterCounts, TokenBucket
+from teleweld.security._receiver import MAX_BODY_BYTES, AuthenticatedReceiver, SequenceCounter
 from teleweld.security._replay import SEQ_LIMIT, ReplayGuard, ReplayVerdict, ReplayWindow
 
 __all__ = [
     "KEY_ENV",
     "MAC_BYTES",
+    "MAX_BODY_BYTES",
     "MAX_KEY_BYTES",
     "MIN_KEY_BYTES",
     "ROLES",
     "SEQ_LIMIT",
     "AuthError",
+    "AuthenticatedReceiver",
     "KeyFormatError",
     "RateLimiter",
     "RateLimiterCounts",
     "ReplayGuard",
     "ReplayVerdict",
     "ReplayWindow",
+    "SequenceCounter",
     "TokenBucket",
     "hmac_sha256",
     "is_loopback",
