@@ -21,6 +21,7 @@ from teleweld.filtering import (
     FilterParams,
     FilterStatus,
     HoldLastFrame,
+    LinearInterpolationLate,
     PoseFilter,
     RejectReason,
     run_filter,
@@ -316,18 +317,26 @@ OPS = st.lists(
 
 
 def _state_is_finite(f):
-    return all(np.isfinite(a).all() for a in (f._x, f._P, f._y, f._yd, f._x_pred, f._P_pred, f._S))
+    if not isinstance(f, PoseFilter):
+        return True  # the baselines' state is their last frames; their output is checked
+    state = (f._x, f._P, f._y, f._yd, f._x_pred, f._P_pred, f._S)
+    return all(np.isfinite(a).all() for a in state)
 
 
 @pytest.mark.parametrize(
-    "params",
-    [FilterParams(), FilterParams(gate_false_reject_probability=0.0, gate_margin_mm=1e6)],
-    ids=["default", "gates-open"],
+    ("cls", "params"),
+    [
+        (PoseFilter, FilterParams()),
+        (PoseFilter, FilterParams(gate_false_reject_probability=0.0, gate_margin_mm=1e6)),
+        (HoldLastFrame, FilterParams()),
+        (LinearInterpolationLate, FilterParams()),
+    ],
+    ids=["default", "gates-open", "hold", "late"],
 )
 @settings(max_examples=300, deadline=None)
 @given(ops=OPS)
-def test_no_input_makes_the_filter_state_or_output_non_finite(params, ops):
-    f = PoseFilter(params)
+def test_no_input_makes_the_filter_state_or_output_non_finite(cls, params, ops):
+    f = cls(params)
     out = FilterOutput()
     last_step = -math.inf
     for kind, t, pose, near in ops:

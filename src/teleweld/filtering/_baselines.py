@@ -80,11 +80,15 @@ class LinearInterpolationLate(_GatedFilter):
         self._p1[:] = z
         self._t1 = t
         np.subtract(self._p1, self._p0, out=self._slope)
-        self._slope /= self._t1 - self._t0
+        span = self._t1 - self._t0
+        if span > 0.0:
+            self._slope /= span
+        else:  # times so large that one frame period is below their resolution: hold
+            self._slope.fill(0.0)
 
     def _evaluate(self, t: float, out: FilterOutput) -> None:
         span = self._t1 - self._t0
-        s = (t - self._t1) / span
+        s = (t - self._t1) / span if span > 0.0 else 1.0
         pos = out.position
         if s <= 0.0:
             pos[:] = self._p0
