@@ -8,7 +8,8 @@ ready gets :math:`\lfloor b + r T\rfloor` datagrams through in :math:`T` seconds
 bucket. Time is passed in (any monotonic clock, in seconds): the module has no clock.
 
 Sources are the datagrams' network addresses, which can be forged. The caller checks the
-MAC first (HMAC-SHA256 of a datagram costs about a microsecond, far less than parsing it)
+MAC first (HMAC-SHA256 of a pose datagram costs about what ``json.loads`` of it costs,
+2.5 µs here, ``benchmarks/bench_security.py``)
 and tells :meth:`RateLimiter.allow` whether the datagram was authenticated:
 
 * authenticated datagrams draw from their source's bucket in a table of its own, which
