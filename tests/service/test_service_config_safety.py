@@ -157,7 +157,19 @@ def test_a_non_loopback_binding_without_a_key_is_refused(role):
         parse_config({"link": {f"{role}_host": "0.0.0.0"}})
 
 
+def test_a_key_does_not_expose_the_sockets_while_the_service_does_not_verify_macs():
+    from teleweld.service import _safety
+
+    assert _safety.SERVICE_VERIFIES_MACS is False  # flip (and drop this test) when it does
+    with pytest.raises(ConfigError, match="does not verify the datagrams' MACs yet"):
+        parse_config({"link": {"pose_host": "0.0.0.0"}, "auth": {"key": KEY}})
+
+
 def test_a_key_in_the_config_or_the_environment_allows_it(monkeypatch):
+    """The rule for a service that verifies the MACs (the next phase's loop)."""
+    from teleweld.service import _safety
+
+    monkeypatch.setattr(_safety, "SERVICE_VERIFIES_MACS", True)
     table = {"link": {"pose_host": "0.0.0.0", "footswitch_host": "192.168.10.2"}}
     config = parse_config({**table, "auth": {"key": "hex:" + KEY}})
     assert config.key == bytes.fromhex(KEY)
@@ -182,7 +194,7 @@ def test_bad_keys_are_refused_naming_where_they_came_from(monkeypatch):
         parse_config({"auth": {"key_env": "1; rm -rf"}})
 
 
-def test_serve_refuses_the_exposed_binding_at_start_up_and_in_check(tmp_path):
+def test_serve_refuses_the_exposed_binding_at_start_up_and_in_check(tmp_path, monkeypatch):
     path = tmp_path / "exposed.toml"
     path.write_text('[link]\npose_host = "0.0.0.0"\n', encoding="utf-8")
     for extra in (["--check"], ["--duration", "0.2"]):
@@ -191,10 +203,14 @@ def test_serve_refuses_the_exposed_binding_at_start_up_and_in_check(tmp_path):
         errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
         assert len(errors) == 1 and "pose_host = '0.0.0.0' is not loopback" in errors[0]
         assert "Traceback" not in result.stderr
-    result = serve_check(path, "--check", env={KEY_ENV: KEY})
-    assert result.returncode == 0, result.stderr
-    assert f"auth: key from ${KEY_ENV} (32 bytes)" in result.stdout
+    result = serve_check(path, "--check", env={KEY_ENV: KEY})  # not yet, even with a key
+    assert result.returncode == 2 and "does not verify the datagrams' MACs yet" in result.stderr
     assert KEY not in result.stdout + result.stderr  # the key itself is never printed
+    monkeypatch.setenv(KEY_ENV, KEY)
+    described = runner.invoke(app, ["serve", "--check"])  # loopback with a key: fine
+    assert described.exit_code == 0, described.output
+    assert f"auth: key from ${KEY_ENV} (32 bytes)" in described.output
+    assert KEY not in described.output
 
 
 def test_the_default_config_needs_no_key():

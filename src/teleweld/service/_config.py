@@ -60,6 +60,7 @@ from teleweld.robot import (
 )
 from teleweld.service._safety import (
     MAX_CONFIG_BYTES,
+    SERVICE_VERIFIES_MACS,
     AuthConfig,
     RobotLimits,
     check_bindings,
@@ -704,7 +705,8 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"{config.filter.max_dropout_s * 1e3:g} ms",
         f"angles: {config.mapping.angles}; input box centre {_fmt(config.box.center)}, size "
         f"{_fmt(config.box.size)} mm",
-        f"auth: {config.auth.describe()}",
+        f"auth: {config.auth.describe()}"
+        + ("" if SERVICE_VERIFIES_MACS else "; MACs not verified by this version (loopback only)"),
         f"robot's own limits (ceilings): {config.robot.max_speed_mm_s:g} mm/s = "
         f"{config.robot.max_speed_mm_s * config.cycle_time:g} mm per cycle, "
         f"{config.robot.max_angular_speed_deg_s:g} deg/s, correction "

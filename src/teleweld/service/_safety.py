@@ -29,12 +29,18 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MAX_CONFIG_BYTES",
+    "SERVICE_VERIFIES_MACS",
     "AuthConfig",
     "RobotLimits",
     "check_bindings",
     "check_ceilings",
     "check_one_port_per_role",
 ]
+
+SERVICE_VERIFIES_MACS = False
+"""Whether ``teleweld serve`` checks the MAC of pose and footswitch datagrams. Until its loop
+does (through :class:`teleweld.security.AuthenticatedReceiver`), pose and footswitch sockets
+stay on loopback even with a key; the loop that verifies sets this True."""
 
 MAX_CONFIG_BYTES = 1 << 20
 """Largest configuration file read (1 MiB; the example with every key is under 10 kB)."""
@@ -160,13 +166,32 @@ def check_one_port_per_role(link: LinkConfig) -> None:
                 )
 
 
-def check_bindings(link: LinkConfig, key: bytes | None) -> None:
-    """Refuse pose or footswitch sockets reachable from the network without a key."""
-    if key is not None:
-        return
+def check_bindings(link: LinkConfig, key: bytes | None, *, verified: bool | None = None) -> None:
+    """Refuse pose or footswitch sockets reachable from the network without a key.
+
+    Parameters
+    ----------
+    link : LinkConfig
+        The sockets.
+    key : bytes or None
+        The cell's key.
+    verified : bool, optional
+        Whether the service verifies the datagrams' MACs (default
+        :data:`SERVICE_VERIFIES_MACS`). While it does not, a key does not make a network
+        binding safe, and it is refused with or without one.
+    """
+    verified = SERVICE_VERIFIES_MACS if verified is None else verified
     for role in ("pose", "footswitch"):
         host = getattr(link, f"{role}_host")
-        if not is_loopback(host):
+        if is_loopback(host):
+            continue
+        if key is not None and not verified:
+            raise ValueError(
+                f"[link] {role}_host = {host!r} is not loopback: this service does not "
+                "verify the datagrams' MACs yet (docs/security.md), so a key would not stop "
+                f"another machine from moving the robot; bind {role}_host to 127.0.0.1"
+            )
+        if key is None:
             raise ValueError(
                 f"[link] {role}_host = {host!r} is not loopback, and there is no key: any "
                 f"machine on that network could move the robot. Set [auth] key or "
