@@ -215,3 +215,14 @@ def test_serve_refuses_the_exposed_binding_at_start_up_and_in_check(tmp_path, mo
 
 def test_the_default_config_needs_no_key():
     assert ServiceConfig().key is None
+
+
+def test_check_warns_when_the_input_box_reaches_beyond_the_filters_gate():
+    from teleweld.service import describe_config
+
+    inside = describe_config(ServiceConfig())
+    assert not any("magnitude gate" in line for line in inside)
+    moved = parse_config({"box": {"center": [150.0, 0.0, 400.0]}})  # z up to 548 mm
+    (warning,) = [line for line in describe_config(moved) if "magnitude gate" in line]
+    assert "0, -263.5, 252 .. 300, 263.5, 548 mm" in warning
+    assert "-200, -463.5, -348 .. 500, 463.5, 348 mm" in warning

@@ -7,7 +7,12 @@ Ebel et al., Robotics 2021); :class:`PoseFilter` is our design of that structure
 measure lag, error and smoothness against ground truth.
 
 Every filter is allocated once and then driven by two calls: ``push_frame(t, pose)`` when a
-camera frame arrives and ``step(t)`` once per 4 ms cycle.
+camera frame arrives and ``step(t)`` once per 4 ms cycle. Every frame is gated first (a
+position outside the hand's workspace plus a margin, an angle beyond a limit, a time out of
+order or far ahead of the cycle; for :class:`PoseFilter` also a χ² test of the Kalman
+innovation, with re-initialisation after persistent refusals): a frame is evidence, not a
+command. :class:`FilterCounters` (``filter.counters``, also in every
+:class:`FilterOutput`) counts what was accepted and refused per :class:`RejectReason`.
 """
 
 from teleweld.filtering._base import FrameFilter

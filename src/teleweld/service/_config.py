@@ -712,6 +712,18 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"{config.robot.max_angular_speed_deg_s:g} deg/s, correction "
         f"±{config.robot.correction_limit_mm:g} mm / ±{config.robot.correction_limit_deg:g} deg",
     ]
+    f = config.filter
+    gate_low = [v - f.gate_margin_mm for v in f.gate_low_mm]
+    gate_high = [v + f.gate_margin_mm for v in f.gate_high_mm]
+    if any(lo < g for lo, g in zip(config.box.low, gate_low, strict=True)) or any(
+        hi > g for hi, g in zip(config.box.high, gate_high, strict=True)
+    ):
+        lines.append(
+            f"warning: the input box {_fmt(tuple(config.box.low))} .. "
+            f"{_fmt(tuple(config.box.high))} mm reaches beyond the filter's magnitude gate "
+            f"{_fmt(tuple(gate_low))} .. {_fmt(tuple(gate_high))} mm ([filter] gate_low_mm, "
+            "gate_high_mm, gate_margin_mm): frames there will be refused"
+        )
     per_cycle = c.limits.max_speed_mm_s * config.cycle_time
     if min(rsi.correction_step[:3]) < per_cycle:
         lines.append(
