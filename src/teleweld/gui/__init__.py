@@ -9,11 +9,14 @@ over time (uPlot), the state in the colours of :data:`teleweld.session.STATE_COL
 last extrapolation's summary and any refusal, the input box with an edge warning (colour
 and sound) and the alarms. It sends the footswitch (space bar, button, or a USB footswitch
 that types a key) as ``footswitch`` datagrams and a pen, touch or mouse on the box canvas as
-``pose`` datagrams (:class:`PoseSwitch`).
+``pose`` datagrams (:class:`PoseSwitch`). Same origin only (:class:`PageGuard`): Host on
+every request, Origin and the page's per-start token on ``/ws`` and ``/api/``, JSON-only
+POSTs, an access token for a page on the network; telemetry only from the service.
 """
 
 from teleweld.gui._app import STATIC_DIR, GuiServer, create_app
 from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
+from teleweld.gui._guard import TOKEN_HEADER, PageGuard
 from teleweld.gui._hub import (
     POSE_SOURCES,
     FootswitchSender,
@@ -47,6 +50,7 @@ __all__ = [
     "POSE_SOURCES",
     "STATES",
     "STATIC_DIR",
+    "TOKEN_HEADER",
     "WIRE_VERSION",
     "ClientChannel",
     "DropCounter",
@@ -54,6 +58,7 @@ __all__ = [
     "FrameDecimator",
     "GuiConfig",
     "GuiServer",
+    "PageGuard",
     "PoseSwitch",
     "RecordedSession",
     "TelemetryError",
