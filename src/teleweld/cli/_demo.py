@@ -122,6 +122,15 @@ def demo(
     ] = False,
     gui_host: Annotated[str, typer.Option(help="Address of the operator page.")] = "127.0.0.1",
     gui_port: Annotated[int, typer.Option(help="Port of the operator page.")] = 8000,
+    gui_token: Annotated[
+        str | None,
+        typer.Option(
+            envvar="TELEWELD_GUI_TOKEN",
+            help="Access token of the page (open it as /?token=…); needed for a "
+            "non-loopback --gui-host.",
+            show_default=False,
+        ),
+    ] = None,
     open_browser: Annotated[
         bool, typer.Option("--open", help="Open the operator page in the default browser.")
     ] = False,
@@ -149,36 +158,13 @@ def demo(
     if not 1 <= gui_port <= 65535:
         fail(f"--gui-port must be in 1..65535, got {gui_port}")
     service = _service_parts()
-    from teleweld.gui import GuiConfig, GuiServer, TelemetryRecorder
 
     presses = demo_presses(duration)
     # Every UDP port of the cell is ephemeral, so a demo never collides with anything.
     config = service.ServiceConfig().with_ports(rsi_port=0, pose_port=0, footswitch_port=0)
-    gui = None
-    pose_options: dict[str, Any] = {}
-    if headless:
-        recorder = TelemetryRecorder(port=0).start()
-        telemetry_port = recorder.address[1]
-    else:
-        recorder = TelemetryRecorder()
-        gui_config = GuiConfig(
-            host=gui_host,
-            http_port=gui_port,
-            telemetry_port=0,
-            relay_port=0,
-            footswitch_relay_port=0,
-            box=config.box,
-        )
-        try:
-            gui = GuiServer(gui_config, on_message=recorder.record).start()
-        except (OSError, RuntimeError) as exc:
-            fail(f"{exc} (or run with --headless)")
-        state = gui.app.state
-        telemetry_port = state.telemetry_address[1]
-        pose_options = {
-            "port": state.relay_address[1],
-            "footswitch_port": state.footswitch_relay_address[1],
-        }
+    gui, recorder, telemetry_port, pose_options = _start_page(
+        headless, gui_host, gui_port, gui_token, config.box
+    )
     config = config.with_ports(telemetry_port=telemetry_port)
     quiet = logging.getLogger().getEffectiveLevel() > logging.DEBUG
     cell = service.Cell(
@@ -228,6 +214,44 @@ def demo(
     _report(output_dir, messages, result, config, presses, pattern, seed, duration, pen_used)
     if interrupted or result is None:
         raise typer.Exit(code=1)
+
+
+def _start_page(
+    headless: bool, host: str, port: int, token: str | None, box: Any
+) -> tuple[Any, Any, int, dict[str, Any]]:
+    """The operator page (or, headless, only a telemetry recorder) before the cell starts.
+
+    Returns the GUI server (None when headless), the recorder, the telemetry port the
+    service must send to, and the pose simulator's options (the page relays its datagrams).
+    """
+    from teleweld.gui import GuiConfig, GuiServer, TelemetryRecorder
+
+    if headless:
+        recorder = TelemetryRecorder(port=0).start()
+        return None, recorder, recorder.address[1], {}
+    recorder = TelemetryRecorder()
+    try:
+        gui_config = GuiConfig(
+            host=host,
+            http_port=port,
+            telemetry_port=0,
+            relay_port=0,
+            footswitch_relay_port=0,
+            box=box,
+            access_token=token,
+        )
+    except ValueError as exc:
+        fail(str(exc).replace("--host", "--gui-host").replace("--token", "--gui-token"))
+    try:
+        gui = GuiServer(gui_config, on_message=recorder.record).start()
+    except (OSError, RuntimeError) as exc:
+        fail(f"{exc} (or run with --headless)")
+    state = gui.app.state
+    options = {
+        "port": state.relay_address[1],
+        "footswitch_port": state.footswitch_relay_address[1],
+    }
+    return gui, recorder, state.telemetry_address[1], options
 
 
 def _hand_in_robot_frame(session: Any) -> Any:

@@ -9,6 +9,8 @@
   and :class:`TelemetrySender` (never blocks).
 * :mod:`~teleweld.service._loop` -- :class:`Service`: receive → :class:`~teleweld.cell.CellCycle`
   → reply → telemetry, once per ``<Rob>`` packet.
+* :mod:`~teleweld.service._safety` -- what a configuration must not do: keys, non-loopback
+  bindings without one, two roles on a port, limits above the robot's own, oversize files.
 * :mod:`~teleweld.service._posesim` -- a synthetic welder streamed as ``pose`` datagrams.
 * :mod:`~teleweld.service._process` -- service, robot simulator and pose simulator as
   processes (:func:`run_cell`, :class:`Cell`).
@@ -18,10 +20,13 @@ The messages themselves are :mod:`teleweld.wire`.
 
 from teleweld.service._config import (
     BUILT_IN,
+    MAX_CONFIG_BYTES,
+    AuthConfig,
     ConfigError,
     LinkConfig,
     MappingConfig,
     ProcessConfig,
+    RobotLimits,
     RsiSettings,
     ServiceConfig,
     cell_settings,
@@ -39,6 +44,8 @@ from teleweld.service._telemetry import CycleReporter, TelemetrySender
 
 __all__ = [
     "BUILT_IN",
+    "MAX_CONFIG_BYTES",
+    "AuthConfig",
     "Cell",
     "CellError",
     "CellResult",
@@ -51,6 +58,7 @@ __all__ = [
     "PoseSimResult",
     "PoseSimulator",
     "ProcessConfig",
+    "RobotLimits",
     "RsiLink",
     "RsiSettings",
     "Service",
