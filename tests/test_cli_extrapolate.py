@@ -120,7 +120,7 @@ def json_summary(result) -> dict:
 
 
 def window_times(end: float) -> np.ndarray:
-    n = round(WINDOW / T) + 1
+    n = round(WINDOW / T)  # ExtrapolationParams.fit_window_samples
     return end - (n - 1 - np.arange(n)) * T
 
 
@@ -304,7 +304,11 @@ def test_bad_recording(tmp_path, case):
 def test_too_little_data_for_the_window(files, tmp_path):
     line = assert_clean_failure(
         run(files["short"], "-o", tmp_path / "out.csv"),
-        ["has 10.00 s of data before t=10 s", "the fit window needs 15 s"],
+        # 0, 4 ms, …, 10 s: 2501 samples of 4 ms; 15 s of them are 3750.
+        [
+            "recording has 2501 samples (10.004 s at 4 ms) up to t=10 s",
+            "the fit window needs 3750 samples (15 s at 4 ms)",
+        ],
     )
     assert str(files["short"]) in line
 

@@ -375,10 +375,11 @@ def test_uniform_window_can_end_at_the_last_sample_and_start_at_the_first():
 def test_uniform_window_with_too_little_data_says_how_much_there_is_and_is_needed():
     rec = _closed_form_recording(250.0, 10.0)
     with pytest.raises(RecordingError) as info:
-        uniform_window(rec, 8.0, T, 3751)  # 15 s window
+        uniform_window(rec, 8.0, T, 3750)  # the 15 s window: 3750 samples of 4 ms
     message = str(info.value)
-    assert "8.00 s of data before t=8 s" in message
-    assert "needs 15 s" in message
+    # Samples at 0, 4 ms, …, 8 s: 2001 of them, covering 2001 × 4 ms = 8.004 s.
+    assert "recording has 2001 samples (8.004 s at 4 ms) up to t=8 s" in message
+    assert "needs 3750 samples (15 s at 4 ms)" in message
     assert message.startswith("closed-form.csv: ")
 
 

@@ -330,9 +330,12 @@ def uniform_window(
         )
     grid = end - (samples - 1 - np.arange(samples)) * sample_time
     if grid[0] < t[0] - tolerance:
+        have = math.floor((end - t[0]) / sample_time + 1e-6) + 1
+        ms = 1e3 * sample_time
         raise RecordingError(
-            f"recording has {end - t[0]:.2f} s of data before t={end:g} s; "
-            f"the fit window needs {(samples - 1) * sample_time:g} s",
+            f"recording has {have} samples ({have * sample_time:.6g} s at {ms:g} ms) up to "
+            f"t={end:g} s; the fit window needs {samples} samples "
+            f"({samples * sample_time:.6g} s at {ms:g} ms)",
             path=recording.path,
         )
     poses, resampled = resample(t, recording.poses, grid, tolerance=tolerance)

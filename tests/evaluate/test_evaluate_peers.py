@@ -14,7 +14,7 @@ from teleweld.evaluate import (
 from teleweld.extrapolation import ExtrapolationParams, Model
 
 T = 0.004
-N = 3751  # 15 s fit window
+N = 3750  # 15 s fit window (ExtrapolationParams.fit_window_samples)
 
 
 def poses_from(y, z):
@@ -37,9 +37,9 @@ def test_dominant_sine_recovers_frequency_amplitude_and_phase():
 
 
 # A signal even about the window's middle sample with whole periods in the window is
-# orthogonal to the regressor [1, t] (up to the one sample past the last whole period), so the
+# orthogonal to the regressor [1, t], so the
 # linear fit of Eq. (1)-(2) leaves it intact and the continuation is known in closed form.
-MID = (N - 1) // 2
+MID = (N - 1) / 2  # 1874.5: 3750 samples are exactly 10 periods of 375
 
 
 def test_sine_template_continues_a_line_plus_sine_exactly():

@@ -14,7 +14,7 @@ from teleweld.extrapolation import (
 )
 
 T = 0.004
-N = 3751  # the 15 s fit window
+N = 3750  # the 15 s fit window (ExtrapolationParams.fit_window_samples)
 
 
 def _poses(y, z, travel_mm_s=4.0):

@@ -1,4 +1,4 @@
-"""The improved default method ("teleweld") against closed-form truths."""
+"""The former default method ("acf-spline", ACF period and folded spline) against closed forms."""
 
 import json
 import math
@@ -10,19 +10,18 @@ from typer.testing import CliRunner
 
 from teleweld.cli import app
 from teleweld.extrapolation import (
-    DEFAULT_METHOD,
     ExtrapolationParams,
     Extrapolator,
     JointDecision,
     NoPatternError,
     PerAxisDecision,
     PeriodEstimate,
+    acf_spline_method,
     fundamental_lag,
     make_method,
     paper_method,
     principal_rms,
     refine_period,
-    teleweld_method,
 )
 from teleweld.recording import write_recording
 
@@ -158,7 +157,7 @@ def test_velocity_blend_continues_position_and_velocity():
         )
 
     poses = _poses(y_true(t), z_true(t))
-    model = make_method("teleweld").fit(poses)
+    model = make_method("acf-spline").fit(poses)
     start = model.horizon(np.array([0.0, 1.0]))
     np.testing.assert_allclose(start[0], poses[-1], atol=1e-9)
     # The first step has the truth's velocity: the one-sided difference of the truth over
@@ -178,14 +177,14 @@ def test_weak_rhythm_is_refused_with_its_confidence():
     y = sps.lfilter(b, a, rng.normal(0, 40.0, N + 2000))[2000:]
     z = sps.lfilter(b, a, rng.normal(0, 40.0, N + 2000))[2000:]
     with pytest.raises(NoPatternError, match=r"no stable rhythm: ACF peak 0\.\d\d < 0\.30"):
-        teleweld_method().fit(_poses(y, z))
+        acf_spline_method().fit(_poses(y, z))
 
 
 def test_one_period_for_both_axes_keeps_their_phase_for_ten_minutes():
     t = _time()
     y = 6.0 * np.sin(2 * np.pi * t / 1.37)
     z = 1.0 * t + 2.0 * np.sin(4 * np.pi * t / 1.37)
-    model = teleweld_method().fit(_poses(y, z))
+    model = acf_spline_method().fit(_poses(y, z))
     assert model.axis("y").period is model.axis("z").period
     k = np.arange(0, round(600 / T), 997)
     out = model.horizon(k)
@@ -206,7 +205,7 @@ def test_the_x_axis_is_extrapolated_on_request():
     x = 150.0 + 3.0 * np.sin(2 * np.pi * t / 1.5)  # a pipe: the distance varies with the weave
     y = 6.0 * np.sin(2 * np.pi * t / 1.5)
     z = 2.0 * t
-    model = make_method(DEFAULT_METHOD, axes=("x", "y", "z")).fit(_poses(y, z, x))
+    model = make_method("acf-spline", axes=("x", "y", "z")).fit(_poses(y, z, x))
     k = np.arange(251, 1000)
     np.testing.assert_allclose(
         model.horizon(k)[:, 0], 150.0 + 3.0 * np.sin(2 * np.pi * k * T / 1.5), atol=0.05
@@ -215,9 +214,9 @@ def test_the_x_axis_is_extrapolated_on_request():
     # been stopped smoothly (the blend's velocity term, gone after a few 1/λ samples).
     paper = paper_method().fit(_poses(y, z, x)).horizon(k)[:, 0]
     np.testing.assert_array_equal(paper, x[-1])
-    held = make_method(DEFAULT_METHOD).fit(_poses(y, z, x)).horizon(k)[:, 0]
+    held = make_method("acf-spline").fit(_poses(y, z, x)).horizon(k)[:, 0]
     np.testing.assert_allclose(held, x[-1], atol=1e-6)
-    start = make_method(DEFAULT_METHOD).fit(_poses(y, z, x)).horizon(np.arange(2))[:, 0]
+    start = make_method("acf-spline").fit(_poses(y, z, x)).horizon(np.arange(2))[:, 0]
     assert start[1] - start[0] == pytest.approx(2 * (x[-1] - x[-2]) - (x[-2] - x[-3]), abs=1e-9)
     with pytest.raises(ValueError, match="axes must be distinct names among x, y, z"):
         Extrapolator(axes=("y", "a"))

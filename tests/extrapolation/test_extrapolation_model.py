@@ -17,7 +17,7 @@ from teleweld.extrapolation import (
 )
 
 T = 0.004
-N = 3751  # a 15 s fit window at 250 Hz
+N = 3750  # a 15 s fit window at 250 Hz (ExtrapolationParams.fit_window_samples)
 HELD = np.array([12.0, 0.0, 0.0, 1.5, -2.0, 90.0])
 
 
@@ -176,8 +176,14 @@ def test_amplitude_correction_gives_the_measured_extremes():
 
 def test_too_little_data_says_how_much_there_is_and_is_needed():
     t = _time(1000)
-    with pytest.raises(InsufficientDataError, match=r"4\.00 s of data .* needs 15 s"):
+    # 1000 samples of 4 ms are 4 s; 15 s of 4 ms samples are 3750 (both counts agree).
+    with pytest.raises(
+        InsufficientDataError,
+        match=r"1000 samples \(4 s at 4 ms\) of data .* needs 3750 samples \(15 s at 4 ms\)",
+    ):
         paper_method().fit(_poses(np.sin(t), t))
+    exactly = _time(3750)  # a recording of exactly 15 s at 250 Hz fills the window
+    assert paper_method().fit(_poses(np.sin(exactly), exactly)).mode in ("line", "pattern")
 
 
 def test_pattern_too_slow_for_three_periods_in_the_window_is_refused():

@@ -53,7 +53,10 @@ from teleweld.extrapolation import (
     ExtrapolationParams,
     Method,
     Model,
+    Transition,
+    hand_step_bound,
     make_method,
+    transition_onto,
 )
 
 __all__ = ["Command", "ControllerParams", "HandoverController"]
@@ -238,8 +241,7 @@ class HandoverController:
         self.hand_history = PoseHistory(p.fit_window_samples)
         self._holding: tuple[int, int, np.ndarray] | None = None
         self._k_offset = 0
-        self._correction_p = np.zeros(6)
-        self._correction_q = np.zeros(6)
+        self._transition: Transition | None = None
         self._j = 0
 
     @property
@@ -444,32 +446,28 @@ class HandoverController:
         self.model = model
         self._k_offset = offset
         self._j = 0
-        if offset > 0:
-            # Make the switch continuous with the command actually sent since the snapshot.
-            p = self.params.extrapolation
-            here, before = model.sample(offset), model.sample(offset - 1)
-            self._correction_p = self.limiter.pose - here
-            velocity_gap = self.limiter.velocity * self.sample_time - (here - before)
-            self._correction_q = velocity_gap + p.blend_decay * self._correction_p
-        else:
-            self._correction_p[:] = 0.0
-            self._correction_q[:] = 0.0
+        self._transition = None
+        if offset > 0 and len(self.history) >= 60:
+            # C2 onto the model from the command actually sent since the snapshot, within
+            # the hand's own per-step velocity change over the last second.
+            second = min(len(self.hand_history), round(1.0 / self.sample_time))
+            bound = hand_step_bound(self.hand_history.latest(second), second)
+            self._transition = transition_onto(
+                self.history.latest(60), model, offset, bound=bound, sample_time=self.sample_time
+            )
         summary = model.summary()
-        summary["fit_ms"] = getattr(model, "fit_ms", None)
         out.append(ControllerEvent(t, EventKind.FIT, f"extrapolating a {model.mode}", summary))
         self._change_state(t, ControlState.EXTRAPOLATING, out)
 
     def _arm_holding(self, t: float, out: list[ControllerEvent]) -> bool:
         """Wait for the holding position; False if there is no rhythm to wait for."""
-        summary = self.model.summary() if self.model is not None else {}
-        axes = summary.get("axes", {})
-        periods = [a["period_s"] for a in axes.values() if a.get("period_s")]
-        if not periods:
+        period_s = self.model.period_s if self.model is not None else None
+        if not period_s:
             return False
-        period = max(2, round(min(periods) / self.sample_time))
+        period = max(2, round(period_s / self.sample_time))
         if len(self.hand_history) < period or len(self.history) < period:
             return False
-        travel = np.array([axes.get(n, {}).get("slope_mm_per_s", 0.0) for n in ("y", "z")])
+        travel = self.model.travel_velocity[1:3]  # type: ignore[union-attr]
         norm = float(np.hypot(*travel))
         lateral = np.array([-travel[1], travel[0]]) / norm if norm > 1e-9 else np.array([1.0, 0.0])
         wait = min(period, round(self.params.holding_max_wait_s / self.sample_time))
@@ -531,10 +529,8 @@ class HandoverController:
             self._j += 1
             j = self._j
             self.model.sample_into(self._k_offset + j, target)  # type: ignore[union-attr]
-            if self._k_offset > 0 and j < 2000:
-                p = self.params.extrapolation
-                target += self._correction_p * math.exp(-p.blend_decay * j)
-                target += self._correction_q * (j * math.exp(-p.velocity_blend_decay * j))
+            if self._transition is not None:
+                self._transition.add_into(j, target)
             return target
         if hand is None:
             self._anchored = False
@@ -582,10 +578,7 @@ class HandoverController:
 
 def _timed_fit(method: Method, window: np.ndarray) -> Model:
     """Fit and note how long it took (module level, so a worker process can run it)."""
-    started = time.perf_counter_ns()
-    model = method.fit(window)
-    model.fit_ms = (time.perf_counter_ns() - started) / 1e6  # type: ignore[attr-defined]
-    return model
+    return method.fit(window)  # the model carries its own fit time (fit_s)
 
 
 def _warm_up() -> None:

@@ -2,6 +2,10 @@
 
 The synthetic suites (:data:`SUITES`) score against the truth at activation; the real-motion
 track (:func:`load_real_track`, :func:`run_real_suite`) against what the person did next.
+
+Importing the package registers the peer methods (:data:`PEERS`) in the one method registry,
+:data:`teleweld.extrapolation.METHODS` (:func:`register_peers`), so ``make_method("sine")``
+builds a peer exactly as it builds a core method.
 """
 
 from teleweld.evaluate._metrics import (
@@ -27,6 +31,7 @@ from teleweld.evaluate._peers import (
     decimate_to_season,
     dominant_sine,
     holtwinters_available,
+    register_peers,
 )
 from teleweld.evaluate._real import (
     REAL_METHODS,
@@ -116,6 +121,7 @@ __all__ = [
     "real_methods",
     "real_report_notes",
     "real_report_sections",
+    "register_peers",
     "resample_uniform",
     "rhythm_study",
     "run_case",
@@ -133,3 +139,5 @@ __all__ = [
     "truth_at_activation",
     "write_real_figures",
 ]
+
+register_peers()

@@ -268,9 +268,10 @@ def plot_spline_fit(
                 lw=0.9,
                 label="g·S + o over the window",
             )
-            pos = np.asarray(axis.support_positions)
-            knots = axis.gain * axis.spline.a + axis.offset_mm
-            ax.plot((pos - (n - 1)) * T, knots, "s", color="tab:blue", ms=5, label="supports")
+            if axis.support_positions is not None:  # a spline; a harmonic shape has none
+                pos = np.asarray(axis.support_positions)
+                knots = axis.gain * axis.spline.a + axis.offset_mm
+                ax.plot((pos - (n - 1)) * T, knots, "s", color="tab:blue", ms=5, label="supports")
         ax.axvline(0.0, color="k", lw=0.8, ls="--")
         ax.set_title(f"({'bc'[row - 1]}) residual r_{axis.name} — {axis.mode}")
         ax.set_xlabel("t − T_activation / s")

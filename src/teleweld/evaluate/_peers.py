@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -32,13 +33,14 @@ from teleweld.extrapolation import (
     ExtrapolationModel,
     ExtrapolationParams,
     LinearFit,
-    Method,
+    MethodFactory,
     NoPatternError,
     acf_fft,
     check_window,
     classify_residual,
     fit_linear_direction,
     highest_acf_peak,
+    register_method,
 )
 
 __all__ = [
@@ -51,6 +53,7 @@ __all__ = [
     "decimate_to_season",
     "dominant_sine",
     "holtwinters_available",
+    "register_peers",
 ]
 
 _log = logging.getLogger(__name__)
@@ -90,6 +93,12 @@ class _LineAxis:
             + (self.blend.values(k))
         )
 
+    period_s = None
+
+    @property
+    def slope_mm_per_s(self) -> float:
+        return self.linear.slope
+
     def summary(self) -> dict[str, Any]:
         return {
             "mode": self.mode,
@@ -128,6 +137,14 @@ class _SineAxis:
             + self.amplitude_mm * np.sin(2.0 * math.pi * self.frequency_hz * t + self.phase_rad)
             + self.blend.values(np.asarray(k, dtype=float))
         )
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.frequency_hz
+
+    @property
+    def slope_mm_per_s(self) -> float:
+        return self.linear.slope
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -181,6 +198,14 @@ class _TableAxis:
         periodic = np.interp(u, np.arange(n + 1), self._closed)  # type: ignore[attr-defined]
         return self.intercept + self.slope_per_sample * k + periodic + self.blend.values(k)
 
+    @property
+    def period_s(self) -> float:
+        return self.period_samples * self.sample_time
+
+    @property
+    def slope_mm_per_s(self) -> float:
+        return self.slope_per_sample / self.sample_time
+
     def summary(self) -> dict[str, Any]:
         return {
             "mode": self.mode,
@@ -218,12 +243,14 @@ class _PeerBase:
     name = "peer"
 
     def __init__(
-        self, params: ExtrapolationParams | None = None, axes: Sequence[str] = ("y", "z")
+        self, params: ExtrapolationParams | None = None, *, axes: Sequence[str] = ("y", "z")
     ) -> None:
         self.params = params if params is not None else ExtrapolationParams()
         self.axes = tuple(axes)
+        self._started = 0.0
 
     def _prepare(self, poses: np.ndarray) -> tuple[np.ndarray, dict[str, LinearFit], set[str]]:
+        self._started = time.perf_counter()
         p = self.params
         window = check_window(poses, p)
         linear = {
@@ -236,6 +263,10 @@ class _PeerBase:
             if classify_residual(fit.residual, p.tremor_threshold_mm).is_pattern
         }
         return window, linear, pattern
+
+    def _elapsed(self) -> float:
+        """Seconds since :meth:`_prepare` began this fit."""
+        return time.perf_counter() - self._started
 
     def _line(self, window: np.ndarray, name: str, fit: LinearFit) -> _LineAxis:
         blend = _blend_to(window[-1, AXES.index(name)], fit.intercept, self.params.blend_decay)
@@ -261,8 +292,14 @@ class SineTemplate(_PeerBase):
 
     name = "sine"
 
-    def __init__(self, params: ExtrapolationParams | None = None, f_max_hz: float = 4.0) -> None:
-        super().__init__(params)
+    def __init__(
+        self,
+        params: ExtrapolationParams | None = None,
+        *,
+        axes: Sequence[str] = ("y", "z"),
+        f_max_hz: float = 4.0,
+    ) -> None:
+        super().__init__(params, axes=axes)
         if not 0 < f_max_hz < 0.5 / self.params.sample_time:
             raise ValueError(f"f_max_hz must be in (0, Nyquist), got {f_max_hz!r}")
         self.f_max_hz = f_max_hz
@@ -280,7 +317,7 @@ class SineTemplate(_PeerBase):
             unblended = _SineAxis(fit, fit.residual_rms, Blend(decay=p.blend_decay), f, amp, phase)
             blend = _blend_to(window[-1, AXES.index(name)], unblended.value(0), p.blend_decay)
             axes[name] = _SineAxis(fit, fit.residual_rms, blend, f, amp, phase)
-        return PeerModel(self.name, p.sample_time, window[-1], axes)
+        return PeerModel(self.name, p.sample_time, window[-1], axes, fit_s=self._elapsed())
 
 
 def dominant_sine(
@@ -413,7 +450,9 @@ class SeasonalNaive(_PeerBase):
                 blend,
                 p.sample_time,
             )
-        return PeerModel(self.name, p.sample_time, window[-1], axes, {"period_lag": lag})
+        return PeerModel(
+            self.name, p.sample_time, window[-1], axes, {"period_lag": lag}, fit_s=self._elapsed()
+        )
 
 
 def holtwinters_available() -> bool:
@@ -502,9 +541,14 @@ class HoltWinters(_PeerBase):
     name = "holt-winters"
 
     def __init__(
-        self, params: ExtrapolationParams | None = None, step_s: float = 0.04, max_iter: int = 200
+        self,
+        params: ExtrapolationParams | None = None,
+        *,
+        axes: Sequence[str] = ("y", "z"),
+        step_s: float = 0.04,
+        max_iter: int = 200,
     ) -> None:
-        super().__init__(params)
+        super().__init__(params, axes=axes)
         if not holtwinters_available():
             raise ImportError("Holt-Winters needs statsmodels: pip install 'teleweld[holtwinters]'")
         if not self.params.sample_time <= step_s <= 1.0:
@@ -568,12 +612,22 @@ class HoltWinters(_PeerBase):
                 key: float(result.params[key])
                 for key in ("smoothing_level", "smoothing_trend", "smoothing_seasonal")
             }
-        return PeerModel(self.name, p.sample_time, window[-1], axes, info)
+        return PeerModel(self.name, p.sample_time, window[-1], axes, info, fit_s=self._elapsed())
 
 
-PEERS: dict[str, Callable[[ExtrapolationParams | None], Method]] = {
+PEERS: dict[str, MethodFactory] = {
     "sine": SineTemplate,
     "seasonal-naive": SeasonalNaive,
     "holt-winters": HoltWinters,
 }
-"""Peer methods by name (Holt-Winters needs statsmodels; see :func:`holtwinters_available`)."""
+"""Peer methods by name (Holt-Winters needs statsmodels; see :func:`holtwinters_available`).
+
+They are registered in :data:`teleweld.extrapolation.METHODS` (one registry, one factory
+signature) by :func:`register_peers`, which ``teleweld.evaluate`` calls when imported.
+"""
+
+
+def register_peers() -> None:
+    """Register every peer in :data:`teleweld.extrapolation.METHODS` (idempotent)."""
+    for name, factory in PEERS.items():
+        register_method(name, factory)

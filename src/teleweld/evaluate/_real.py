@@ -81,7 +81,6 @@ from teleweld.evaluate._metrics import (
     analyse_output,
     output_period,
 )
-from teleweld.evaluate._peers import PEERS
 from teleweld.extrapolation import (
     AXES,
     ExtrapolationError,
@@ -987,7 +986,7 @@ def real_methods(params: ExtrapolationParams | None = None) -> dict[str, Method]
     """The methods of the real track (:data:`REAL_METHODS`), built with ``params``."""
     methods: dict[str, Method] = {}
     for name in REAL_METHODS:
-        methods[name] = PEERS[name](params) if name in PEERS else make_method(name, params)
+        methods[name] = make_method(name, params)
     return methods
 
 

@@ -27,7 +27,14 @@ from teleweld.evaluate._metrics import (
     truth_at_activation,
 )
 from teleweld.evaluate._peers import PEERS, holtwinters_available
-from teleweld.extrapolation import METHODS, ExtrapolationError, ExtrapolationParams, Method, Model
+from teleweld.extrapolation import (
+    CORE_METHODS,
+    ExtrapolationError,
+    ExtrapolationParams,
+    Method,
+    Model,
+    make_method,
+)
 from teleweld.motion import OperatorModel, SyntheticWeld, standard_pattern, synthesize_weld
 
 __all__ = [
@@ -161,16 +168,16 @@ def synthesize_case(case: Case, config: SuiteConfig, sample_time: float = 0.004)
 
 
 def all_methods(params: ExtrapolationParams | None = None) -> dict[str, Method]:
-    """Every core method (:data:`~teleweld.extrapolation.METHODS`) and every peer.
+    """Every core method (:data:`~teleweld.extrapolation.CORE_METHODS`) and every peer.
 
     Holt-Winters is left out, with a warning in the log, when statsmodels is missing.
     """
-    methods: dict[str, Method] = {name: make(params) for name, make in METHODS.items()}
-    for name, make in PEERS.items():
+    methods: dict[str, Method] = {}
+    for name in (*CORE_METHODS, *PEERS):
         if name == "holt-winters" and not holtwinters_available():
             _log.warning("holt-winters skipped: statsmodels is not installed")
             continue
-        methods[name] = make(params)
+        methods[name] = make_method(name, params)
     return methods
 
 

@@ -15,8 +15,15 @@ Robotics 2021, 10(2), 77, Section 3, as read in the project's SPEC.md:
 7. x and the angles held: :class:`ExtrapolationModel`.
 
 :class:`Extrapolator` runs the steps with interchangeable strategies;
-:func:`make_method` builds a named method: ``"paper"`` (as published) or ``"teleweld"``
-(the improved default, :func:`teleweld_method`).
+:func:`make_method` builds a named method from the one registry, :data:`METHODS`:
+``"paper"`` (as published), ``"teleweld"`` (the default, :func:`teleweld_method`: period and
+shape complexity chosen by cross-validated prediction, periods only in a plausible weave
+range, a C2 transition at the press) and ``"acf-spline"`` (the former default,
+:func:`acf_spline_method`); peer methods register into it with :func:`register_method`.
+The fitted :class:`ExtrapolationModel` has typed accessors (``period_s``,
+``travel_velocity``, ``fit_s``, ``confidence``) beside its JSON ``summary()``.
+:func:`transition_onto` is the C2 transition from a commanded state onto a model, for a
+switch that follows the fit.
 """
 
 from teleweld.extrapolation._acf import (
@@ -46,22 +53,21 @@ from teleweld.extrapolation._errors import (
     InsufficientDataError,
     NoPatternError,
 )
+from teleweld.extrapolation._harmonic import HarmonicShape, line_harmonic_design
 from teleweld.extrapolation._improved import (
     FoldedLeastSquaresSpline,
     JointDecision,
     JointRefinedPeriod,
     NoAmplitudeCorrection,
     VelocityBlend,
+    acf_spline_method,
     fundamental_lag,
     joint_fundamental_lag,
     measured_velocity,
     principal_direction,
-    teleweld_method,
 )
 from teleweld.extrapolation._linear import LinearFit, fit_linear_direction
 from teleweld.extrapolation._method import (
-    DEFAULT_METHOD,
-    METHODS,
     AmplitudeStrategy,
     BlendStrategy,
     DecisionStrategy,
@@ -77,19 +83,47 @@ from teleweld.extrapolation._method import (
     SampledACFPeriod,
     ShapeStrategy,
     check_window,
-    make_method,
     paper_method,
 )
 from teleweld.extrapolation._model import AXES, AxisExtrapolation, ExtrapolationModel
 from teleweld.extrapolation._params import ExtrapolationParams
+from teleweld.extrapolation._registry import (
+    CORE_METHODS,
+    DEFAULT_METHOD,
+    METHODS,
+    MethodFactory,
+    make_method,
+    register_method,
+)
 from teleweld.extrapolation._spline import (
     CyclicSplineSystem,
     PeriodicSpline,
     spline_through_last_period,
 )
+from teleweld.extrapolation._teleweld import (
+    C2Blend,
+    CrossValidatedPattern,
+    HarmonicLeastSquares,
+    PatternChoice,
+    TeleweldParams,
+    choose_pattern,
+    cross_validate,
+    period_candidates,
+    teleweld_method,
+)
+from teleweld.extrapolation._transition import (
+    QuinticBlend,
+    Transition,
+    hand_step_bound,
+    measured_state,
+    quintic_onto,
+    state_window_for,
+    transition_onto,
+)
 
 __all__ = [
     "AXES",
+    "CORE_METHODS",
     "DEFAULT_METHOD",
     "METHODS",
     "AmplitudeCorrection",
@@ -97,6 +131,8 @@ __all__ = [
     "AxisExtrapolation",
     "Blend",
     "BlendStrategy",
+    "C2Blend",
+    "CrossValidatedPattern",
     "CyclicSplineSystem",
     "DecisionStrategy",
     "ExtrapolationError",
@@ -105,6 +141,8 @@ __all__ = [
     "Extrapolator",
     "FoldedLeastSquaresSpline",
     "FullACFPeriod",
+    "HarmonicLeastSquares",
+    "HarmonicShape",
     "InsufficientDataError",
     "JointDecision",
     "JointRefinedPeriod",
@@ -112,38 +150,54 @@ __all__ = [
     "LinearFit",
     "MedianExtremesAmplitude",
     "Method",
+    "MethodFactory",
     "Model",
     "MotionDecision",
     "NoAmplitudeCorrection",
     "NoPatternError",
+    "PatternChoice",
     "PerAxisDecision",
     "PeriodEstimate",
     "PeriodStrategy",
     "PeriodicSpline",
     "PositionBlend",
+    "QuinticBlend",
     "SampledACFPeriod",
     "ShapeStrategy",
+    "TeleweldParams",
+    "Transition",
     "VelocityBlend",
     "acf_at",
     "acf_direct",
     "acf_fft",
+    "acf_spline_method",
     "amplitude_correction",
     "check_window",
+    "choose_pattern",
     "classify_residual",
+    "cross_validate",
     "fit_linear_direction",
     "fundamental_lag",
+    "hand_step_bound",
     "highest_acf_peak",
     "joint_fundamental_lag",
+    "line_harmonic_design",
     "make_method",
+    "measured_state",
     "measured_velocity",
     "overlap_normalised_acf",
     "paper_method",
+    "period_candidates",
     "period_extremes",
     "principal_direction",
     "principal_rms",
+    "quintic_onto",
     "refine_period",
+    "register_method",
     "residual_rms",
     "sampled_acf_period",
     "spline_through_last_period",
+    "state_window_for",
     "teleweld_method",
+    "transition_onto",
 ]

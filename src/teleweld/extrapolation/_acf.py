@@ -136,6 +136,11 @@ class PeriodEstimate:
     search_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
+    def confidence(self) -> float:
+        """How far to trust the period: here Ψ(j*)/Ψ(0) (a method's estimate may say more)."""
+        return self.peak_ratio
+
+    @property
     def period_s(self) -> float:
         """The period in seconds, P = j*·T."""
         return self.lag * self.sample_time

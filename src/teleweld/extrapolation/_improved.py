@@ -1,4 +1,8 @@
-"""Beyond the paper: the strategies of the improved default method (``"teleweld"``).
+"""Beyond the paper: the strategies of the ACF-and-spline method (``"acf-spline"``).
+
+This was the default method before the cross-validated one (``"teleweld"``,
+:mod:`teleweld.extrapolation._teleweld`); it stays for comparison, and several of its pieces
+(the joint decision, the principal direction) are the default's too.
 
 Each addresses one weak point of the paper's method that shows on a real operator
 (SPEC, "Known weak points"); the paper's method stays available as ``"paper"``.
@@ -47,7 +51,7 @@ from teleweld.extrapolation._blend import Blend
 from teleweld.extrapolation._decision import MotionDecision, principal_rms
 from teleweld.extrapolation._errors import InsufficientDataError, NoPatternError
 from teleweld.extrapolation._linear import LinearFit
-from teleweld.extrapolation._method import METHODS, Extrapolator
+from teleweld.extrapolation._method import Extrapolator
 from teleweld.extrapolation._model import AxisExtrapolation
 from teleweld.extrapolation._params import ExtrapolationParams
 from teleweld.extrapolation._spline import CyclicSplineSystem, PeriodicSpline
@@ -58,11 +62,11 @@ __all__ = [
     "JointRefinedPeriod",
     "NoAmplitudeCorrection",
     "VelocityBlend",
+    "acf_spline_method",
     "fundamental_lag",
     "joint_fundamental_lag",
     "measured_velocity",
     "principal_direction",
-    "teleweld_method",
 ]
 
 
@@ -262,9 +266,10 @@ class FoldedLeastSquaresSpline:
         return self._systems[n]
 
     def fit(
-        self, linear: LinearFit, lag: float, params: ExtrapolationParams
+        self, linear: LinearFit, estimate: PeriodEstimate, params: ExtrapolationParams
     ) -> tuple[PeriodicSpline, np.ndarray, LinearFit]:
         """The joint least-squares fit; positions are the knots within the last period."""
+        lag = estimate.lag
         residual = linear.residual
         n_samples = residual.shape[0]
         available = int(np.floor((n_samples - 1) / lag))
@@ -364,10 +369,10 @@ class VelocityBlend:
         return Blend(position=position, linear=linear, decay=tau, linear_decay=lam)
 
 
-def teleweld_method(
-    params: ExtrapolationParams | None = None, axes: Sequence[str] = ("y", "z")
+def acf_spline_method(
+    params: ExtrapolationParams | None = None, *, axes: Sequence[str] = ("y", "z")
 ) -> Extrapolator:
-    """The improved default method: joint decision and period, folded LSQ spline, C1 blend.
+    """The former default: joint decision, ACF period, folded LSQ spline, C1 blend.
 
     Parameters
     ----------
@@ -383,7 +388,7 @@ def teleweld_method(
     """
     return Extrapolator(
         params,
-        name="teleweld",
+        name="acf-spline",
         decision=JointDecision(),
         period=JointRefinedPeriod(),
         shape=FoldedLeastSquaresSpline(),
@@ -392,6 +397,3 @@ def teleweld_method(
         axes=axes,
         blend_held=True,
     )
-
-
-METHODS["teleweld"] = teleweld_method

@@ -10,6 +10,7 @@ touching them.
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
@@ -36,8 +37,6 @@ from teleweld.extrapolation._spline import (
 )
 
 __all__ = [
-    "DEFAULT_METHOD",
-    "METHODS",
     "AmplitudeStrategy",
     "BlendStrategy",
     "DecisionStrategy",
@@ -53,7 +52,6 @@ __all__ = [
     "SampledACFPeriod",
     "ShapeStrategy",
     "check_window",
-    "make_method",
     "paper_method",
 ]
 
@@ -77,8 +75,20 @@ class Model(Protocol):
     def horizon(self, k: np.ndarray) -> np.ndarray:
         """Poses at many sample indices, shape (len(k), 6)."""
 
+    @property
+    def period_s(self) -> float | None:
+        """The continued pattern's period (s); None for a line."""
+
+    @property
+    def travel_velocity(self) -> np.ndarray:
+        """The travel velocity that is continued, (x, y, z) in mm/s."""
+
+    @property
+    def fit_s(self) -> float | None:
+        """Wall time of the fit that built the model (s), measured by the fitter."""
+
     def summary(self) -> dict[str, Any]:
-        """JSON-ready description of the fit."""
+        """JSON-ready description of the fit (keys in :meth:`ExtrapolationModel.summary`)."""
 
 
 @runtime_checkable
@@ -114,9 +124,13 @@ class ShapeStrategy(Protocol):
     """Fits the periodic shape of one axis (and may refine its linear direction with it)."""
 
     def fit(
-        self, linear: LinearFit, lag: float, params: ExtrapolationParams
-    ) -> tuple[PeriodicSpline, np.ndarray, LinearFit]:
-        """The spline (phase 0 at activation), its points' window positions, and the line."""
+        self, linear: LinearFit, estimate: PeriodEstimate, params: ExtrapolationParams
+    ) -> tuple[Any, np.ndarray | None, LinearFit]:
+        """The shape, its supporting points' window positions, and the line.
+
+        The shape has phase 0 at activation and ``value``/``__call__`` in samples; the
+        positions are None if it has no supporting points; the line is refitted or kept.
+        """
 
 
 class AmplitudeStrategy(Protocol):
@@ -226,11 +240,11 @@ class LastPeriodSpline:
         return self._systems[n]
 
     def fit(
-        self, linear: LinearFit, lag: float, params: ExtrapolationParams
+        self, linear: LinearFit, estimate: PeriodEstimate, params: ExtrapolationParams
     ) -> tuple[PeriodicSpline, np.ndarray, LinearFit]:
         """The spline through the last period of the residual; the line is kept."""
         system = self.system(params.support_points)
-        spline, positions = spline_through_last_period(linear.residual, lag, system)
+        spline, positions = spline_through_last_period(linear.residual, estimate.lag, system)
         return spline, positions, linear
 
 
@@ -294,10 +308,9 @@ def check_window(poses: np.ndarray, params: ExtrapolationParams) -> np.ndarray:
         raise ValueError(f"poses must have shape (N, 6), got {poses.shape}")
     need = params.fit_window_samples
     if poses.shape[0] < need:
-        have_s = max(poses.shape[0] - 1, 0) * params.sample_time
         raise InsufficientDataError(
-            f"{have_s:.2f} s of data before activation; the fit window needs "
-            f"{params.fit_window_s:g} s"
+            f"{params.window_words(poses.shape[0])} of data up to activation; the fit window "
+            f"needs {params.window_words()}"
         )
     window = poses[-need:]
     if not np.all(np.isfinite(window)):
@@ -369,6 +382,7 @@ class Extrapolator:
         NoPatternError
             An axis is above the tremor threshold but has no period.
         """
+        started = time.perf_counter()
         p = self.params
         window = check_window(poses, p)
         linear: dict[str, LinearFit] = {
@@ -388,7 +402,7 @@ class Extrapolator:
             if decision.is_pattern:
                 estimate = periods[name]
                 try:
-                    spline, positions, fit = self.shape.fit(fit, estimate.lag, p)
+                    spline, positions, fit = self.shape.fit(fit, estimate, p)
                     amplitude = self.amplitude.fit(fit.residual, estimate.lag, spline, p)
                 except ExtrapolationError as exc:
                     raise type(exc)(
@@ -424,7 +438,7 @@ class Extrapolator:
                 blend = self.blend.fit(window[:, index], unblended, p)
                 held.append(dataclasses.replace(unblended, blend=blend))
         info: dict[str, Any] = {"fit_window_s": p.fit_window_s}
-        confidences = [periods[a].peak_ratio for a in periods]
+        confidences = [periods[a].confidence for a in periods]
         info["confidence"] = min(confidences) if confidences else None
         return ExtrapolationModel(
             method=self.name,
@@ -433,11 +447,12 @@ class Extrapolator:
             axes=axes,
             info=info,
             held_axes=held,
+            fit_s=time.perf_counter() - started,
         )
 
 
 def paper_method(
-    params: ExtrapolationParams | None = None, axes: Sequence[str] = ("y", "z")
+    params: ExtrapolationParams | None = None, *, axes: Sequence[str] = ("y", "z")
 ) -> Extrapolator:
     """The paper's method, as published: per-axis decision, sampled ACF, last-period spline.
 
@@ -454,42 +469,3 @@ def paper_method(
         The method.
     """
     return Extrapolator(params, name="paper", axes=axes)
-
-
-METHODS: dict[str, Callable[..., Method]] = {"paper": paper_method}
-"""Extrapolation methods by name; :func:`make_method` builds one."""
-
-DEFAULT_METHOD = "teleweld"
-"""The method used unless another is asked for (see :func:`teleweld_method`)."""
-
-
-def make_method(
-    name: str = DEFAULT_METHOD,
-    params: ExtrapolationParams | None = None,
-    *,
-    axes: Sequence[str] = ("y", "z"),
-) -> Method:
-    """Build the extrapolation method registered under ``name``.
-
-    Parameters
-    ----------
-    name : str
-        A key of :data:`METHODS`.
-    params : ExtrapolationParams, optional
-        Its parameters.
-    axes : sequence of str
-        Extrapolated axes: y and z, or x, y and z for pipes and corrugated sheet (the
-        paper's future work).
-
-    Returns
-    -------
-    Method
-        The method, ready to ``fit``.
-    """
-    try:
-        factory = METHODS[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown method {name!r}; choose one of {', '.join(sorted(METHODS))}"
-        ) from None
-    return factory(params, axes=tuple(axes))

@@ -94,13 +94,23 @@ class AxisExtrapolation:
             y = y + self._gain * self.spline(k) + self._offset  # type: ignore[attr-defined]
         return y + self.blend.values(k)
 
+    @property
+    def period_s(self) -> float | None:
+        """The period continued on this axis (s); None for a line or a held axis."""
+        return self.period.period_s if self.period is not None else None
+
+    @property
+    def slope_mm_per_s(self) -> float:
+        """The travel velocity along this axis (mm/s), π̃2."""
+        return self.linear.slope
+
     def summary(self) -> dict[str, Any]:
         """The axis's fit as plain JSON-ready values."""
         return {
             "mode": self.mode,
             "residual_rms_mm": self.residual_rms_mm,
             "slope_mm_per_s": self.linear.slope,
-            "period_s": self.period.period_s if self.period is not None else None,
+            "period_s": self.period_s,
             "gain": self.gain,
             "offset_mm": self.offset_mm,
         }
@@ -128,6 +138,8 @@ class ExtrapolationModel:
     held_axes : sequence of AxisExtrapolation, optional
         Held components that still carry a blend (constant value plus a decaying term that
         stops their last motion smoothly); the others hold exactly.
+    fit_s : float, optional
+        Wall time of the fit (s), measured by the fitter that builds the model.
     """
 
     def __init__(
@@ -138,8 +150,10 @@ class ExtrapolationModel:
         axes: Sequence[AxisExtrapolation] | Mapping[str, Any],
         info: Mapping[str, Any] | None = None,
         held_axes: Sequence[AxisExtrapolation] = (),
+        fit_s: float | None = None,
     ) -> None:
         self.method = method
+        self.fit_s = None if fit_s is None else float(fit_s)
         self.sample_time = float(sample_time)
         self.last_pose = np.array(last_pose, dtype=float)
         if self.last_pose.shape != (len(AXES),):
@@ -160,6 +174,30 @@ class ExtrapolationModel:
     def mode(self) -> str:
         """``"pattern"`` if any axis continues a pattern, else ``"line"``."""
         return "pattern" if any(a.mode == "pattern" for a in self.axes) else "line"
+
+    @property
+    def period_s(self) -> float | None:
+        """The continued pattern's period (s): the shortest of the axes'; None for a line."""
+        periods = [p for p in (getattr(a, "period_s", None) for a in self.axes) if p]
+        return min(periods) if periods else None
+
+    @property
+    def travel_velocity(self) -> np.ndarray:
+        """The continued travel velocity, (x, y, z) in mm/s (0 on a held axis)."""
+        out = np.zeros(3)
+        for name, axis in self._named:
+            if name in AXES[:3]:
+                out[AXES.index(name)] = float(axis.slope_mm_per_s)
+        return out
+
+    @property
+    def confidence(self) -> float | None:
+        """The method's confidence in the pattern; None if the method gives none.
+
+        The default method's is the cross-validated share of the motion predicted.
+        """
+        value = self.info.get("confidence")
+        return None if value is None else float(value)
 
     def axis(self, name: str) -> AxisExtrapolation:
         """The extrapolation of the axis with this name."""
@@ -192,11 +230,23 @@ class ExtrapolationModel:
         return out
 
     def summary(self) -> dict[str, Any]:
-        """The fit as a JSON-ready dictionary (the ``--json`` output of the CLI)."""
+        """The fit as a JSON-ready dictionary (the ``--json`` output of the CLI).
+
+        Keys: ``method``, ``mode`` (``"line"`` or ``"pattern"``), ``sample_time_s``,
+        ``period_s`` (:attr:`period_s`), ``travel_mm_s`` (:attr:`travel_velocity`, x y z),
+        ``fit_ms`` (:attr:`fit_s` in ms, None if not measured), ``axes`` (per axis: ``mode``,
+        ``residual_rms_mm``, ``slope_mm_per_s``, ``period_s`` and the method's own keys),
+        and the method's facts (``info``), among them ``confidence`` (None if the method
+        gives none) and ``fit_window_s``.
+        """
         return {
             "method": self.method,
             "mode": self.mode,
             "sample_time_s": self.sample_time,
+            "period_s": self.period_s,
+            "travel_mm_s": [float(v) for v in self.travel_velocity],
+            "fit_ms": None if self.fit_s is None else 1e3 * self.fit_s,
+            "confidence": None,
             "axes": {name: axis.summary() for name, axis in self._named},
             **{key: _plain(value) for key, value in self.info.items()},
         }

@@ -47,7 +47,7 @@ class ExtrapolationParams:
         finds the same peak as an exhaustive one as long as the probe nearest the true peak
         (at most s/2 away) stays above the probes near the next multiple of the period, whose
         raw ACF is lower by the lost overlap, Ψ(2P)/Ψ(P) ≈ (N − 2P)/(N − P). For a sine this
-        holds when 1 − cos(πs/P) < P/(N − P); with N = 3751 samples (15 s) the default,
+        holds when 1 − cos(πs/P) < P/(N − P); with N = 3750 samples (15 s) the default,
         s = 10 samples (0.04 s), satisfies it for every period from 0.5 s up, at a cost of
         m/s = 200 dot products per axis (about 0.2 ms here).
     amplitude_periods : int
@@ -116,10 +116,15 @@ class ExtrapolationParams:
 
     @property
     def fit_window_samples(self) -> int:
-        """Number of samples in the fit window (the activation sample included)."""
-        return round(self.fit_window_s / self.sample_time) + 1
+        """Number of samples in the fit window, the activation sample included.
 
-    @property
-    def acf_horizon_s(self) -> float:
-        """The ACF horizon in seconds."""
-        return self.acf_horizon * self.sample_time
+        Decided once, here: round(fit_window_s / sample_time), so 15 s at 4 ms is 3,750
+        samples, the 3,750 cycles of 4 ms that end with the activation sample (its first and
+        last sample are 14.996 s apart). A recording of exactly 15 s at 250 Hz fills it.
+        """
+        return max(1, round(self.fit_window_s / self.sample_time))
+
+    def window_words(self, samples: int | None = None) -> str:
+        """``"3750 samples (15 s at 4 ms)"``: a sample count and the seconds it covers."""
+        n = self.fit_window_samples if samples is None else samples
+        return f"{n} samples ({n * self.sample_time:.6g} s at {1e3 * self.sample_time:g} ms)"

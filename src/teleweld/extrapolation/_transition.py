@@ -1,0 +1,325 @@
+"""C2 transitions: from the measured state onto a model, position, velocity and acceleration.
+
+The paper joins the extrapolation to the last measured sample with a decaying position
+term, Eq. (20); its velocity then jumps at the switch. Here the gap between the measured
+state (position, velocity, acceleration) and the model's is closed by a quintic polynomial
+over D samples, the minimum-jerk polynomial with zero gap, slope and curvature at its end:
+
+ε(s) = e₀ + D·e₁·s + ½D²·e₂·s² + c₃s³ + c₄s⁴ + c₅s⁵,  s = k/D ∈ [0, 1], ε = 0 for k ≥ D,
+
+c₃ = −(10p + 6v + 1.5a), c₄ = 15p + 8v + 1.5a, c₅ = −(6p + 3v + 0.5a) with p = e₀,
+v = D·e₁, a = D²·e₂. The command u(k) + ε(k) is then C2 at both ends of the transition. D is
+the shortest of a grid of durations for which the commanded per-step velocity change (the
+second difference of the command on the raw 4 ms steps, the junction with the last two
+measured samples included) stays within the hand's own: the 99th percentile of its
+per-step velocity change over the last second. Nothing is clipped: a larger gap simply
+takes longer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "QuinticBlend",
+    "Transition",
+    "hand_step_bound",
+    "measured_state",
+    "quintic_onto",
+    "state_window_for",
+    "transition_onto",
+]
+
+
+@dataclass(frozen=True)
+class QuinticBlend:
+    """ε(k): a quintic from the gap (e₀, e₁, e₂) at k = 0 to zero at k = D, zero afterwards.
+
+    Attributes
+    ----------
+    position : float
+        e₀, the position gap (mm).
+    velocity : float
+        e₁, the velocity gap (mm per sample).
+    acceleration : float
+        e₂, the acceleration gap (mm per sample²).
+    duration : float
+        D (samples), > 0.
+    """
+
+    position: float = 0.0
+    velocity: float = 0.0
+    acceleration: float = 0.0
+    duration: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.duration > 0:
+            raise ValueError(f"duration must be > 0 samples, got {self.duration!r}")
+        p, v, a = self.position, self.velocity * self.duration, self.acceleration * self.duration**2
+        coefficients = (p, v, 0.5 * a, -(10 * p + 6 * v + 1.5 * a), 15 * p + 8 * v + 1.5 * a)
+        object.__setattr__(self, "_c", (*coefficients, -(6 * p + 3 * v + 0.5 * a)))
+
+    def value(self, k: float) -> float:
+        """ε at one sample index (0 from k = D on)."""
+        if k >= self.duration or k < 0:
+            return 0.0
+        s = k / self.duration
+        c0, c1, c2, c3, c4, c5 = self._c  # type: ignore[attr-defined]
+        return c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+
+    def values(self, k: np.ndarray) -> np.ndarray:
+        """ε at many sample indices."""
+        k = np.asarray(k, dtype=float)
+        s = np.clip(k / self.duration, 0.0, 1.0)
+        c0, c1, c2, c3, c4, c5 = self._c  # type: ignore[attr-defined]
+        out = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+        return np.where((k >= 0) & (k < self.duration), out, 0.0)
+
+
+def measured_state(y: np.ndarray, window: int) -> tuple[float, float, float]:
+    """Position, velocity and acceleration (per sample) at the last sample of ``y``.
+
+    The position is the last sample itself; velocity and acceleration are those of the
+    least-squares parabola through the last ``window`` samples at the last one (a parabola
+    averages the tracker's noise that a three-point difference would pass on).
+    """
+    tail = np.asarray(y[-window:], dtype=float)
+    if tail.size < 3:
+        raise ValueError(f"the state needs at least 3 samples, got {tail.size}")
+    k = np.arange(-tail.size + 1, 1, dtype=float)
+    c2, c1, _ = np.polyfit(k, tail, 2)
+    return float(tail[-1]), float(c1), float(2.0 * c2)
+
+
+def state_window_for(y: np.ndarray, longest: int, tests: int = 8) -> int:
+    """The parabola window that predicts the hand's next sample best, at most ``longest``.
+
+    Each window w of 5, 7, 9, … up to ``longest`` predicts each of the last ``tests``
+    samples from the w samples before it (a parabola carried one sample on); the window with
+    the smallest squared prediction error wins. A noisy hand gets a long window (the noise
+    averages out), a smooth hand turning hard a short one (no lag behind its acceleration).
+
+    Returns
+    -------
+    int
+        The window (≥ 3; ``longest`` if the signal is too short to test).
+    """
+    y = np.asarray(y, dtype=float)
+    longest = max(3, int(longest))
+    if y.size < longest + tests + 1:
+        return min(longest, y.size)
+    windows = [w for w in range(5, longest + 1, 2)] or [longest]
+    errors = []
+    for w in windows:
+        k = np.arange(-w, 0, dtype=float)
+        # The parabola's value at k = 0 from the w samples before: a fixed linear combination.
+        weights = np.linalg.pinv(np.vander(k, 3)).T @ np.array([0.0, 0.0, 1.0])
+        error = 0.0
+        for back in range(tests):
+            end = y.size - back
+            error += float(weights @ y[end - 1 - w : end - 1] - y[end - 1]) ** 2
+        errors.append(error)
+    return windows[int(np.argmin(errors))]
+
+
+def hand_step_bound(y: np.ndarray, samples: int, percentile: float = 99.0) -> np.ndarray:
+    """The hand's own p99 per-step velocity change |Δ²y| over its last ``samples`` samples.
+
+    Parameters
+    ----------
+    y : ndarray, shape (N,) or (N, m)
+        Measured positions, raw steps.
+    samples : int
+        How many of the last samples (250 = one second at 4 ms).
+    percentile : float
+        Which percentile.
+
+    Returns
+    -------
+    ndarray, shape () or (m,)
+        mm per sample² (per axis).
+    """
+    tail = np.asarray(y, dtype=float)[-max(samples, 3) :]
+    return np.percentile(np.abs(np.diff(tail, 2, axis=0)), percentile, axis=0)
+
+
+def _durations(shortest: int, longest: int) -> list[int]:
+    out, d = [], float(shortest)
+    while d < longest:
+        out.append(round(d))
+        d *= 1.25
+    return [*dict.fromkeys(out), longest]
+
+
+def quintic_onto(
+    before: np.ndarray,
+    base: Callable[[np.ndarray], np.ndarray],
+    *,
+    bound: float,
+    state_window: int,
+    shortest: int,
+    longest: int,
+    slack: float = 0.1,
+) -> QuinticBlend:
+    """The shortest quintic transition from the measured samples onto a model's axis.
+
+    The gaps at k = 0: position, the last sample against the model; acceleration, the
+    measured one (:func:`measured_state`, over the window :func:`state_window_for` picks)
+    against the model's; velocity, chosen so that the first commanded step is the step the
+    measured parabola takes next, u(1) + ε(1) − y₀ = v + a/2. So the first per-step velocity
+    change of the command is the hand's own, on the raw 4 ms steps, including a hand that
+    accelerates at the press.
+
+    Parameters
+    ----------
+    before : ndarray, shape (W,)
+        The last measured (or commanded) samples, the last at k = 0 (W ≥ ``state_window``).
+    base : callable
+        The model's axis at sample indices (no transition term), vectorised.
+    bound : float
+        Largest per-step velocity change wanted (mm per sample²), the hand's own; where the
+        model alone changes faster, the model's own is the bound there. Over the first
+        ``shortest`` samples this is strict; later the command may exceed it by ``slack``
+        (a velocity gap removed while the model itself turns hardest adds a little to the
+        hand's own peak however long the transition is).
+    state_window : int
+        Longest window for the measured velocity and acceleration.
+    shortest, longest : int
+        Range of durations tried (samples), 1 ≤ shortest ≤ longest.
+    slack : float
+        Fraction by which the bound may be exceeded after the first ``shortest`` samples.
+
+    Returns
+    -------
+    QuinticBlend
+        The shortest within the bound; the one that comes closest if none is.
+    """
+    if not 1 <= shortest <= longest:
+        raise ValueError(f"need 1 <= shortest <= longest, got {shortest!r}, {longest!r}")
+    before = np.asarray(before, dtype=float)
+    if before.size < max(3, state_window):
+        raise ValueError(f"need at least {max(3, state_window)} samples, got {before.size}")
+    window = state_window_for(before, state_window)
+    _, velocity, acceleration = measured_state(before, window)
+    near = base(np.array([-1.0, 0.0, 1.0]))
+    position_gap = float(before[-1] - near[1])
+    acceleration_gap = acceleration - float(near[2] - 2.0 * near[1] + near[0])
+    # The step the transition must add to the model's first step: the parabola's next step.
+    step_gap = velocity + 0.5 * acceleration - float(near[2] - near[1])
+    k = np.arange(1, longest + 2, dtype=float)
+    model = base(k)
+    model_steps = np.abs(np.diff(np.concatenate([[near[0], near[1]], model]), 2))
+    best: tuple[float, QuinticBlend] | None = None
+    for duration in _durations(shortest, longest):
+        d = float(duration)
+        # ε(1) − ε(0) is linear in the three gaps: solve it for the velocity gap.
+        f0 = QuinticBlend(1.0, 0.0, 0.0, d).value(1.0) - 1.0
+        f1 = QuinticBlend(0.0, 1.0, 0.0, d).value(1.0)
+        f2 = QuinticBlend(0.0, 0.0, 1.0, d).value(1.0)
+        velocity_gap = (step_gap - position_gap * f0 - acceleration_gap * f2) / f1
+        blend = QuinticBlend(position_gap, velocity_gap, acceleration_gap, d)
+        span = int(min(duration + 2, k.size))
+        command = np.concatenate([before[-2:], model[:span] + blend.values(k[:span])])
+        limit = np.maximum(bound, model_steps[:span])
+        limit[shortest:] *= 1.0 + slack
+        excess = np.abs(np.diff(command, 2)) - limit
+        worst = float(np.max(excess))
+        if worst <= 1e-12:
+            return blend
+        if best is None or worst < best[0]:
+            best = (worst, blend)
+    assert best is not None
+    return best[1]
+
+
+class Transition:
+    """A C2 transition for every component of a pose: one :class:`QuinticBlend` each.
+
+    Parameters
+    ----------
+    blends : sequence of QuinticBlend
+        One per pose component (6).
+    """
+
+    def __init__(self, blends: list[QuinticBlend]) -> None:
+        self.blends = tuple(blends)
+        self.duration = max(b.duration for b in self.blends)
+
+    def add_into(self, j: float, out: np.ndarray) -> None:
+        """Add ε(j) of every component to ``out`` (constant time; nothing from j ≥ D on)."""
+        if j >= self.duration:
+            return
+        for index, blend in enumerate(self.blends):
+            out[index] += blend.value(j)
+
+    def offsets(self, j: np.ndarray) -> np.ndarray:
+        """ε at many indices, shape (len(j), 6)."""
+        return np.column_stack([b.values(j) for b in self.blends])
+
+
+def transition_onto(
+    recent: np.ndarray,
+    model: object,
+    k_offset: float,
+    *,
+    bound: np.ndarray,
+    state_window: int = 31,
+    shortest_s: float = 0.1,
+    longest_s: float = 2.0,
+    sample_time: float = 0.004,
+) -> Transition:
+    """The C2 transition from commanded poses onto a model that started ``k_offset`` ago.
+
+    For the controller's deferred switch: the fit ran on a snapshot, the command went on
+    (following the hand) meanwhile, and the model is taken over ``k_offset`` samples after its
+    own activation. The command at switch step j is then
+    ``model.sample(k_offset + j) + transition.offsets(j)``; with j = 0 the last command sent.
+
+    Parameters
+    ----------
+    recent : ndarray, shape (W, 6)
+        The last commanded poses, the last one at j = 0 (W ≥ ``state_window``).
+    model : Model
+        The fitted model (``horizon(k)``).
+    k_offset : float
+        Samples between the model's activation and the switch.
+    bound : ndarray, shape (6,)
+        Largest per-step velocity change per component (mm or deg per sample²), e.g.
+        :func:`hand_step_bound` of the hand over the last second.
+    state_window : int
+        Samples for the velocity and acceleration of the command.
+    shortest_s, longest_s : float
+        Range of transition durations (s).
+    sample_time : float
+        T (s).
+
+    Returns
+    -------
+    Transition
+    """
+    recent = np.asarray(recent, dtype=float)
+    bound = np.broadcast_to(np.asarray(bound, dtype=float), (recent.shape[1],))
+    shortest = max(1, round(shortest_s / sample_time))
+    longest = max(shortest, round(longest_s / sample_time))
+    # The model once, at j = -1 … longest + 1 (every index quintic_onto asks for).
+    ahead = model.horizon(k_offset + np.arange(-1.0, longest + 2.0))  # type: ignore[attr-defined]
+    blends = []
+    for index in range(recent.shape[1]):
+
+        def base(k: np.ndarray, index: int = index) -> np.ndarray:
+            return ahead[np.asarray(k, dtype=int) + 1, index]
+
+        blends.append(
+            quintic_onto(
+                recent[:, index],
+                base,
+                bound=float(bound[index]),
+                state_window=state_window,
+                shortest=shortest,
+                longest=longest,
+            )
+        )
+    return Transition(blends)
