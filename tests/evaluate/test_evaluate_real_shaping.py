@@ -31,7 +31,7 @@ from teleweld.evaluate import (
     still_part,
     tremor_floor,
 )
-from teleweld.evaluate._real import _members
+from teleweld.evaluate import archive_members as _members
 from teleweld.extrapolation import make_method
 
 T = 0.004

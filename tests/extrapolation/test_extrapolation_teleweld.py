@@ -127,7 +127,7 @@ def test_cross_validation_matches_least_squares_of_every_nested_model():
     rng = np.random.default_rng(1)
     y = rng.normal(0, 1.0, (N, 2)) + np.sin(2 * np.pi * np.arange(N) / 300.0)[:, None]
     settings = TeleweldParams()
-    got = cross_validate(y, 300.0, 4, T, settings)
+    got = cross_validate(y, 300.0, 4, T, settings).sum(axis=1)
     holdout = round(settings.holdout_s / T)
     want = np.zeros(5)
     for fold in (1, 2):

@@ -1,4 +1,4 @@
-"""Figures like the paper's (matplotlib, Agg), drawn from one case of the suite.
+"""Figures like the paper's (matplotlib, imported by each function that draws), from one case.
 
 * Fig. 3 — the measured path in the y-z plane and y, z over time with the linear component.
 * Fig. 4 — the ACF of each axis's residual: the probe lags, the candidates, the lags searched
@@ -12,11 +12,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from teleweld.evaluate._metrics import (
@@ -42,7 +39,9 @@ _MEASURED = "0.45"
 _EXTRAP = "tab:red"
 
 
-def _save(fig: plt.Figure, path: str | Path) -> Path:
+def _save(fig: Any, path: str | Path) -> Path:
+    import matplotlib.pyplot as plt
+
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
@@ -69,6 +68,8 @@ def plot_measured(t: np.ndarray, poses: np.ndarray, path: str | Path, *, title: 
     Path
         The file written.
     """
+    import matplotlib.pyplot as plt
+
     sample_time = float(t[1] - t[0])
     fig = plt.figure(figsize=(12, 6), layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=(1, 1.6))
@@ -128,6 +129,8 @@ def plot_acf(
     Path
         The file written.
     """
+    import matplotlib.pyplot as plt
+
     T = params.sample_time
     fig, axes = plt.subplots(len(model.axes), 1, figsize=(11, 3.4 * len(model.axes)))
     axes = np.atleast_1d(axes)
@@ -221,6 +224,8 @@ def plot_spline_fit(
     Path
         The file written.
     """
+    import matplotlib.pyplot as plt
+
     T = model.sample_time
     n = window.shape[0]
     show = round(show_s / T)
@@ -314,6 +319,8 @@ def plot_shapes(
     Path
         The file written.
     """
+    import matplotlib.pyplot as plt
+
     truth = truth_at_activation(weld, activation_index)
     T = weld.sample_time
     true_fig = truth.figure()

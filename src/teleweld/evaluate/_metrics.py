@@ -209,15 +209,6 @@ def _resample_period(signal: np.ndarray, start: float, period: float, n: int) ->
     return np.column_stack([np.interp(pos, grid, signal[:, c]) for c in range(signal.shape[1])])
 
 
-def _fourier_shift(x: np.ndarray, shift: float) -> np.ndarray:
-    """x(j + shift) for a periodic (n, c) sequence, band-limited interpolation."""
-    n = x.shape[0]
-    k = np.fft.fftfreq(n, 1.0 / n)
-    return np.real(
-        np.fft.ifft(np.fft.fft(x, axis=0) * np.exp(2j * math.pi * k * shift / n)[:, None], axis=0)
-    )
-
-
 def align_periods(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """The cyclic shift s minimising the RMS distance between a(· + s) and b.
 

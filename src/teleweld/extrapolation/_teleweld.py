@@ -19,7 +19,8 @@ for, continuing the motion into time it has not seen:
 4. refusal only when no model predicts: the chosen one's *predicted share*,
    1 − (its prediction error / the line's)², the share of the weave it predicts, below
    ``min_predicted_share``; the summary's ``confidence`` is that share;
-5. the line and H harmonics fitted on the whole window (:class:`HarmonicLeastSquares`);
+5. the line and H harmonics fitted on the whole window, the latest periods weighted most
+   (:class:`HarmonicLeastSquares`);
 6. a C2 transition from the measured state onto the model (:class:`C2Blend`,
    :mod:`teleweld.extrapolation._transition`).
 """
@@ -76,14 +77,22 @@ class TeleweldParams:
         Number of test parts (the last ``folds`` × ``holdout_s`` of the window, in turn).
     tolerance : float
         The fewest harmonics whose summed squared prediction error is within this fraction
-        of the best one's (for the chosen period) are chosen.
+        of the best one's (for the chosen period), plus ``standard_errors``, are chosen.
+    standard_errors : float
+        How many standard errors of the difference (over the test blocks) a simpler shape
+        may predict worse and still be chosen (the one-standard-error rule).
+    block_s : float
+        Length of the test blocks whose errors give that standard error (s).
     period_tolerance : float
-        The shortest period whose prediction error is within this fraction of the weave's
-        (the line's error) of the best period's is chosen: the fundamental, not a multiple.
+        A divisor of the best period whose prediction error is within this fraction of the
+        weave's (the line's error) of the best period's is chosen: the fundamental, not a
+        multiple.
     min_predicted_share : float
         Refuse below this cross-validated share of the weave predicted.
     decimation : int
         Every how many samples the cross-validation fits use (the final fit uses all).
+    recent_half_life_s : float
+        Half-life of the weights of the final fit (s), counted back from activation.
     state_window : int
         Longest parabola window for the velocity and acceleration at the press (the one that
         predicts the hand best is used, :func:`state_window_for`).
@@ -98,9 +107,12 @@ class TeleweldParams:
     holdout_s: float = 2.5
     folds: int = 2
     tolerance: float = 0.01
-    period_tolerance: float = 0.005
+    standard_errors: float = 0.0
+    block_s: float = 0.5
+    period_tolerance: float = 0.1
     min_predicted_share: float = 0.25
     decimation: int = 2
+    recent_half_life_s: float = 5.0
     state_window: int = 31
     transition_min_s: float = 0.1
     transition_max_s: float = 2.0
@@ -124,7 +136,13 @@ class TeleweldParams:
                 raise ValueError(f"{name} must be >= {low}, got {getattr(self, name)!r}")
         if self.state_window < 3:
             raise ValueError(f"state_window must be >= 3, got {self.state_window!r}")
-        for name in ("max_harmonic_hz", "holdout_s", "transition_min_s"):
+        for name in (
+            "max_harmonic_hz",
+            "holdout_s",
+            "transition_min_s",
+            "recent_half_life_s",
+            "block_s",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("tolerance", "period_tolerance", "min_predicted_share"):
@@ -284,12 +302,14 @@ def _refined_by_fit(
 def cross_validate(
     y: np.ndarray, lag: float, harmonics: int, sample_time: float, settings: TeleweldParams
 ) -> np.ndarray:
-    """Summed squared prediction error of the line with h = 0 … H harmonics of period ``lag``.
+    """Squared prediction errors of the line with h = 0 … H harmonics of period ``lag``.
 
     The window's last ``folds`` × ``holdout_s`` are held out in turn: the model is fitted by
     least squares on everything before a test part (every ``decimation``-th sample) and
     continued over it. One Gram matrix per fold serves every h (nested designs, see
-    :func:`line_harmonic_design`: the model with h harmonics solves its leading block).
+    :func:`line_harmonic_design`: the model with h harmonics solves its leading block). The
+    errors are summed over the axes and over blocks of ``block_s`` of each test part, so that
+    their spread gives the uncertainty of the comparison (:func:`choose_pattern`).
 
     Parameters
     ----------
@@ -306,13 +326,14 @@ def cross_validate(
 
     Returns
     -------
-    ndarray, shape (H + 1,)
-        SSE (mm², summed over the axes and the test parts) for h = 0 … H.
+    ndarray, shape (H + 1, B)
+        SSE (mm²) of each of the B blocks, for h = 0 … H; ``.sum(axis=1)`` is the total.
     """
     n = y.shape[0]
     holdout = round(settings.holdout_s / sample_time)
     q = settings.decimation
-    sse = np.zeros(harmonics + 1)
+    per_block = max(1, round(settings.block_s / (sample_time * q)))
+    blocks: list[np.ndarray] = []
     scale = np.ones(2 + 2 * harmonics)
     scale[1] = 1.0 / n  # k in units of the window keeps the normal equations well scaled
     for fold in range(1, settings.folds + 1):
@@ -322,11 +343,14 @@ def cross_validate(
         design = line_harmonic_design(train - (n - 1), lag, harmonics) * scale
         ahead = line_harmonic_design(test - (n - 1), lag, harmonics) * scale
         gram, moment = design.T @ design, design.T @ y[train]
+        errors = np.empty((harmonics + 1, test.size))
         for h in range(harmonics + 1):
             c = 2 + 2 * h
             coef = np.linalg.solve(gram[:c, :c], moment[:c])
-            sse[h] += float(np.sum((y[test] - ahead[:, :c] @ coef) ** 2))
-    return sse
+            errors[h] = np.sum((y[test] - ahead[:, :c] @ coef) ** 2, axis=1)
+        edges = np.arange(0, test.size, per_block)
+        blocks.append(np.add.reduceat(errors, edges, axis=1))
+    return np.concatenate(blocks, axis=1)
 
 
 def choose_pattern(
@@ -360,19 +384,36 @@ def choose_pattern(
     T = params.sample_time
     candidates = period_candidates(joint, T, settings, params.rhythm_periods)
     scores: list[tuple[float, int, float]] = []
+    blocks: dict[float, np.ndarray] = {}
     line_sse = math.nan
-    for lag in candidates:
+
+    def score(lag: float) -> None:
+        nonlocal line_sse
         top = max(1, min(settings.max_harmonics, math.floor(settings.max_harmonic_hz * lag * T)))
-        sse = cross_validate(y, lag, top, T, settings)
+        blocks[lag] = cross_validate(y, lag, top, T, settings)
+        sse = blocks[lag].sum(axis=1)
         line_sse = float(sse[0])
-        scores += [(lag, h, float(sse[h])) for h in range(1, top + 1)]
+        scores.extend((lag, h, float(sse[h])) for h in range(1, top + 1))
+
+    for lag in candidates:
+        score(lag)
+    if scores:
+        # The divisors of the best period are candidates too (refined on the whole window):
+        # a multiple of the fundamental may have won only because its refinement was better.
+        best = min(scores, key=lambda e: e[2])[0]
+        low, high = _lag_range(y.shape[0], T, settings)
+        for m in (2, 3, 4):
+            lag = _refined_by_fit(joint, best / m, T, settings)
+            if low <= lag <= high and all(abs(lag - c) > 0.002 * c for c in candidates):
+                candidates.append(lag)
+                score(lag)
     seconds = y.shape[0] * T
     if not scores:
         raise NoPatternError(
             f"the last {seconds:g} s have no steady rhythm: no repetition between "
             f"{settings.min_period_s:g} s and {settings.max_period_s:g} s"
         )
-    lag, harmonics, sse = _simplest(scores, line_sse, settings)
+    lag, harmonics, sse = _simplest(scores, blocks, line_sse, settings)
     tested = settings.folds * math.ceil(round(settings.holdout_s / T) / settings.decimation)
     share = min(1.0, max(0.0, 1.0 - sse / line_sse)) if line_sse > 0 else 0.0
     prediction_rms, weave_rms = math.sqrt(sse / tested), math.sqrt(line_sse / tested)
@@ -396,25 +437,43 @@ def choose_pattern(
 
 
 def _simplest(
-    scores: Sequence[tuple[float, int, float]], line_sse: float, settings: TeleweldParams
+    scores: Sequence[tuple[float, int, float]],
+    blocks: Mapping[float, np.ndarray],
+    line_sse: float,
+    settings: TeleweldParams,
 ) -> tuple[float, int, float]:
-    """The shortest period that predicts nearly best, then its fewest harmonics that do.
+    """The fundamental of the best period, then its fewest harmonics that predict as well.
 
-    A period is near the best if its best error is within ``period_tolerance`` of the weave's
-    (the line's error): a multiple of the fundamental predicts as well as the fundamental
-    and a little better where alternate repetitions differ, but it is the fundamental a
-    welder repeats. The harmonics are near the best within ``tolerance`` of that period's
-    best error (or of the numerical floor when it is exact).
+    A multiple m·P of the fundamental P (m = 2, 3, 4) predicts as well as P, and a little
+    better where alternate repetitions differ or the cadence drifts, but it is P that a
+    welder repeats: a divisor of the best period wins if its best error is within
+    ``period_tolerance`` of the weave's (the line's error) of the best (the largest such m).
+    The harmonics: the fewest whose error exceeds the period's best by no more than
+    ``standard_errors`` standard errors of the difference (its spread over the test blocks,
+    the one-standard-error rule), plus ``tolerance`` of the best: a shape under heavy wobble
+    keeps few degrees of freedom, a clean Christmas tree as many as its corners need.
     """
     best_of: dict[float, float] = {}
     for lag, _, sse in scores:
         best_of[lag] = min(sse, best_of.get(lag, math.inf))
-    overall = min(best_of.values())
-    lag = min(x for x, e in best_of.items() if e <= overall + settings.period_tolerance * line_sse)
-    near = best_of[lag] * (1.0 + settings.tolerance) + 1e-9 * line_sse
-    return min(
-        (entry for entry in scores if entry[0] == lag and entry[2] <= near), key=lambda e: e[1]
-    )
+    top = min(best_of, key=best_of.__getitem__)
+    limit = best_of[top] + settings.period_tolerance * line_sse
+    chosen, chosen_m = top, 1
+    for lag, sse in best_of.items():
+        m = round(top / lag)
+        if m >= 2 and abs(top / lag - m) <= 0.05 * m and sse <= limit:
+            if m > chosen_m or (m == chosen_m and sse < best_of[chosen]):
+                chosen, chosen_m = lag, m
+    table = blocks[chosen]
+    totals = table.sum(axis=1)
+    best_h = int(np.argmin(totals[1:])) + 1
+    for h in range(1, best_h + 1):
+        difference = table[h] - table[best_h]
+        spread = float(np.std(difference, ddof=1) * math.sqrt(difference.size))
+        slack = settings.standard_errors * spread + settings.tolerance * totals[best_h]
+        if totals[h] <= totals[best_h] + slack + 1e-9 * line_sse:
+            return chosen, h, float(totals[h])
+    return chosen, best_h, float(totals[best_h])
 
 
 class CrossValidatedPattern:
@@ -443,9 +502,20 @@ class CrossValidatedPattern:
 
 
 class HarmonicLeastSquares:
-    """Shape strategy: the line and H harmonics of the chosen period, fitted on the window."""
+    """Shape strategy: the line and H harmonics of the chosen period, fitted on the window.
 
-    def __init__(self) -> None:
+    Weighted least squares, the weight halving every ``recent_half_life_s`` back from
+    activation: the shape and phase at the press count most (a welder's rhythm and width
+    drift slowly), while the whole window still averages the wobble.
+
+    Parameters
+    ----------
+    settings : TeleweldParams, optional
+        ``recent_half_life_s``.
+    """
+
+    def __init__(self, settings: TeleweldParams | None = None) -> None:
+        self.settings = settings if settings is not None else TeleweldParams()
         self._cache: tuple[tuple[int, float, int], np.ndarray, np.ndarray] | None = None
 
     def fit(
@@ -458,11 +528,14 @@ class HarmonicLeastSquares:
         k = np.arange(n) - (n - 1.0)
         y = linear.intercept + linear.slope * k * linear.sample_time + residual
         key = (n, float(estimate.lag), harmonics)
+        half_life = self.settings.recent_half_life_s / linear.sample_time
+        root_weight = np.exp2(k / (2.0 * half_life))  # k <= 0: sqrt of 2^(k / half-life)
         if self._cache is None or self._cache[0] != key:
-            q, r = np.linalg.qr(line_harmonic_design(k, estimate.lag, harmonics))
+            design = line_harmonic_design(k, estimate.lag, harmonics) * root_weight[:, None]
+            q, r = np.linalg.qr(design)
             self._cache = (key, q, r)
         _, q, r = self._cache
-        coef = solve_triangular(r, q.T @ y)
+        coef = solve_triangular(r, q.T @ (y * root_weight))
         intercept, slope = float(coef[0]), float(coef[1]) / linear.sample_time
         refitted = LinearFit(
             intercept=intercept,
@@ -531,7 +604,7 @@ def teleweld_method(
         name="teleweld",
         decision=JointDecision(),
         period=CrossValidatedPattern(settings),
-        shape=HarmonicLeastSquares(),
+        shape=HarmonicLeastSquares(settings),
         amplitude=NoAmplitudeCorrection(),
         blend=C2Blend(settings),
         axes=axes,
