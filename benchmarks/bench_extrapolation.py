@@ -1,6 +1,6 @@
 """Cost of the extrapolation: the fit at the footswitch press and one sample per 4 ms cycle.
 
-A 15 s fit window at 250 Hz (3751 samples) of a seeded Christmas-tree-like closed-form weld:
+A 15 s fit window at 250 Hz (3750 samples) of a seeded Christmas-tree-like closed-form weld:
 
     lateral y = 6 sin(2πt/1.3) + 1.5 sin(4πt/1.3 + 0.3) + tremor
     travel  z = 1.5 t + 1.2 cos(4πt/1.3) + tremor
@@ -14,10 +14,12 @@ Measured, each as median and p99 over many runs with time.perf_counter_ns and th
 collector disabled, after a warm-up:
 
 - the whole fit, ``paper_method().fit(poses)`` (sampled ACF, the baseline), against the same
-  Extrapolator with ``FullACFPeriod("direct")`` and ``FullACFPeriod("fft")``, interleaved run
-  by run so that the ratios compare like with like;
+  Extrapolator with ``FullACFPeriod("direct")`` and ``FullACFPeriod("fft")``, the former
+  default (``acf_spline_method``) and the default (``teleweld_method``, cross-validated
+  period and harmonics), interleaved run by run so that the ratios compare like with like;
 - the period search alone on the lateral residual;
-- one sample, ``model.sample_into(k, out)``, timed in batches of 1000 calls;
+- one sample, ``model.sample_into(k, out)``, timed in batches of 1000 calls, for the paper's
+  model and the default's (Fourier shape and quintic transition);
 - a 30 s horizon, ``model.horizon(k)``.
 
 Run: ``.venv/bin/python benchmarks/bench_extrapolation.py`` (about 20 s).
@@ -40,6 +42,7 @@ from teleweld.extrapolation import (
     FullACFPeriod,
     acf_direct,
     acf_fft,
+    acf_spline_method,
     fit_linear_direction,
     highest_acf_peak,
     paper_method,
@@ -47,7 +50,7 @@ from teleweld.extrapolation import (
     teleweld_method,
 )
 
-FIT_RUNS = 1000  # per method and variant (>= 300)
+FIT_RUNS = 300  # per method and variant (>= 300)
 PERIOD_RUNS = 1000
 SAMPLE_BATCHES = 500  # of SAMPLE_BATCH calls each (>= 200)
 SAMPLE_BATCH = 1000
@@ -151,6 +154,7 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
     direct = Extrapolator(params, period=FullACFPeriod("direct"))
     fft = Extrapolator(params, period=FullACFPeriod("fft"))
     improved = teleweld_method(params)
+    former = acf_spline_method(params)
     models = {name: m.fit(poses) for name, m in (("s", sampled), ("d", direct), ("f", fft))}
     model = models["s"]
     print()
@@ -169,6 +173,7 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
             "sampled": lambda: sampled.fit(poses),
             "direct": lambda: direct.fit(poses),
             "fft": lambda: fft.fit(poses),
+            "acf-spline": lambda: former.fit(poses),
             "teleweld": lambda: improved.fit(poses),
         },
         FIT_RUNS,
@@ -177,7 +182,11 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
     print(row("fit, sampled ACF (paper_method)", fits["sampled"], "ms"))
     print(row("fit, FullACFPeriod('direct')", fits["direct"], "ms", fits["sampled"]))
     print(row("fit, FullACFPeriod('fft')", fits["fft"], "ms", fits["sampled"]))
+    print(row("fit, acf_spline_method (former default)", fits["acf-spline"], "ms", fits["sampled"]))
     print(row("fit, teleweld_method (default)", fits["teleweld"], "ms", fits["sampled"]))
+    ratio = np.median(fits["teleweld"]) / np.median(fits["acf-spline"])
+    ratio99 = np.percentile(fits["teleweld"], 99) / np.percentile(fits["acf-spline"], 99)
+    print(f"  default against the former default: median {ratio:.2f}x, p99 {ratio99:.2f}x")
 
     residual = fit_linear_direction(poses[:, 1], params.sample_time).residual
     m = params.acf_horizon
@@ -200,19 +209,26 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
     print(row("period of y, acf_fft + highest_acf_peak", searches["fft"], "ms", base))
 
     one = batched(model.sample_into, SAMPLE_BATCHES)
+    default_model = improved.fit(poses)
+    one_default = batched(default_model.sample_into, SAMPLE_BATCHES)
     loop = batched(noop, SAMPLE_BATCHES // 3)
     k = np.arange(1, round(30.0 / params.sample_time) + 1)
     horizons = interleaved({"horizon": lambda: model.horizon(k)}, HORIZON_RUNS)["horizon"]
     print(row("one sample, model.sample_into(k, out)", one, "us"))
+    harmonics = default_model.axis("y").period
+    label = f"one sample, default (H={getattr(harmonics, 'harmonics', 0)}, C2 blend)"
+    print(row(label, one_default, "us", one))
     print(row("  (loop + call of a no-op, included above)", loop, "us"))
     print(row(f"30 s horizon, model.horizon(k), {k.size} samples", horizons, "ms"))
 
     fit_ms = np.median(fits["sampled"]) / 1e6
     sample_us = np.median(one) / 1e3
+    default_us = np.median(one_default) / 1e3
     return (
         f"  {title}: fit median {fit_ms:.3f} ms <= {FIT_TARGET_MS:g} ms "
         f"{verdict(fit_ms, FIT_TARGET_MS)}; one sample median {sample_us:.2f} us <= "
-        f"{SAMPLE_TARGET_US:g} us {verdict(sample_us, SAMPLE_TARGET_US)}"
+        f"{SAMPLE_TARGET_US:g} us {verdict(sample_us, SAMPLE_TARGET_US)}; default's sample "
+        f"{default_us:.2f} us {verdict(default_us, SAMPLE_TARGET_US)}"
     )
 
 

@@ -73,7 +73,8 @@ def test_resume_press_comes_at_the_holding_position(session):
     travel = np.array([fit["axes"]["y"]["slope_mm_per_s"], fit["axes"]["z"]["slope_mm_per_s"]])
     lateral = np.array([-travel[1], travel[0]]) / np.linalg.norm(travel)
     robot = (session.command[i - 1, 1:3] - session.command[i - window : i, 1:3].mean(0)) @ lateral
-    hand = (session.hand[i, 1:3] - session.hand[i - window + 1 : i + 1, 1:3].mean(0)) @ lateral
+    # The controller checks before it stores this cycle's hand: its last hand is i - 1.
+    hand = (session.hand[i - 1, 1:3] - session.hand[i - window : i, 1:3].mean(0)) @ lateral
     assert abs(robot - hand) <= 0.3 + 1e-9
 
 

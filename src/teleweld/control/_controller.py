@@ -54,8 +54,8 @@ from teleweld.extrapolation import (
     Method,
     Model,
     Transition,
-    hand_step_bound,
     make_method,
+    step_bounds,
     transition_onto,
 )
 
@@ -451,7 +451,7 @@ class HandoverController:
             # C2 onto the model from the command actually sent since the snapshot, within
             # the hand's own per-step velocity change over the last second.
             second = min(len(self.hand_history), round(1.0 / self.sample_time))
-            bound = hand_step_bound(self.hand_history.latest(second), second)
+            bound = step_bounds(self.hand_history.latest(second), second)
             self._transition = transition_onto(
                 self.history.latest(60), model, offset, bound=bound, sample_time=self.sample_time
             )

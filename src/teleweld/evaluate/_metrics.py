@@ -34,6 +34,7 @@ __all__ = [
     "ActivationTruth",
     "OutputAnalysis",
     "activation_jump",
+    "activation_step_ratio",
     "align_periods",
     "analyse_output",
     "excess_velocity_jump",
@@ -335,6 +336,40 @@ def activation_jump(
     v_before = (measured[-1, :3] - measured[-2, :3]) / sample_time
     v_after = (output[1, :3] - output[0, :3]) / sample_time
     return p_jump, float(np.linalg.norm(v_after - v_before))
+
+
+def activation_step_ratio(
+    measured: np.ndarray, output: np.ndarray, *, head: int = 25, window: int = 250
+) -> float:
+    """The command's largest per-step velocity change after activation, over the hand's p99.
+
+    On raw 4 ms steps, no smoothing: the robot sees … m(N−2), m(N−1), out(1), out(2), …; the
+    per-step velocity change is the norm of the second difference of that sequence in x, y, z
+    over its first ``head`` steps (0.1 s), divided by the 99th percentile of the same norm of
+    the measurement over its last ``window`` steps (1 s). At most 1: the hand-over asks no
+    more of the robot than the hand itself did.
+
+    Parameters
+    ----------
+    measured : ndarray, shape (N, 6)
+        The measured poses up to activation (N ≥ window + 2).
+    output : ndarray, shape (M, 6)
+        The extrapolation from k = 0 (M ≥ head + 1).
+    head, window : int
+        Steps after activation, and steps of the hand, compared.
+
+    Returns
+    -------
+    float
+        The ratio (inf if the hand's p99 is 0 and the command's is not).
+    """
+    path = np.concatenate([measured[-2:, :3], output[1 : head + 1, :3]])
+    command = float(np.max(np.linalg.norm(np.diff(path, 2, axis=0), axis=1)))
+    hand = np.linalg.norm(np.diff(measured[-window - 2 :, :3], 2, axis=0), axis=1)
+    own = float(np.percentile(hand, 99))
+    if own <= 0:
+        return 0.0 if command <= 0 else math.inf
+    return command / own
 
 
 def excess_velocity_jump(measured: np.ndarray, output: np.ndarray, sample_time: float) -> float:

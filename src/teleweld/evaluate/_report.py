@@ -120,6 +120,14 @@ METRICS: tuple[MetricSpec, ...] = (
         "extrapolation against the backward difference of the measurement.",
     ),
     MetricSpec(
+        "activation_step_ratio",
+        "Per-step velocity change after activation, against the hand's own",
+        "ratio",
+        "Largest |second difference| of the command (x, y, z, raw 4 ms steps, the last two "
+        "measured samples included) over the first 0.1 s, over the hand's p99 of the same over "
+        "its last second; at most 1 asks no more of the robot than the hand did.",
+    ),
+    MetricSpec(
         "tremor_ratio",
         "Tremor passed",
         "ratio",
@@ -262,6 +270,37 @@ def _write_csv(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
             writer.writerow({key: _csv_value(r.get(key, "")) for key in columns})
 
 
+def _write_outputs(
+    rows: Sequence[Mapping[str, Any]], out_dir: str | Path, summary: Mapping[str, Any]
+) -> Path:
+    """``results.csv`` and ``summary.json`` into ``out_dir`` (created if missing)."""
+    if not rows:
+        raise ValueError("rows must hold at least one result")
+    out = Path(out_dir)
+    _write_csv(rows, out / "results.csv")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return out
+
+
+def _decision_lines(decisions: Mapping[str, Mapping[str, Any]], heading: str) -> list[str]:
+    """The line-or-pattern decision table and the wrong cases, one list item each."""
+    lines = [f"## {heading}", "", "| method | wrong | cases |", "|---|---:|---:|"]
+    lines += [f"| {m} | {d['wrong']} | {d['total']} |" for m, d in decisions.items()]
+    for m, d in decisions.items():
+        lines += [f"\n- {m}: {case}" for case in d["wrong_cases"]]
+    return lines
+
+
+def _figure_lines(figures: Sequence[tuple[str, str]]) -> list[str]:
+    """The figures section (nothing without figures)."""
+    if not figures:
+        return []
+    lines = ["", "## Figures", ""]
+    for name, caption in figures:
+        lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    return lines
+
+
 def _median_of(rows: Sequence[Mapping[str, Any]], method: str, key: str, **where: Any) -> float:
     values = [
         abs(float(r[key]))
@@ -330,6 +369,79 @@ def _targets(rows: Sequence[Mapping[str, Any]], methods: Sequence[str]) -> list[
     return lines
 
 
+PLAUSIBLE_PERIOD_S = (0.25, 6.0)
+"""The default method's plausible weave periods (``TeleweldParams``), checked in the report."""
+
+
+def _default_targets(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, Any]) -> list[str]:
+    """The default against the sine template and the former default; its hard guarantees."""
+    methods = summary["methods"]
+    if "teleweld" not in methods:
+        return []
+    rivals = [m for m in ("sine", "acf-spline") if m in methods]
+    lines = ["## The default against the sine template and the former default", ""]
+    if rivals:
+        lines += [
+            "Shape error, median per pattern × wobble cell (% of width): the default at or "
+            "below the better of the sine template and the former default (`acf-spline`).",
+            "",
+            "| pattern / wobble | " + " | ".join([*rivals, "teleweld"]) + " | met |",
+            "|---|" + "---:|" * (len(rivals) + 1) + "---|",
+        ]
+        met = 0
+        grid = summary["shape_by_pattern_wobble"]
+        for cell, per in grid.items():
+            better = min((per[m] for m in rivals if per[m] is not None), default=None)
+            ok = per["teleweld"] is not None and (better is None or per["teleweld"] <= better)
+            met += ok
+            cells = " | ".join(_fmt(per[m]) for m in [*rivals, "teleweld"])
+            lines.append(f"| {cell} | {cells} | {'yes' if ok else '**no**'} |")
+        lines += ["", f"Cells met: {met} of {len(grid)}.", ""]
+    wobbles = sorted({float(r["wobble_mm"]) for r in rows if "wobble_mm" in r})
+    if "paper" in methods and wobbles:
+        top = wobbles[-1]
+        tree = {
+            m: _median_of(rows, m, "shape_error_pct", pattern="christmas-tree", wobble_mm=top)
+            for m in ("paper", "teleweld")
+        }
+        ok = tree["teleweld"] <= 0.35 * tree["paper"]
+        lines += [
+            f"Christmas tree at {top:g} mm wobble: default {_fmt(tree['teleweld'])} % against "
+            f"0.35 × paper = {_fmt(0.35 * tree['paper'])} % ({'met' if ok else '**not met**'}).",
+            "",
+        ]
+    mine = [r for r in rows if r["method"] == "teleweld" and not r.get("error")]
+    periods = _finite([r.get("model_period_s") for r in mine])
+    low, high = PLAUSIBLE_PERIOD_S
+    outside = int(np.sum((periods < low) | (periods > high)))
+    ratios = _finite([r.get("activation_step_ratio") for r in mine])
+    worst = float(ratios.max()) if ratios.size else math.nan
+    shortest = float(periods.min()) if periods.size else None
+    longest = float(periods.max()) if periods.size else None
+    lines += [
+        f"Periods returned by the default: {periods.size}, from {_fmt(shortest)} to "
+        f"{_fmt(longest)} s; outside [{low:g}, {high:g}] s: {outside}.",
+        "",
+        f"Largest per-step velocity change of the command in the first 0.1 s over the hand's "
+        f"own p99 of the last second (raw 4 ms steps, x-y-z): worst {_fmt(worst)} over "
+        f"{ratios.size} cases, {int(np.sum(ratios > 1.0 + 1e-9))} above 1.",
+        "",
+        "| method | fit median (ms) | fit p99 (ms) |",
+        "|---|---:|---:|",
+    ]
+    for m in methods:
+        fits = _finite([r.get("fit_ms") for r in rows if r["method"] == m])
+        if fits.size:
+            lines.append(f"| {m} | {_fmt(np.median(fits))} | {_fmt(np.percentile(fits, 99))} |")
+    lines += [
+        "",
+        "Fit times here are wall time inside the suite (other work on the machine included); "
+        "`benchmarks/bench_extrapolation.py` measures them interleaved.",
+        "",
+    ]
+    return lines
+
+
 def write_report(
     rows: Sequence[Mapping[str, Any]],
     out_dir: str | Path,
@@ -358,25 +470,14 @@ def write_report(
     dict
         The summary (as written to summary.json).
     """
-    if not rows:
-        raise ValueError("rows must hold at least one result")
-    out = Path(out_dir)
-    _write_csv(rows, out / "results.csv")
-    summary = summarise(rows)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-
+    summary = summarise(rows) if rows else {}
+    out = _write_outputs(rows, out_dir, summary)
     methods = summary["methods"]
     lines = [f"# {title}", ""]
     lines += [*(f"{n}\n" for n in notes)]
     lines += _targets(rows, methods)
-    lines += ["## Line-or-pattern decision (overall mode)", ""]
-    lines += ["| method | wrong | cases |", "|---|---:|---:|"]
-    for m in methods:
-        d = summary["decisions"][m]
-        lines.append(f"| {m} | {d['wrong']} | {d['total']} |")
-    for m in methods:
-        for case in summary["decisions"][m]["wrong_cases"]:
-            lines.append(f"\n- {m}: {case}")
+    lines += _default_targets(rows, summary)
+    lines += _decision_lines(summary["decisions"], "Line-or-pattern decision (overall mode)")
     lines += ["", "### Per-axis decisions (y/z), cases per pattern", ""]
     lines += ["| method | pattern | y/z modes |", "|---|---|---|"]
     for m in methods:
@@ -406,10 +507,7 @@ def write_report(
     if failures:
         lines += ["", "## Fits that failed", ""]
         lines += [f"- {m}: {n} case(s)" for m, n in failures.items()]
-    if figures:
-        lines += ["", "## Figures", ""]
-        for name, caption in figures:
-            lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    lines += _figure_lines(figures)
     (out / "report.md").write_text("\n".join(lines) + "\n")
     return summary
 
@@ -463,6 +561,27 @@ def summarise_real(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     summary["failures"] = {
         m: [r["case"] for r in rows if r["method"] == m and r.get("error")] for m in methods
     }
+    summary["refusals"] = {
+        m: [f"{r['case']}: {r['error']}" for r in rows if r["method"] == m and r.get("error")]
+        for m in methods
+    }
+    sources = list(dict.fromkeys(r["source"] for r in rows if r["kind"] == "pattern"))
+    summary["per_source"] = {
+        source: {
+            key: {
+                m: _median_or_none(
+                    [
+                        r.get(key)
+                        for r in rows
+                        if r["source"] == source and r["method"] == m and r["kind"] == "pattern"
+                    ]
+                )
+                for m in methods
+            }
+            for key, _, _ in _REAL_METRICS
+        }
+        for source in sources
+    }
     summary["decisions"] = {
         m: {
             "wrong": sum(1 for r in rows if r["method"] == m and not r.get("decision_correct")),
@@ -481,6 +600,31 @@ def summarise_real(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         best[key] = min(ranked)[1] if ranked else None
     summary["best"] = best
     return summary
+
+
+def _per_source_lines(summary: Mapping[str, Any]) -> list[str]:
+    """Per source: each method's median period and shape error, the best in bold; refusals."""
+    methods = summary["methods"]
+    lines = ["## Per source (medians over its pattern cases)", ""]
+    for key, _, label in _REAL_METRICS:
+        lines += [f"### {label}", "", "| source | " + " | ".join(methods) + " |"]
+        lines.append("|---|" + "---:|" * len(methods))
+        for source, per in summary["per_source"].items():
+            values = per[key]
+            finite = [v for v in values.values() if v is not None]
+            best = min(finite) if finite else None
+            cells = [
+                f"**{_fmt(values[m])}**"
+                if values[m] is not None and values[m] == best
+                else _fmt(values[m])
+                for m in methods
+            ]
+            lines.append(f"| {source} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += ["### Refusals, with their reasons", ""]
+    refusals = [(m, text) for m, items in summary["refusals"].items() for text in items]
+    lines += [f"- {m}: {text}" for m, text in refusals] or ["- none"]
+    return lines
 
 
 def write_real_report(
@@ -514,12 +658,8 @@ def write_real_report(
     dict
         The summary (as written to summary.json).
     """
-    if not rows:
-        raise ValueError("rows must hold at least one result")
-    out = Path(out_dir)
-    _write_csv(rows, out / "results.csv")
-    summary = summarise_real(rows)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary = summarise_real(rows) if rows else {}
+    out = _write_outputs(rows, out_dir, summary)
     methods = summary["methods"]
     per = summary["metrics"]
     lines = [f"# {title}", "", *(f"{n}\n" for n in notes)]
@@ -545,6 +685,8 @@ def write_real_report(
         f"Best median period error: **{best['period_abs_error_pct']}**; best median shape "
         f"error: **{best['shape_error_pct']}**.",
         "",
+        *_per_source_lines(summary),
+        "",
         "## Per case",
         "",
         "| case | method | true period (s) | output period (s) | period error (%) | "
@@ -557,18 +699,9 @@ def write_real_report(
             f"{_fmt(r.get('output_period_s'), 4)} | {_fmt(r.get('period_error_pct'))} | "
             f"{_fmt(r.get('shape_error_pct'))} | {r.get('mode') or 'failed: ' + r['error']} |"
         )
-    lines += ["", "## Line-or-pattern decision", "", "| method | wrong | cases |"]
-    lines += ["|---|---:|---:|"]
-    for m in methods:
-        d = summary["decisions"][m]
-        lines.append(f"| {m} | {d['wrong']} | {d['total']} |")
-    for m in methods:
-        lines += [f"\n- {m}: {case}" for case in summary["decisions"][m]["wrong_cases"]]
+    lines += ["", *_decision_lines(summary["decisions"], "Line-or-pattern decision")]
     for section in sections:
         lines += ["", section]
-    if figures:
-        lines += ["", "## Figures", ""]
-        for name, caption in figures:
-            lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+    lines += _figure_lines(figures)
     (out / "report.md").write_text("\n".join(lines) + "\n")
     return summary

@@ -19,6 +19,7 @@ import numpy as np
 
 from teleweld.evaluate._metrics import (
     activation_jump,
+    activation_step_ratio,
     analyse_output,
     excess_velocity_jump,
     path_speed_profile_error,
@@ -235,6 +236,8 @@ def evaluate_model(
         "decision_correct": (model.mode == "pattern") == truth.is_pattern,
         "position_jump_mm": p_jump,
         "velocity_jump_mm_s": v_jump,
+        "activation_step_ratio": activation_step_ratio(measured, out),
+        "model_period_s": model.period_s if model.period_s is not None else math.nan,
         "tremor_ratio": tremor_power_ratio(measured[:, 1:3], out[1:, 1:3], T),
         "true_period_s": truth.period_s if truth.is_pattern else math.nan,
         "true_width_mm": truth.width_mm,

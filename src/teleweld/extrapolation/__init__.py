@@ -118,6 +118,7 @@ from teleweld.extrapolation._transition import (
     measured_state,
     quintic_onto,
     state_window_for,
+    step_bounds,
     transition_onto,
 )
 
@@ -198,6 +199,7 @@ __all__ = [
     "sampled_acf_period",
     "spline_through_last_period",
     "state_window_for",
+    "step_bounds",
     "teleweld_method",
     "transition_onto",
 ]

@@ -85,9 +85,17 @@ class HarmonicShape:
         return int(self.cosines.size)
 
     def value(self, k: float) -> float:
-        """S at one sample index (constant time for a given H)."""
+        """S at one sample index (constant time for a given H: one cos, one sin).
+
+        cos(hφ) and sin(hφ) by the angle-addition recurrence from cos φ and sin φ.
+        """
         phase = math.fmod(k, self.lag) * self._omega
-        return sum(a * math.cos(h * phase) + b * math.sin(h * phase) for h, a, b in self._terms)
+        c1, s1 = math.cos(phase), math.sin(phase)
+        c, s, out = c1, s1, 0.0
+        for _, a, b in self._terms:
+            out += a * c + b * s
+            c, s = c * c1 - s * s1, s * c1 + c * s1
+        return out
 
     def __call__(self, k: np.ndarray) -> np.ndarray:
         """S at many sample indices."""

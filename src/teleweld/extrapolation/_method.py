@@ -396,6 +396,9 @@ class Extrapolator:
             name: linear[name].residual for name in self.axes if decisions[name].is_pattern
         }
         periods = self.period.estimate(pattern_axes, p) if pattern_axes else {}
+        prepare = getattr(self.blend, "prepare", None)
+        if prepare is not None:  # a blend that looks at every axis at once first
+            prepare(window, p)
         axes: list[AxisExtrapolation] = []
         for name in self.axes:
             fit, decision = linear[name], decisions[name]

@@ -54,23 +54,23 @@ class ExtrapolationParams:
         Number of most recent periods whose per-period extremes set the amplitude, Eq. (17)-(18)
         (the paper: 3); the improved method fits its spline over the same periods.
     min_rhythm_confidence : float
-        Improved method only: the normalised ACF at the period (how much of the motion
+        ``acf-spline`` method only: the normalised ACF at the period (how much of the motion
         repeats after one period) below which there is "no stable rhythm" and the method
         refuses rather than continue a wrong pattern.
     velocity_window : int
-        Improved method only: samples before activation through which a parabola predicts
+        ``acf-spline`` method only: samples before activation through which a parabola predicts
         the next step, for the velocity-continuous blend; 3 carries the last velocity on by
         the last acceleration exactly.
     velocity_blend_decay : float
-        Improved method only: decay λ per sample of the velocity term of the blend (0.1:
+        ``acf-spline`` method only: decay λ per sample of the velocity term of the blend (0.1:
         gone within about 0.2 s).
     max_velocity_blend_mm : float
-        Improved method only: the largest excursion the velocity term may make, q/(λ·e).
+        ``acf-spline`` method only: the largest excursion the velocity term may make, q/(λ·e).
     rhythm_periods : int
-        Improved method only: how many of the most recent whole periods are correlated with
-        the earlier ones to refine the period. Fewer follow a welder whose cadence wanders
-        (on the standard suite's drifting operator, 5 instead of all halves the gap to the
-        period at activation), more average the tremor better.
+        ``acf-spline`` and the default: how many of the most recent whole periods are
+        correlated with the earlier ones to refine the period. Fewer follow a welder whose
+        cadence wanders (on the standard suite's drifting operator, 5 instead of all halves
+        the gap to the period at activation), more average the tremor better.
     """
 
     sample_time: float = 0.004

@@ -40,9 +40,14 @@ from teleweld.extrapolation._harmonic import HarmonicShape, line_harmonic_design
 from teleweld.extrapolation._improved import JointDecision, NoAmplitudeCorrection
 from teleweld.extrapolation._linear import LinearFit
 from teleweld.extrapolation._method import Extrapolator
-from teleweld.extrapolation._model import AxisExtrapolation
+from teleweld.extrapolation._model import AXES, AxisExtrapolation
 from teleweld.extrapolation._params import ExtrapolationParams
-from teleweld.extrapolation._transition import QuinticBlend, hand_step_bound, quintic_onto
+from teleweld.extrapolation._transition import (
+    QuinticBlend,
+    hand_step_bound,
+    quintic_onto,
+    step_bounds,
+)
 
 __all__ = [
     "C2Blend",
@@ -549,7 +554,8 @@ class HarmonicLeastSquares:
 class C2Blend:
     """Blend strategy: a quintic from the measured state onto the model (:func:`quintic_onto`).
 
-    The hand's p99 per-step velocity change over the last second bounds the command's.
+    The hand's p99 per-step velocity change over the last second bounds the command's, split
+    over the axes by :meth:`prepare` so that the x-y-z step keeps within it too.
 
     Parameters
     ----------
@@ -559,6 +565,11 @@ class C2Blend:
 
     def __init__(self, settings: TeleweldParams | None = None) -> None:
         self.settings = settings if settings is not None else TeleweldParams()
+        self._bounds: np.ndarray | None = None
+
+    def prepare(self, window: np.ndarray, params: ExtrapolationParams) -> None:
+        """Split the hand's p99 per-step velocity change over the axes (:func:`step_bounds`)."""
+        self._bounds = step_bounds(window, round(1.0 / params.sample_time))
 
     def fit(
         self, measured: np.ndarray, unblended: AxisExtrapolation, params: ExtrapolationParams
@@ -566,10 +577,14 @@ class C2Blend:
         """The shortest C2 transition within the hand's own per-step velocity change."""
         s, T = self.settings, params.sample_time
         shortest = max(1, round(s.transition_min_s / T))
+        if self._bounds is not None:
+            bound = float(self._bounds[AXES.index(unblended.name)])
+        else:
+            bound = float(hand_step_bound(measured, round(1.0 / T)))
         return quintic_onto(
             measured,
             unblended.values,
-            bound=float(hand_step_bound(measured, round(1.0 / T))),
+            bound=bound,
             state_window=s.state_window,
             shortest=shortest,
             longest=max(shortest, round(s.transition_max_s / T)),

@@ -18,6 +18,8 @@ takes longer.
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -30,6 +32,7 @@ __all__ = [
     "measured_state",
     "quintic_onto",
     "state_window_for",
+    "step_bounds",
     "transition_onto",
 ]
 
@@ -146,6 +149,37 @@ def hand_step_bound(y: np.ndarray, samples: int, percentile: float = 99.0) -> np
     return np.percentile(np.abs(np.diff(tail, 2, axis=0)), percentile, axis=0)
 
 
+def step_bounds(y: np.ndarray, samples: int, percentile: float = 99.0) -> np.ndarray:
+    """Per-axis bounds on |Δ²| whose vector, on x, y, z, stays within the hand's own p99.
+
+    Each translational axis gets its own p99 (:func:`hand_step_bound`) scaled by
+    min(1, P / ‖p‖), P the p99 of the norm of the hand's x-y-z second differences and p the
+    vector of the per-axis p99s: steps within every axis's bound then have a norm of at most
+    P. The angles keep their own p99.
+
+    Parameters
+    ----------
+    y : ndarray, shape (N, 6)
+        Measured poses, raw steps.
+    samples : int
+        How many of the last samples (250 = one second at 4 ms).
+    percentile : float
+        Which percentile.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+    """
+    tail = np.asarray(y, dtype=float)[-max(samples, 3) :]
+    steps = np.diff(tail, 2, axis=0)
+    bounds = np.percentile(np.abs(steps), percentile, axis=0)
+    joint = float(np.percentile(np.linalg.norm(steps[:, :3], axis=1), percentile))
+    size = float(np.linalg.norm(bounds[:3]))
+    if size > joint:
+        bounds[:3] *= joint / size
+    return bounds
+
+
 def _durations(shortest: int, longest: int) -> list[int]:
     out, d = [], float(shortest)
     while d < longest:
@@ -169,9 +203,12 @@ def quintic_onto(
     The gaps at k = 0: position, the last sample against the model; acceleration, the
     measured one (:func:`measured_state`, over the window :func:`state_window_for` picks)
     against the model's; velocity, chosen so that the first commanded step is the step the
-    measured parabola takes next, u(1) + ε(1) − y₀ = v + a/2. So the first per-step velocity
-    change of the command is the hand's own, on the raw 4 ms steps, including a hand that
-    accelerates at the press.
+    measured parabola takes next, u(1) + ε(1) − y₀ = v + a/2, or the last raw step carried on
+    by the acceleration, (y₀ − y₋₁) + a, or halfway (the first that keeps within the bound,
+    else the closest); where the hand's acceleration at the press is beyond the bound (it
+    was turning at its sharpest), the command may start at the bound instead. So the first
+    per-step velocity change of the command is the hand's own, on the raw 4 ms steps,
+    including a hand that accelerates at the press.
 
     Parameters
     ----------
@@ -206,9 +243,18 @@ def quintic_onto(
     _, velocity, acceleration = measured_state(before, window)
     near = base(np.array([-1.0, 0.0, 1.0]))
     position_gap = float(before[-1] - near[1])
-    acceleration_gap = acceleration - float(near[2] - 2.0 * near[1] + near[0])
-    # The step the transition must add to the model's first step: the parabola's next step.
-    step_gap = velocity + 0.5 * acceleration - float(near[2] - near[1])
+    model_acceleration = float(near[2] - 2.0 * near[1] + near[0])
+    # Where the hand turns harder at the press than its own p99 (it was at its sharpest),
+    # the command starts at the bound instead: within what the hand did.
+    starts = [acceleration]
+    if abs(acceleration) > bound:
+        starts.append(math.copysign(0.98 * bound, acceleration))
+    # The first commanded step: between the parabola's next step (the hand's smoothed
+    # velocity) and the last raw step carried on by the acceleration (continuous on the raw
+    # steps even where the last step was the hand's sharpest): whichever keeps within.
+    smooth = velocity + 0.5 * acceleration
+    raw = float(before[-1] - before[-2]) + acceleration
+    model_step = float(near[2] - near[1])
     k = np.arange(1, longest + 2, dtype=float)
     model = base(k)
     model_steps = np.abs(np.diff(np.concatenate([[near[0], near[1]], model]), 2))
@@ -219,18 +265,25 @@ def quintic_onto(
         f0 = QuinticBlend(1.0, 0.0, 0.0, d).value(1.0) - 1.0
         f1 = QuinticBlend(0.0, 1.0, 0.0, d).value(1.0)
         f2 = QuinticBlend(0.0, 0.0, 1.0, d).value(1.0)
-        velocity_gap = (step_gap - position_gap * f0 - acceleration_gap * f2) / f1
-        blend = QuinticBlend(position_gap, velocity_gap, acceleration_gap, d)
         span = int(min(duration + 2, k.size))
-        command = np.concatenate([before[-2:], model[:span] + blend.values(k[:span])])
         limit = np.maximum(bound, model_steps[:span])
         limit[shortest:] *= 1.0 + slack
-        excess = np.abs(np.diff(command, 2)) - limit
-        worst = float(np.max(excess))
-        if worst <= 1e-12:
-            return blend
-        if best is None or worst < best[0]:
-            best = (worst, blend)
+        here: tuple[float, QuinticBlend] | None = None
+        for start, share in itertools.product(starts, (0.0, 0.5, 1.0)):
+            acceleration_gap = start - model_acceleration
+            first = (1.0 - share) * smooth + share * raw + (start - acceleration)
+            step_gap = first - model_step
+            velocity_gap = (step_gap - position_gap * f0 - acceleration_gap * f2) / f1
+            blend = QuinticBlend(position_gap, velocity_gap, acceleration_gap, d)
+            command = np.concatenate([before[-2:], model[:span] + blend.values(k[:span])])
+            worst = float(np.max(np.abs(np.diff(command, 2)) - limit))
+            if here is None or worst < here[0]:
+                here = (worst, blend)
+        assert here is not None
+        if here[0] <= 1e-12:
+            return here[1]
+        if best is None or here[0] < best[0]:
+            best = here
     assert best is not None
     return best[1]
 
