@@ -38,9 +38,11 @@ def line_harmonic_design(k: np.ndarray, lag: float, harmonics: int) -> np.ndarra
     out[:, 0] = 1.0
     out[:, 1] = k
     if harmonics:
-        angle = np.outer(k, (2.0 * math.pi / lag) * np.arange(1, harmonics + 1))
-        out[:, 2::2] = np.cos(angle)
-        out[:, 3::2] = np.sin(angle)
+        # e^(ihφ) as the h-th power of e^(iφ): one complex exponential per sample.
+        first = np.exp(1j * (2.0 * math.pi / lag) * np.mod(k, lag))
+        powers = np.cumprod(np.broadcast_to(first[:, None], (k.size, harmonics)), axis=1)
+        out[:, 2::2] = powers.real
+        out[:, 3::2] = powers.imag
     return out
 
 

@@ -294,7 +294,7 @@ def _refined_by_fit(
     harmonics = max(1, min(3, math.floor(settings.max_harmonic_hz * lag * sample_time)))
     for delta in (0.01, 0.0025):
         lags = lag * np.array([1.0 - delta, 1.0, 1.0 + delta])
-        e = [_fit_sse(joint, x, harmonics, settings.decimation) for x in lags]
+        e = [_fit_sse(joint, x, harmonics, 2 * settings.decimation) for x in lags]
         curvature = e[0] - 2.0 * e[1] + e[2]
         if curvature > 0:
             lag = float(lags[1] + 0.5 * delta * lag * (e[0] - e[2]) / curvature)

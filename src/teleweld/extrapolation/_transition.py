@@ -18,6 +18,7 @@ takes longer.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable
@@ -97,6 +98,13 @@ def measured_state(y: np.ndarray, window: int) -> tuple[float, float, float]:
     return float(tail[-1]), float(c1), float(2.0 * c2)
 
 
+@functools.lru_cache(maxsize=64)
+def _next_sample_weights(w: int) -> np.ndarray:
+    """The parabola through w samples at k = −w … −1, evaluated at k = 0: fixed weights."""
+    k = np.arange(-w, 0, dtype=float)
+    return np.linalg.pinv(np.vander(k, 3)).T @ np.array([0.0, 0.0, 1.0])
+
+
 def state_window_for(y: np.ndarray, longest: int, tests: int = 8) -> int:
     """The parabola window that predicts the hand's next sample best, at most ``longest``.
 
@@ -117,9 +125,7 @@ def state_window_for(y: np.ndarray, longest: int, tests: int = 8) -> int:
     windows = [w for w in range(5, longest + 1, 2)] or [longest]
     errors = []
     for w in windows:
-        k = np.arange(-w, 0, dtype=float)
-        # The parabola's value at k = 0 from the w samples before: a fixed linear combination.
-        weights = np.linalg.pinv(np.vander(k, 3)).T @ np.array([0.0, 0.0, 1.0])
+        weights = _next_sample_weights(w)
         error = 0.0
         for back in range(tests):
             end = y.size - back
