@@ -175,6 +175,8 @@ class PatternChoice(PeriodEstimate):
         The same for the line alone: how much motion there is to predict.
     scores : tuple of (period_s, harmonics, sse)
         Every candidate tried.
+    half_life_s : float
+        Half-life of the final fit's weights (s; inf: uniform), the one that predicted better.
     """
 
     harmonics: int = 0
@@ -182,6 +184,7 @@ class PatternChoice(PeriodEstimate):
     prediction_rms_mm: float = math.nan
     weave_rms_mm: float = math.nan
     scores: tuple[tuple[float, int, float], ...] = field(default=())
+    half_life_s: float = math.inf
 
     @property
     def confidence(self) -> float:
@@ -429,6 +432,7 @@ def choose_pattern(
             f"(it misses by {prediction_rms:.1f} mm RMS over the next {settings.holdout_s:g} s "
             f"of a {weave_rms:.1f} mm weave; {100 * settings.min_predicted_share:.0f} % needed)"
         )
+    half_life = _weighting(y, lag, harmonics, T, settings)
     return PatternChoice(
         lag=lag,
         sample_time=T,
@@ -438,7 +442,38 @@ def choose_pattern(
         prediction_rms_mm=prediction_rms,
         weave_rms_mm=weave_rms,
         scores=tuple((lg * T, h, s) for lg, h, s in scores),
+        half_life_s=half_life,
     )
+
+
+def _weighting(
+    y: np.ndarray, lag: float, harmonics: int, sample_time: float, settings: TeleweldParams
+) -> float:
+    """The final fit's half-life: ``recent_half_life_s`` or none (inf), whichever predicts.
+
+    The chosen model is fitted on each fold's training part both ways (weights halving every
+    half-life back from the fold's end, or uniform) and scored on its test part.
+    """
+    n = y.shape[0]
+    holdout = round(settings.holdout_s / sample_time)
+    q = settings.decimation
+    errors = {}
+    for half_life in (settings.recent_half_life_s, math.inf):
+        total = 0.0
+        for fold in range(1, settings.folds + 1):
+            start = n - fold * holdout
+            train = np.arange(start % q, start, q)
+            test = np.arange(start, start + holdout, q)
+            root = np.exp2((train - (start - 1)) * sample_time / (2.0 * half_life))
+            design = line_harmonic_design(train - (n - 1), lag, harmonics)
+            design[:, 1] /= n
+            ahead = line_harmonic_design(test - (n - 1), lag, harmonics)
+            ahead[:, 1] /= n
+            weighted = design * root[:, None]
+            coef = np.linalg.solve(weighted.T @ weighted, weighted.T @ (y[train] * root[:, None]))
+            total += float(np.sum((y[test] - ahead @ coef) ** 2))
+        errors[half_life] = total
+    return min(errors, key=errors.__getitem__)
 
 
 def _simplest(
@@ -509,9 +544,10 @@ class CrossValidatedPattern:
 class HarmonicLeastSquares:
     """Shape strategy: the line and H harmonics of the chosen period, fitted on the window.
 
-    Weighted least squares, the weight halving every ``recent_half_life_s`` back from
-    activation: the shape and phase at the press count most (a welder's rhythm and width
-    drift slowly), while the whole window still averages the wobble.
+    Weighted least squares, the weight halving every ``half_life_s`` of the choice back from
+    activation (``recent_half_life_s`` or uniform, whichever predicted the held-out motion
+    better): the shape and phase at the press count most where a welder's rhythm and width
+    drift, the whole window averages the wobble where they do not.
 
     Parameters
     ----------
@@ -521,7 +557,7 @@ class HarmonicLeastSquares:
 
     def __init__(self, settings: TeleweldParams | None = None) -> None:
         self.settings = settings if settings is not None else TeleweldParams()
-        self._cache: tuple[tuple[int, float, int], np.ndarray, np.ndarray] | None = None
+        self._cache: tuple[tuple[int, float, int, float], np.ndarray, np.ndarray] | None = None
 
     def fit(
         self, linear: LinearFit, estimate: PeriodEstimate, params: ExtrapolationParams
@@ -532,9 +568,10 @@ class HarmonicLeastSquares:
         n = residual.shape[0]
         k = np.arange(n) - (n - 1.0)
         y = linear.intercept + linear.slope * k * linear.sample_time + residual
-        key = (n, float(estimate.lag), harmonics)
-        half_life = self.settings.recent_half_life_s / linear.sample_time
+        half_life_s = getattr(estimate, "half_life_s", self.settings.recent_half_life_s)
+        half_life = half_life_s / linear.sample_time
         root_weight = np.exp2(k / (2.0 * half_life))  # k <= 0: sqrt of 2^(k / half-life)
+        key = (n, float(estimate.lag), harmonics, half_life_s)
         if self._cache is None or self._cache[0] != key:
             design = line_harmonic_design(k, estimate.lag, harmonics) * root_weight[:, None]
             q, r = np.linalg.qr(design)
