@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 
 import pytest
 from typer.testing import CliRunner
@@ -76,6 +77,8 @@ def test_real_suite_scores_every_method_on_recorded_motion(tmp_path):
             assert f"- {m}: {text}" in per_source
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert len(pngs) == 2 * len(patterns), pngs  # continuation and shapes per source
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
+    assert sorted(linked) == pngs  # every figure the report shows is the one written
 
 
 def test_a_corrupt_cached_archive_is_one_error_line_not_a_traceback(tmp_path):

@@ -100,11 +100,11 @@ def _draw_case(
     plt.close(fig2)
     return [
         (
-            "real_continuation.png",
+            f"real_continuation_{slug}.png",
             f"{case.name}: y of each method against what the person did next",
         ),
         (
-            "real_shapes.png",
+            f"real_shapes_{slug}.png",
             f"{case.name}: one period of each method against the folded continuation",
         ),
     ]
