@@ -410,3 +410,19 @@ def test_an_output_that_cannot_be_written_is_one_error_line_before_any_work(file
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 2, result.output
     assert_clean_failure(result, ["cannot write", "/dev/null is not a folder"])
+
+
+def test_a_recording_of_exactly_15_s_at_250_hz_fills_the_window(tmp_path):
+    # 3750 samples at 0, 4 ms, …, 14.996 s: 3750 cycles of 4 ms, the fit window exactly.
+    t = np.arange(3750) * T
+    path = tmp_path / "exact.csv"
+    write_recording(path, t, make_poses(t))
+    summary = json_summary(run(path, "-o", tmp_path / "out.csv", "--json"))
+    assert summary["at_s"] == pytest.approx(14.996)
+    assert summary["fit_window_s"] == WINDOW
+    short = tmp_path / "short.csv"
+    write_recording(short, t[1:], make_poses(t[1:]))
+    assert_clean_failure(
+        run(short, "-o", tmp_path / "out2.csv"),
+        ["recording has 3749 samples (14.996 s at 4 ms)", "needs 3750 samples (15 s at 4 ms)"],
+    )
