@@ -120,7 +120,7 @@ def json_summary(result) -> dict:
 
 
 def window_times(end: float) -> np.ndarray:
-    n = round(WINDOW / T) + 1
+    n = round(WINDOW / T)  # ExtrapolationParams.fit_window_samples
     return end - (n - 1 - np.arange(n)) * T
 
 
@@ -304,7 +304,11 @@ def test_bad_recording(tmp_path, case):
 def test_too_little_data_for_the_window(files, tmp_path):
     line = assert_clean_failure(
         run(files["short"], "-o", tmp_path / "out.csv"),
-        ["has 10.00 s of data before t=10 s", "the fit window needs 15 s"],
+        # 0, 4 ms, …, 10 s: 2501 samples of 4 ms; 15 s of them are 3750.
+        [
+            "recording has 2501 samples (10.004 s at 4 ms) up to t=10 s",
+            "the fit window needs 3750 samples (15 s at 4 ms)",
+        ],
     )
     assert str(files["short"]) in line
 
@@ -406,3 +410,19 @@ def test_an_output_that_cannot_be_written_is_one_error_line_before_any_work(file
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 2, result.output
     assert_clean_failure(result, ["cannot write", "/dev/null is not a folder"])
+
+
+def test_a_recording_of_exactly_15_s_at_250_hz_fills_the_window(tmp_path):
+    # 3750 samples at 0, 4 ms, …, 14.996 s: 3750 cycles of 4 ms, the fit window exactly.
+    t = np.arange(3750) * T
+    path = tmp_path / "exact.csv"
+    write_recording(path, t, make_poses(t))
+    summary = json_summary(run(path, "-o", tmp_path / "out.csv", "--json"))
+    assert summary["at_s"] == pytest.approx(14.996)
+    assert summary["fit_window_s"] == WINDOW
+    short = tmp_path / "short.csv"
+    write_recording(short, t[1:], make_poses(t[1:]))
+    assert_clean_failure(
+        run(short, "-o", tmp_path / "out2.csv"),
+        ["recording has 3749 samples (14.996 s at 4 ms)", "needs 3750 samples (15 s at 4 ms)"],
+    )

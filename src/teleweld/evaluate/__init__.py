@@ -2,12 +2,17 @@
 
 The synthetic suites (:data:`SUITES`) score against the truth at activation; the real-motion
 track (:func:`load_real_track`, :func:`run_real_suite`) against what the person did next.
+
+Importing the package registers the peer methods (:data:`PEERS`) in the one method registry,
+:data:`teleweld.extrapolation.METHODS` (:func:`register_peers`), so ``make_method("sine")``
+builds a peer exactly as it builds a core method.
 """
 
 from teleweld.evaluate._metrics import (
     ActivationTruth,
     OutputAnalysis,
     activation_jump,
+    activation_step_ratio,
     align_periods,
     analyse_output,
     excess_velocity_jump,
@@ -27,38 +32,56 @@ from teleweld.evaluate._peers import (
     decimate_to_season,
     dominant_sine,
     holtwinters_available,
+    register_peers,
 )
-from teleweld.evaluate._real import (
-    REAL_METHODS,
-    REAL_SOURCES,
-    ContinuationTruth,
+from teleweld.evaluate._real_cases import (
+    GAIT_LATERAL_RMS_MM,
+    LASA_EXTENT_MM,
+    LASA_SHAPES,
+    LASA_STROKE_S,
+    STILL_SPEED_MM_S,
+    TRAVEL_MM_S,
     RealCase,
-    RealDataUnavailableError,
-    RealSource,
-    RealTrack,
     chirp_case,
-    continuation_truth,
-    fetch_source,
-    fold_mean_period,
     gait_case,
     lasa_case,
-    load_real_track,
-    parse_geneactiv_csv,
-    parse_lasa_mat,
-    parse_polhemus_trial,
-    real_cache_dir,
-    real_methods,
-    real_report_notes,
-    real_report_sections,
-    resample_uniform,
-    rhythm_study,
-    run_real_suite,
-    score_real,
+    sensor_case,
     still_line_case,
     still_part,
     synthetic_drift_cases,
     tremor_floor,
-    write_real_figures,
+)
+from teleweld.evaluate._real_fetch import (
+    REAL_SOURCES,
+    RealDataUnavailableError,
+    RealSource,
+    archive_members,
+    fetch_source,
+    real_cache_dir,
+)
+from teleweld.evaluate._real_figures import write_real_figures
+from teleweld.evaluate._real_parse import (
+    parse_geneactiv_csv,
+    parse_lasa_mat,
+    parse_polhemus_trial,
+    parse_watch_npy,
+    parse_xsens_txt,
+    resample_uniform,
+)
+from teleweld.evaluate._real_report import real_report_notes, real_report_sections
+from teleweld.evaluate._real_track import (
+    REAL_METHODS,
+    RealTrack,
+    load_real_track,
+    real_methods,
+    rhythm_study,
+    run_real_suite,
+)
+from teleweld.evaluate._real_truth import (
+    ContinuationTruth,
+    continuation_truth,
+    fold_mean_period,
+    score_real,
 )
 from teleweld.evaluate._suite import (
     SUITES,
@@ -73,10 +96,16 @@ from teleweld.evaluate._suite import (
 )
 
 __all__ = [
+    "GAIT_LATERAL_RMS_MM",
+    "LASA_EXTENT_MM",
+    "LASA_SHAPES",
+    "LASA_STROKE_S",
     "PEERS",
     "REAL_METHODS",
     "REAL_SOURCES",
+    "STILL_SPEED_MM_S",
     "SUITES",
+    "TRAVEL_MM_S",
     "ActivationTruth",
     "Case",
     "ContinuationTruth",
@@ -92,9 +121,11 @@ __all__ = [
     "SuiteConfig",
     "acf_common_period",
     "activation_jump",
+    "activation_step_ratio",
     "align_periods",
     "all_methods",
     "analyse_output",
+    "archive_members",
     "chirp_case",
     "continuation_truth",
     "decimate_to_season",
@@ -111,17 +142,21 @@ __all__ = [
     "parse_geneactiv_csv",
     "parse_lasa_mat",
     "parse_polhemus_trial",
+    "parse_watch_npy",
+    "parse_xsens_txt",
     "path_speed_profile_error",
     "real_cache_dir",
     "real_methods",
     "real_report_notes",
     "real_report_sections",
+    "register_peers",
     "resample_uniform",
     "rhythm_study",
     "run_case",
     "run_real_suite",
     "run_suite",
     "score_real",
+    "sensor_case",
     "shape_error",
     "still_line_case",
     "still_part",
@@ -133,3 +168,5 @@ __all__ = [
     "truth_at_activation",
     "write_real_figures",
 ]
+
+register_peers()
