@@ -44,7 +44,9 @@ def config():
         {
             "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
             "extrapolation": {"fit_window_s": 2.0},
-            "controller": {"fit_worker": "inline"},  # the fit's timing is no input
+            # the fit's timing is no input; the paper's method continues a 2 s window (the
+            # default method refuses one as too short to confirm a period by prediction)
+            "controller": {"fit_worker": "inline", "method": "paper"},
         },
         source="test",
     )
