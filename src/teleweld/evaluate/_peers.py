@@ -19,8 +19,9 @@ import logging
 import math
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
@@ -237,6 +238,30 @@ def _blend_to(measured_last: float, unblended_at_0: float, decay: float) -> Blen
     return Blend(position=float(measured_last - unblended_at_0), decay=decay)
 
 
+def _blended(make: Callable[..., _Axis], measured_last: float, decay: float) -> _Axis:
+    """A pattern axis joined to the last measured sample by the position blend, Eq. (20).
+
+    The axis is built once without a blend to read its value at k = 0, then again with the
+    blend that carries the difference to ``measured_last`` away at rate ``decay``.
+
+    Parameters
+    ----------
+    make : callable
+        Builds the axis from its blend, ``make(blend=...)``.
+    measured_last : float
+        The axis's last measured sample (mm).
+    decay : float
+        Blend decay per sample.
+
+    Returns
+    -------
+    axis
+        The blended axis; its value at k = 0 is ``measured_last``.
+    """
+    unblended = make(blend=Blend(decay=decay))
+    return make(blend=_blend_to(measured_last, unblended.value(0), decay))
+
+
 class _PeerBase:
     """Shared steps: window, linear direction, per-axis decision, line axes."""
 
@@ -263,6 +288,26 @@ class _PeerBase:
             if classify_residual(fit.residual, p.tremor_threshold_mm).is_pattern
         }
         return window, linear, pattern
+
+    def _common_lag(self, linear: dict[str, LinearFit], pattern: set[str]) -> int:
+        """One period lag for the pattern axes (:func:`acf_common_period`), 0 without any.
+
+        Parameters
+        ----------
+        linear : dict of str to LinearFit
+            The linear fit of every extrapolated axis, from :meth:`_prepare`.
+        pattern : set of str
+            The axes decided to be patterns.
+
+        Returns
+        -------
+        int
+            The lag in samples.
+        """
+        if not pattern:
+            return 0
+        residuals = [linear[a].residual for a in self.axes if a in pattern]
+        return acf_common_period(residuals, self.params.acf_horizon)
 
     def _elapsed(self) -> float:
         """Seconds since :meth:`_prepare` began this fit."""
@@ -314,9 +359,10 @@ class SineTemplate(_PeerBase):
                 axes[name] = self._line(window, name, fit)
                 continue
             f, amp, phase = dominant_sine(fit.residual, p.sample_time, self.f_max_hz)
-            unblended = _SineAxis(fit, fit.residual_rms, Blend(decay=p.blend_decay), f, amp, phase)
-            blend = _blend_to(window[-1, AXES.index(name)], unblended.value(0), p.blend_decay)
-            axes[name] = _SineAxis(fit, fit.residual_rms, blend, f, amp, phase)
+            make = partial(
+                _SineAxis, fit, fit.residual_rms, frequency_hz=f, amplitude_mm=amp, phase_rad=phase
+            )
+            axes[name] = _blended(make, window[-1, AXES.index(name)], p.blend_decay)
         return PeerModel(self.name, p.sample_time, window[-1], axes, fit_s=self._elapsed())
 
 
@@ -415,13 +461,7 @@ class SeasonalNaive(_PeerBase):
         """Fit on the fit window ending at the last row of ``poses`` (N, 6)."""
         p = self.params
         window, linear, pattern = self._prepare(poses)
-        lag = (
-            acf_common_period(
-                [linear[a].residual for a in self.axes if a in pattern], p.acf_horizon
-            )
-            if pattern
-            else 0
-        )
+        lag = self._common_lag(linear, pattern)
         axes: dict[str, _Axis] = {}
         for name, fit in linear.items():
             if name not in pattern:
@@ -429,27 +469,17 @@ class SeasonalNaive(_PeerBase):
                 continue
             n = fit.residual.shape[0]
             table = fit.residual[n - 1 - lag : n - 1].copy()
-            unblended = _TableAxis(
+            make = partial(
+                _TableAxis,
                 fit.intercept,
                 fit.slope * p.sample_time,
                 table,
                 1.0,
                 0.0,
                 fit.residual_rms,
-                Blend(decay=p.blend_decay),
-                p.sample_time,
+                sample_time=p.sample_time,
             )
-            blend = _blend_to(window[-1, AXES.index(name)], unblended.value(0), p.blend_decay)
-            axes[name] = _TableAxis(
-                fit.intercept,
-                fit.slope * p.sample_time,
-                table,
-                1.0,
-                0.0,
-                fit.residual_rms,
-                blend,
-                p.sample_time,
-            )
+            axes[name] = _blended(make, window[-1, AXES.index(name)], p.blend_decay)
         return PeerModel(
             self.name, p.sample_time, window[-1], axes, {"period_lag": lag}, fit_s=self._elapsed()
         )
@@ -564,13 +594,7 @@ class HoltWinters(_PeerBase):
 
         p = self.params
         window, linear, pattern = self._prepare(poses)
-        lag = (
-            acf_common_period(
-                [linear[a].residual for a in self.axes if a in pattern], p.acf_horizon
-            )
-            if pattern
-            else 0
-        )
+        lag = self._common_lag(linear, pattern)
         axes: dict[str, _Axis] = {}
         info: dict[str, Any] = {"period_lag": lag}
         for name, fit in linear.items():
@@ -605,9 +629,8 @@ class HoltWinters(_PeerBase):
                 -spacing,  # forecast step h uses season[(h - 1) mod m]
                 fit.residual_rms,
             )
-            unblended = _TableAxis(*args, Blend(decay=p.blend_decay), p.sample_time)
-            blend = _blend_to(ref, unblended.value(0), p.blend_decay)
-            axes[name] = _TableAxis(*args, blend, p.sample_time)
+            make = partial(_TableAxis, *args, sample_time=p.sample_time)
+            axes[name] = _blended(make, ref, p.blend_decay)
             info[f"{name}_smoothing"] = {
                 key: float(result.params[key])
                 for key in ("smoothing_level", "smoothing_trend", "smoothing_seasonal")
