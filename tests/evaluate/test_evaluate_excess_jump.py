@@ -37,3 +37,12 @@ def test_a_known_velocity_step_is_measured():
 def test_too_short_inputs_are_rejected():
     with pytest.raises(ValueError, match="at least 3"):
         excess_velocity_jump(np.zeros((2, 6)), np.zeros((4, 6)), T)
+    # One check serves both metrics: each asks for its own number of measured samples, and
+    # both for two output samples and a positive sample time.
+    activation_jump(np.zeros((2, 6)), np.zeros((2, 6)), T)  # enough for the one-sided jump
+    with pytest.raises(ValueError, match="measured needs at least 2 samples"):
+        activation_jump(np.zeros((1, 6)), np.zeros((4, 6)), T)
+    with pytest.raises(ValueError, match="output at least 2, got 3 and 1"):
+        excess_velocity_jump(np.zeros((3, 6)), np.zeros((1, 6)), T)
+    with pytest.raises(ValueError, match="sample_time must be positive"):
+        excess_velocity_jump(np.zeros((3, 6)), np.zeros((2, 6)), -T)

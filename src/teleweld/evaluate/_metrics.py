@@ -302,6 +302,44 @@ def path_speed_profile_error(speed: np.ndarray, truth: ActivationTruth, shift: f
     return float(np.sqrt(np.mean((aligned - true) ** 2)) / np.sqrt(np.mean(true**2)))
 
 
+def _activation_inputs(
+    measured: np.ndarray, output: np.ndarray, sample_time: float, *, min_measured: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The two sides of an activation as float arrays, checked for the jump metrics.
+
+    Parameters
+    ----------
+    measured : array_like, shape (N, 3+)
+        The measured poses up to activation.
+    output : array_like, shape (M, 3+)
+        The output from k = 0 (M ≥ 2).
+    sample_time : float
+        T in seconds (> 0).
+    min_measured : int
+        Fewest measured samples the metric needs.
+
+    Returns
+    -------
+    measured, output : ndarray
+        The inputs as float arrays.
+
+    Raises
+    ------
+    ValueError
+        If a side is too short or ``sample_time`` is not positive.
+    """
+    measured = np.asarray(measured, dtype=float)
+    output = np.asarray(output, dtype=float)
+    if measured.shape[0] < min_measured or output.shape[0] < 2:
+        raise ValueError(
+            f"measured needs at least {min_measured} samples and output at least 2, "
+            f"got {measured.shape[0]} and {output.shape[0]}"
+        )
+    if not sample_time > 0:
+        raise ValueError(f"sample_time must be positive, got {sample_time!r}")
+    return measured, output
+
+
 def activation_jump(
     measured: np.ndarray, output: np.ndarray, sample_time: float
 ) -> tuple[float, float]:
@@ -326,12 +364,7 @@ def activation_jump(
     -------
     position_jump_mm, velocity_jump_mm_s : float
     """
-    measured = np.asarray(measured, dtype=float)
-    output = np.asarray(output, dtype=float)
-    if measured.shape[0] < 2 or output.shape[0] < 2:
-        raise ValueError("measured and output need at least 2 samples each")
-    if not sample_time > 0:
-        raise ValueError(f"sample_time must be positive, got {sample_time!r}")
+    measured, output = _activation_inputs(measured, output, sample_time, min_measured=2)
     p_jump = float(np.linalg.norm(output[0, :3] - measured[-1, :3]))
     v_before = (measured[-1, :3] - measured[-2, :3]) / sample_time
     v_after = (output[1, :3] - output[0, :3]) / sample_time
@@ -397,12 +430,7 @@ def excess_velocity_jump(measured: np.ndarray, output: np.ndarray, sample_time: 
     float
         The excess velocity jump (x, y, z), mm/s.
     """
-    measured = np.asarray(measured, dtype=float)
-    output = np.asarray(output, dtype=float)
-    if measured.shape[0] < 3 or output.shape[0] < 2:
-        raise ValueError("measured needs at least 3 samples and output at least 2")
-    if not sample_time > 0:
-        raise ValueError(f"sample_time must be positive, got {sample_time!r}")
+    measured, output = _activation_inputs(measured, output, sample_time, min_measured=3)
     m1, m2, m3 = measured[-1, :3], measured[-2, :3], measured[-3, :3]
     predicted_step = 2.0 * (m1 - m2) - (m2 - m3)
     return float(np.linalg.norm(output[1, :3] - output[0, :3] - predicted_step) / sample_time)
