@@ -31,6 +31,7 @@ from teleweld.extrapolation import (
     fit_linear_direction,
     sampled_acf_period,
 )
+from teleweld.figures import path_and_time_axes, pyplot, save_figure
 from teleweld.motion import SyntheticWeld
 
 __all__ = ["plot_acf", "plot_measured", "plot_shapes", "plot_spline_fit", "write_figures"]
@@ -39,14 +40,30 @@ _MEASURED = "0.45"
 _EXTRAP = "tab:red"
 
 
-def _save(fig: Any, path: str | Path) -> Path:
-    import matplotlib.pyplot as plt
+def _save(fig: Any, path: str | Path, title: str) -> Path:
+    """Title, write and close ``fig`` (:func:`~teleweld.figures.save_figure`); the path."""
+    save_figure(fig, path, title)
+    return Path(path)
 
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+
+def _axes_row(rows: int, cols: int, figsize: tuple[float, float]) -> tuple[Any, np.ndarray]:
+    """A constrained-layout figure of ``rows`` × ``cols`` axes, the axes as a flat array.
+
+    Parameters
+    ----------
+    rows, cols : int
+        The grid; one of them is 1.
+    figsize : tuple of float
+        Width and height (inches).
+
+    Returns
+    -------
+    fig, axes
+        The figure and its axes (at least one-dimensional, even for one axis).
+    """
+    fig, axes = pyplot().subplots(rows, cols, figsize=figsize)
+    fig.set_layout_engine("constrained")
+    return fig, np.atleast_1d(axes)
 
 
 def plot_measured(t: np.ndarray, poses: np.ndarray, path: str | Path, *, title: str = "") -> Path:
@@ -68,34 +85,19 @@ def plot_measured(t: np.ndarray, poses: np.ndarray, path: str | Path, *, title: 
     Path
         The file written.
     """
-    import matplotlib.pyplot as plt
-
     sample_time = float(t[1] - t[0])
-    fig = plt.figure(figsize=(12, 6), layout="constrained")
-    grid = fig.add_gridspec(2, 2, width_ratios=(1, 1.6))
-    plane = fig.add_subplot(grid[:, 0])
+    fig, plane, time_axes = path_and_time_axes((12, 6), 1.6)
     plane.plot(poses[:, 1], poses[:, 2], color=_MEASURED, lw=0.7)
-    plane.set_xlabel("y / mm")
-    plane.set_ylabel("z / mm")
-    plane.set_aspect("equal", adjustable="datalim")
     plane.set_title("(a) path in the y-z plane")
-    for row, name in enumerate(("y", "z")):
-        ax = fig.add_subplot(grid[row, 1])
+    for row, (ax, name) in enumerate(zip(time_axes, ("y", "z"), strict=True)):
         y = poses[:, AXES.index(name)]
         line = fit_linear_direction(y, sample_time)
         k = np.arange(y.size) - (y.size - 1)
         ax.plot(t, y, color=_MEASURED, lw=0.7, label="measured")
         ax.plot(t, line.line(k), color="tab:blue", lw=1.0, label="linear component, Eq. (1)")
-        ax.set_ylabel(f"{name} / mm")
         ax.set_title(f"({'bc'[row]}) {name} over time")
-        ax.grid(alpha=0.3)
-        if row == 0:
-            ax.legend(loc="best", fontsize="small")
-        else:
-            ax.set_xlabel("t / s")
-    if title:
-        fig.suptitle(title)
-    return _save(fig, path)
+    time_axes[0].legend(loc="best", fontsize="small")
+    return _save(fig, path, title)
 
 
 def plot_acf(
@@ -129,12 +131,8 @@ def plot_acf(
     Path
         The file written.
     """
-    import matplotlib.pyplot as plt
-
     T = params.sample_time
-    fig, axes = plt.subplots(len(model.axes), 1, figsize=(11, 3.4 * len(model.axes)))
-    axes = np.atleast_1d(axes)
-    fig.set_layout_engine("constrained")
+    fig, axes = _axes_row(len(model.axes), 1, (11, 3.4 * len(model.axes)))
     for ax, axis in zip(axes, model.axes, strict=True):
         residual = axis.linear.residual
         horizon = min(params.acf_horizon, residual.size - 1)
@@ -188,9 +186,7 @@ def plot_acf(
         ax.set_ylabel("Ψ / mm²")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize="small")
-    if title:
-        fig.suptitle(title)
-    return _save(fig, path)
+    return _save(fig, path, title)
 
 
 def plot_spline_fit(
@@ -224,15 +220,13 @@ def plot_spline_fit(
     Path
         The file written.
     """
-    import matplotlib.pyplot as plt
-
     T = model.sample_time
     n = window.shape[0]
     show = round(show_s / T)
     k_after = np.arange(show + 1)
     out = model.horizon(k_after)
     t_before = (np.arange(n) - (n - 1)) * T
-    fig = plt.figure(figsize=(13, 3.3 * len(model.axes)), layout="constrained")
+    fig = pyplot().figure(figsize=(13, 3.3 * len(model.axes)), layout="constrained")
     grid = fig.add_gridspec(len(model.axes), 2, width_ratios=(1, 2.2))
     plane = fig.add_subplot(grid[:, 0])
     last = slice(n - show, n)
@@ -283,9 +277,7 @@ def plot_spline_fit(
         ax.set_ylabel(f"r_{axis.name} / mm")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", fontsize="small", ncols=2)
-    if title:
-        fig.suptitle(title)
-    return _save(fig, path)
+    return _save(fig, path, title)
 
 
 def plot_shapes(
@@ -319,15 +311,11 @@ def plot_shapes(
     Path
         The file written.
     """
-    import matplotlib.pyplot as plt
-
     truth = truth_at_activation(weld, activation_index)
     T = weld.sample_time
     true_fig = truth.figure()
     cols = len(outputs)
-    fig, axes = plt.subplots(1, cols, figsize=(3.3 * cols, 3.8))
-    axes = np.atleast_1d(axes)
-    fig.set_layout_engine("constrained")
+    fig, axes = _axes_row(1, cols, (3.3 * cols, 3.8))
     for ax, (name, out) in zip(axes, outputs.items(), strict=True):
         a = analyse_output(
             out[:, 1:3],
@@ -346,9 +334,7 @@ def plot_shapes(
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("z / mm")
     axes[0].legend(loc="best", fontsize="small")
-    if title:
-        fig.suptitle(title)
-    return _save(fig, path)
+    return _save(fig, path, title)
 
 
 def write_figures(
