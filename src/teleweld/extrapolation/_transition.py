@@ -134,6 +134,12 @@ def state_window_for(y: np.ndarray, longest: int, tests: int = 8) -> int:
     return windows[int(np.argmin(errors))]
 
 
+def _last_steps(y: np.ndarray, samples: int) -> np.ndarray:
+    """Second differences Δ²y of the last ``samples`` samples (at least 3, so one step)."""
+    tail = np.asarray(y, dtype=float)[-max(samples, 3) :]
+    return np.diff(tail, 2, axis=0)
+
+
 def hand_step_bound(y: np.ndarray, samples: int, percentile: float = 99.0) -> np.ndarray:
     """The hand's own p99 per-step velocity change |Δ²y| over its last ``samples`` samples.
 
@@ -151,8 +157,7 @@ def hand_step_bound(y: np.ndarray, samples: int, percentile: float = 99.0) -> np
     ndarray, shape () or (m,)
         mm per sample² (per axis).
     """
-    tail = np.asarray(y, dtype=float)[-max(samples, 3) :]
-    return np.percentile(np.abs(np.diff(tail, 2, axis=0)), percentile, axis=0)
+    return np.percentile(np.abs(_last_steps(y, samples)), percentile, axis=0)
 
 
 def step_bounds(y: np.ndarray, samples: int, percentile: float = 99.0) -> np.ndarray:
@@ -176,8 +181,7 @@ def step_bounds(y: np.ndarray, samples: int, percentile: float = 99.0) -> np.nda
     -------
     ndarray, shape (6,)
     """
-    tail = np.asarray(y, dtype=float)[-max(samples, 3) :]
-    steps = np.diff(tail, 2, axis=0)
+    steps = _last_steps(y, samples)
     bounds = np.percentile(np.abs(steps), percentile, axis=0)
     joint = float(np.percentile(np.linalg.norm(steps[:, :3], axis=1), percentile))
     size = float(np.linalg.norm(bounds[:3]))
