@@ -70,6 +70,30 @@ class _Axis(Protocol):
     def summary(self) -> dict[str, Any]: ...
 
 
+def _axis_summary(axis: Any, **extra: float) -> dict[str, Any]:
+    """A peer axis's fit as plain JSON-ready values, read from its accessors.
+
+    Parameters
+    ----------
+    axis : peer axis
+        Has ``mode``, ``residual_rms_mm``, ``slope_mm_per_s`` and ``period_s``.
+    **extra : float
+        Method-specific values appended to the summary.
+
+    Returns
+    -------
+    dict
+        ``mode``, ``residual_rms_mm``, ``slope_mm_per_s``, ``period_s`` and ``extra``.
+    """
+    return {
+        "mode": axis.mode,
+        "residual_rms_mm": axis.residual_rms_mm,
+        "slope_mm_per_s": axis.slope_mm_per_s,
+        "period_s": axis.period_s,
+        **extra,
+    }
+
+
 @dataclass(frozen=True)
 class _LineAxis:
     """π1 + π2·k·T + ε_k."""
@@ -101,12 +125,7 @@ class _LineAxis:
         return self.linear.slope
 
     def summary(self) -> dict[str, Any]:
-        return {
-            "mode": self.mode,
-            "residual_rms_mm": self.residual_rms_mm,
-            "slope_mm_per_s": self.linear.slope,
-            "period_s": None,
-        }
+        return _axis_summary(self)
 
 
 @dataclass(frozen=True)
@@ -148,14 +167,7 @@ class _SineAxis:
         return self.linear.slope
 
     def summary(self) -> dict[str, Any]:
-        return {
-            "mode": self.mode,
-            "residual_rms_mm": self.residual_rms_mm,
-            "slope_mm_per_s": self.linear.slope,
-            "period_s": 1.0 / self.frequency_hz,
-            "amplitude_mm": self.amplitude_mm,
-            "phase_rad": self.phase_rad,
-        }
+        return _axis_summary(self, amplitude_mm=self.amplitude_mm, phase_rad=self.phase_rad)
 
 
 @dataclass(frozen=True)
@@ -208,12 +220,7 @@ class _TableAxis:
         return self.slope_per_sample / self.sample_time
 
     def summary(self) -> dict[str, Any]:
-        return {
-            "mode": self.mode,
-            "residual_rms_mm": self.residual_rms_mm,
-            "slope_mm_per_s": self.slope_per_sample / self.sample_time,
-            "period_s": self.period_samples * self.sample_time,
-        }
+        return _axis_summary(self)
 
 
 class PeerModel(ExtrapolationModel):
