@@ -214,6 +214,8 @@ def test_default_parameters_are_the_papers_table_1():
         ("sample_time", 0.0, r"sample_time must be in \(0, 1\]"),
         ("support_points", 2, r"support_points must be in \[3, 1000\]"),
         ("support_points", 10.5, "support_points must be an integer"),
+        ("acf_horizon", True, "acf_horizon must be an integer"),
+        ("tremor_threshold_mm", "3", "tremor_threshold_mm must be a number"),
         ("acf_horizon", 1, r"acf_horizon must be in \[4, "),
         ("tremor_threshold_mm", -1.0, r"tremor_threshold_mm must be in \[0, 1000\]"),
         ("fit_window_s", float("nan"), r"fit_window_s must be in \(0, 3600\]"),

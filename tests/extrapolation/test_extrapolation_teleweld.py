@@ -240,6 +240,10 @@ def test_transition_onto_a_model_later_is_c2_and_ends_on_the_model():
         ("min_predicted_share", 1.5, r"min_predicted_share must be in \[0, 1\)"),
         ("holdout_s", math.nan, "holdout_s must be finite"),
         ("folds", 1.5, "folds must be an integer"),
+        ("folds", "2", "folds must be an integer"),
+        ("max_harmonics", math.inf, "max_harmonics must be an integer"),
+        ("block_s", True, "block_s must be a number"),
+        ("max_period_s", math.inf, "max_period_s must be finite"),
     ],
 )
 def test_settings_are_checked(field, value, message):

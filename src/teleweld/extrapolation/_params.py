@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any
 
 __all__ = ["ExtrapolationParams"]
 
@@ -15,6 +16,33 @@ def _check_range(
     if not ok:
         bracket = "(" if low_open else "["
         raise ValueError(f"{name} must be in {bracket}{low:g}, {high:g}], got {value!r}")
+
+
+def _check_number_fields(params: Any, *, finite: bool = False) -> None:
+    """Refuse a dataclass field of the wrong numeric type, naming the field and the value.
+
+    An ``int`` field takes an int, any other field an int or a float; a bool is neither.
+
+    Parameters
+    ----------
+    params : dataclass instance
+        The settings checked (every field numeric).
+    finite : bool
+        Also refuse NaN and ±inf (otherwise the range checks catch them).
+
+    Raises
+    ------
+    ValueError
+        ``"<field> must be an integer"``, ``"... a number"`` or ``"... finite"``.
+    """
+    for f in fields(params):
+        value = getattr(params, f.name)
+        integer = f.type in ("int", int)
+        if isinstance(value, bool) or not isinstance(value, int if integer else int | float):
+            kind = "an integer" if integer else "a number"
+            raise ValueError(f"{f.name} must be {kind}, got {value!r}")
+        if finite and not math.isfinite(value):
+            raise ValueError(f"{f.name} must be finite, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -90,14 +118,7 @@ class ExtrapolationParams:
     max_velocity_blend_mm: float = 0.5
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type in ("int", int) and (isinstance(value, bool) or not isinstance(value, int)):
-                raise ValueError(f"{f.name} must be an integer, got {value!r}")
-            if f.type in ("float", float) and (
-                isinstance(value, bool) or not isinstance(value, int | float)
-            ):
-                raise ValueError(f"{f.name} must be a number, got {value!r}")
+        _check_number_fields(self)
         _check_range("sample_time", self.sample_time, 0.0, 1.0, low_open=True)
         _check_range("support_points", self.support_points, 3, 1000)
         _check_range("acf_horizon", self.acf_horizon, 4, 10_000_000)

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import solve_triangular
@@ -41,7 +41,7 @@ from teleweld.extrapolation._improved import JointDecision, NoAmplitudeCorrectio
 from teleweld.extrapolation._linear import LinearFit
 from teleweld.extrapolation._method import Extrapolator
 from teleweld.extrapolation._model import AXES, AxisExtrapolation
-from teleweld.extrapolation._params import ExtrapolationParams
+from teleweld.extrapolation._params import ExtrapolationParams, _check_number_fields
 from teleweld.extrapolation._transition import (
     QuinticBlend,
     hand_step_bound,
@@ -123,14 +123,7 @@ class TeleweldParams:
     transition_max_s: float = 2.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ValueError(f"{f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"{f.name} must be finite, got {value!r}")
-            if f.type in ("int", int) and not isinstance(value, int):
-                raise ValueError(f"{f.name} must be an integer, got {value!r}")
+        _check_number_fields(self, finite=True)
         if not 0 < self.min_period_s < self.max_period_s:
             raise ValueError(
                 f"need 0 < min_period_s < max_period_s, got {self.min_period_s!r}, "
