@@ -282,6 +282,16 @@ def _write_outputs(
     return out
 
 
+def _heading_lines(title: str, notes: Sequence[str]) -> list[str]:
+    """The report's first heading and its paragraphs of notes."""
+    return [f"# {title}", "", *(f"{n}\n" for n in notes)]
+
+
+def _write_markdown(out: Path, lines: Sequence[str]) -> None:
+    """``report.md`` in ``out``: the lines joined, ending with a newline."""
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
 def _decision_lines(decisions: Mapping[str, Mapping[str, Any]], heading: str) -> list[str]:
     """The line-or-pattern decision table and the wrong cases, one list item each."""
     lines = [f"## {heading}", "", "| method | wrong | cases |", "|---|---:|---:|"]
@@ -473,8 +483,7 @@ def write_report(
     summary = summarise(rows) if rows else {}
     out = _write_outputs(rows, out_dir, summary)
     methods = summary["methods"]
-    lines = [f"# {title}", ""]
-    lines += [*(f"{n}\n" for n in notes)]
+    lines = _heading_lines(title, notes)
     lines += _targets(rows, methods)
     lines += _default_targets(rows, summary)
     lines += _decision_lines(summary["decisions"], "Line-or-pattern decision (overall mode)")
@@ -507,8 +516,7 @@ def write_report(
     if failures:
         lines += ["", "## Fits that failed", ""]
         lines += [f"- {m}: {n} case(s)" for m, n in failures.items()]
-    lines += _figure_lines(figures)
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    _write_markdown(out, [*lines, *_figure_lines(figures)])
     return summary
 
 
@@ -662,7 +670,7 @@ def write_real_report(
     out = _write_outputs(rows, out_dir, summary)
     methods = summary["methods"]
     per = summary["metrics"]
-    lines = [f"# {title}", "", *(f"{n}\n" for n in notes)]
+    lines = _heading_lines(title, notes)
     lines += [
         f"## Per method, {summary['pattern_cases']} pattern cases",
         "",
@@ -702,6 +710,5 @@ def write_real_report(
     lines += ["", *_decision_lines(summary["decisions"], "Line-or-pattern decision")]
     for section in sections:
         lines += ["", section]
-    lines += _figure_lines(figures)
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    _write_markdown(out, [*lines, *_figure_lines(figures)])
     return summary
