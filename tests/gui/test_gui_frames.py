@@ -6,6 +6,7 @@ import asyncio
 import concurrent.futures
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -206,6 +207,7 @@ class _Clock:
 
 def test_pose_switch_relays_the_welder_then_pauses_then_forwards_the_pen(fake_service):
     clock = _Clock()
+    before_us = time.time_ns() // 1000
     switch = PoseSwitch(
         "127.0.0.1", fake_service.pose_port, InputBox(), "welder-sim", switch_gap_s=0.5, clock=clock
     )
@@ -226,7 +228,9 @@ def test_pose_switch_relays_the_welder_then_pauses_then_forwards_the_pen(fake_se
     fake_service.pose_sock.settimeout(2.0)
     for _ in range(5):
         received.append(decode_pose(fake_service.pose_sock.recv(4096)))
-    assert [r.seq for r in received] == [1, 2, 3, 4, 5]
+    # one stream, +1 per frame, numbered from the start time in µs (restart-safe)
+    first = received[0].seq
+    assert first > before_us and [r.seq for r in received] == list(range(first, first + 5))
     assert [r.source for r in received] == ["welder-sim"] * 3 + ["pen"] * 2
     # the welder's spacing is kept; the pen's stream starts on the switch's clock
     assert np.diff([r.t for r in received[:3]]) == pytest.approx([0.02, 0.02])

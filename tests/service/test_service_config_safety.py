@@ -157,19 +157,8 @@ def test_a_non_loopback_binding_without_a_key_is_refused(role):
         parse_config({"link": {f"{role}_host": "0.0.0.0"}})
 
 
-def test_a_key_does_not_expose_the_sockets_while_the_service_does_not_verify_macs():
-    from teleweld.service import _safety
-
-    assert _safety.SERVICE_VERIFIES_MACS is False  # flip (and drop this test) when it does
-    with pytest.raises(ConfigError, match="does not verify the datagrams' MACs yet"):
-        parse_config({"link": {"pose_host": "0.0.0.0"}, "auth": {"key": KEY}})
-
-
 def test_a_key_in_the_config_or_the_environment_allows_it(monkeypatch):
-    """The rule for a service that verifies the MACs (the next phase's loop)."""
-    from teleweld.service import _safety
-
-    monkeypatch.setattr(_safety, "SERVICE_VERIFIES_MACS", True)
+    """The service verifies the MACs, so a key makes a network binding acceptable."""
     table = {"link": {"pose_host": "0.0.0.0", "footswitch_host": "192.168.10.2"}}
     config = parse_config({**table, "auth": {"key": "hex:" + KEY}})
     assert config.key == bytes.fromhex(KEY)
@@ -203,8 +192,8 @@ def test_serve_refuses_the_exposed_binding_at_start_up_and_in_check(tmp_path, mo
         errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
         assert len(errors) == 1 and "pose_host = '0.0.0.0' is not loopback" in errors[0]
         assert "Traceback" not in result.stderr
-    result = serve_check(path, "--check", env={KEY_ENV: KEY})  # not yet, even with a key
-    assert result.returncode == 2 and "does not verify the datagrams' MACs yet" in result.stderr
+    result = serve_check(path, "--check", env={KEY_ENV: KEY})  # with a key: the MACs guard it
+    assert result.returncode == 0, result.stdout + result.stderr
     assert KEY not in result.stdout + result.stderr  # the key itself is never printed
     monkeypatch.setenv(KEY_ENV, KEY)
     described = runner.invoke(app, ["serve", "--check"])  # loopback with a key: fine

@@ -181,6 +181,7 @@ def test_bad_pose_and_footswitch_datagrams_are_counted_and_dropped():
     with running(config) as (client, service, result):
         pose_address = service.addresses["pose"]
         foot_address = service.addresses["footswitch"]
+        client.exchange(0)  # pose datagrams queued before the robot's first packet are stale
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         bad_pose = [
             b"x" * 3000,
@@ -201,7 +202,7 @@ def test_bad_pose_and_footswitch_datagrams_are_counted_and_dropped():
         sender.sendto(encode_footswitch(2, "gui"), foot_address)
         sender.sendto(encode_footswitch(1, "pedal"), foot_address)
         sender.close()
-        for k in range(5):
+        for k in range(1, 5):
             client.exchange(4 * k)
     summary = result["summary"]
     assert summary.pose["malformed"] == len(bad_pose)

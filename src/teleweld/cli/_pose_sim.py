@@ -10,6 +10,7 @@ import typer
 
 from teleweld.cli._app import app, fail
 from teleweld.motion import PATTERNS
+from teleweld.security import key_from_environment
 from teleweld.service import PoseSimulator
 
 __all__ = ["pose_sim"]
@@ -61,8 +62,9 @@ def pose_sim(
             seed=seed,
             wobble_mm=wobble,
             tremor_mm=tremor,
+            key=key_from_environment(),  # the cell's key ($TELEWELD_KEY) seals every datagram
         )
-    except ValueError as exc:
+    except ValueError as exc:  # KeyFormatError included
         fail(str(exc))
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: simulator.stop())

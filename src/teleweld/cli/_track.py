@@ -161,6 +161,7 @@ def track(
             send,
             realtime=realtime and video is not None,
             duration_s=duration,
+            key=_cell_key(),
         )
     except KeyboardInterrupt:
         run = None
@@ -245,3 +246,14 @@ def calibrate_camera(
         f"fx {m[0, 0]:.1f} fy {m[1, 1]:.1f} cx {m[0, 2]:.1f} cy {m[1, 2]:.1f} px"
     )
     typer.echo(f"wrote {output}")
+
+
+def _cell_key() -> bytes | None:
+    """The cell's key from ``$TELEWELD_KEY`` (None when unset); a bad one ends with an error."""
+    from teleweld.security import KeyFormatError, key_from_environment
+
+    try:
+        return key_from_environment()
+    except KeyFormatError as exc:
+        fail(str(exc))
+        raise  # unreachable: fail exits

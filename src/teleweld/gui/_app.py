@@ -37,6 +37,7 @@ from teleweld.gui._hub import (
     PoseSwitch,
     TelemetryHub,
 )
+from teleweld.security import key_from_environment
 from teleweld.session import STATE_COLOURS
 
 __all__ = ["STATIC_DIR", "GuiServer", "create_app"]
@@ -104,8 +105,9 @@ def create_app(
     """
     config = config if config is not None else GuiConfig()
     hub = TelemetryHub(config, on_message=on_message)
+    key = key_from_environment()  # the cell's key ($TELEWELD_KEY) seals what the page sends
     footswitch = FootswitchSender(
-        config.service_host, config.footswitch_port, config.footswitch_repeats
+        config.service_host, config.footswitch_port, config.footswitch_repeats, key=key
     )
     poses = PoseSwitch(
         config.service_host,
@@ -114,6 +116,7 @@ def create_app(
         config.initial_source,
         switch_gap_s=config.switch_gap_s,
         orientation=config.pen_orientation,
+        key=key,
     )
 
     def status() -> dict[str, Any]:

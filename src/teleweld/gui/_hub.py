@@ -25,7 +25,7 @@ import numpy as np
 
 from teleweld.control import InputBox
 from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
-from teleweld.security import is_loopback
+from teleweld.security import AuthError, SequenceCounter, is_loopback, unseal
 from teleweld.wire import (
     DEFAULT_FOOTSWITCH_PORT,
     DEFAULT_POSE_PORT,
@@ -34,8 +34,8 @@ from teleweld.wire import (
     MessageError,
     decode_pose,
     decode_telemetry,
-    encode_footswitch,
-    encode_pose,
+    seal_footswitch,
+    seal_pose,
 )
 
 __all__ = [
@@ -257,14 +257,17 @@ class FootswitchSender:
         The service's footswitch port.
     repeats : int
         Copies per press, sent 20 ms apart (the service takes a ``(source, seq)`` once).
+    key : bytes, optional
+        The cell's key: presses are sealed with it (``docs/security.md``).
     """
 
-    def __init__(self, host: str, port: int, repeats: int = 3) -> None:
+    def __init__(self, host: str, port: int, repeats: int = 3, key: bytes | None = None) -> None:
         self.address = (host, port)
         self.repeats = repeats
+        self.key = key
         # The service takes each (source, seq) once, for as long as it runs: start from the
-        # wall clock in ms so that a restarted GUI server never repeats an earlier seq.
-        self.seq = int(time.time() * 1000)
+        # wall clock in µs (SequenceCounter) so a restarted GUI server never repeats a seq.
+        self.seq = SequenceCounter(time.time_ns()).next()
         self.presses = 0
         self.relayed = 0
         self.sent = 0
@@ -282,7 +285,7 @@ class FootswitchSender:
         """Send a press now (and its repeats later, if an event loop runs); return its seq."""
         self.seq += 1
         self.presses += 1
-        data = encode_footswitch(self.seq, source)
+        data = seal_footswitch(self.key, self.seq, source)
         self._send(data)
         try:
             loop = asyncio.get_running_loop()
@@ -323,6 +326,9 @@ class PoseSwitch:
         The pen's a, b, c.
     clock : callable
         Monotonic clock (s); injectable for tests.
+    key : bytes, optional
+        The cell's key: forwarded frames are sealed with it, and the welder's datagrams
+        relayed here must be sealed with it too (``docs/security.md``).
 
     Notes
     -----
@@ -342,9 +348,11 @@ class PoseSwitch:
         switch_gap_s: float = 0.5,
         orientation: tuple[float, float, float] = (0.0, 15.0, 0.0),
         clock: Callable[[], float] = time.monotonic,
+        key: bytes | None = None,
     ) -> None:
         if source not in POSE_SOURCES:
             raise ValueError(f"source must be one of {', '.join(POSE_SOURCES)}, got {source!r}")
+        self.key = key
         self.address = (host, port)
         self.box = box
         self.orientation = orientation
@@ -353,7 +361,7 @@ class PoseSwitch:
         self._source = source
         self._silent_until = -math.inf
         self._offset: float | None = None
-        self.seq = 0
+        self.seq = SequenceCounter(time.time_ns()).next()
         self.forwarded = {name: 0 for name in POSE_SOURCES}
         self.ignored = DropCounter()
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -384,7 +392,7 @@ class PoseSwitch:
         if self._offset is None:
             self._offset = now - t_source
         self.seq += 1
-        data = encode_pose(self.seq, t_source + self._offset, pose, source)
+        data = seal_pose(self.key, self.seq, t_source + self._offset, pose, source)
         try:
             self._sock.sendto(data, self.address)
         except OSError as exc:
@@ -420,8 +428,9 @@ class PoseSwitch:
     def relay(self, data: bytes) -> None:
         """A datagram from the synthetic welder; forwarded when the welder is the source."""
         try:
-            message = decode_pose(data)
-        except MessageError as exc:
+            body = data if self.key is None else unseal(self.key, "pose", data)
+            message = decode_pose(body)
+        except (MessageError, AuthError) as exc:
             self.ignored.dropped[exc.reason] += 1
             return
         if self._source != "welder-sim":

@@ -1,127 +1,237 @@
 """The service's input sockets: pose frames and footswitch presses into a cycle's input.
 
-:class:`InputSockets` drains both non-blocking sockets once per cycle (at most 64 pose and
-16 footswitch datagrams), decodes each with :mod:`teleweld.wire` (a bad one is counted per
-reason and dropped), takes a press once per ``(source, seq)`` and hands frames and presses
+:class:`InputSockets` drains both non-blocking sockets completely once per cycle (bounded:
+at most :data:`MAX_PER_CYCLE` datagrams per socket and cycle; a cycle that hits the bound
+is counted as ``budget_exhausted``), admits each datagram through a
+:class:`teleweld.wire.InputGate` (size, MAC, parse, replay window, per-source rate,
+``docs/security.md``), takes a press once per ``(source, seq)`` and hands frames and presses
 to a :class:`~teleweld.cell.CycleInput`, stamped with the cycle's time.
+
+Every refusal is counted by reason and by sender (the sender's address before the datagram
+is authenticated: a forged ``source`` is never believed), and logged at most once per
+second per port with the sender and the count since the last line. The pose backlog that
+queued before the first robot packet is dropped unread at the first drain (``stale``), so
+the first replies do not wait for a filter working through old frames.
 """
 
 from __future__ import annotations
 
 import logging
 import socket
-from collections import Counter, OrderedDict, deque
-from collections.abc import Iterator
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from teleweld.cell import CycleInput
-from teleweld.wire import MessageError, decode_footswitch, decode_pose
+from teleweld.wire import InputGate, InputRefusedError
 
-__all__ = ["InputSockets"]
+__all__ = ["MAX_PER_CYCLE", "InputSockets"]
 
 _log = logging.getLogger("teleweld.service")
 
-_MAX_POSE_PER_CYCLE = 64
-_MAX_FOOTSWITCH_PER_CYCLE = 16
+MAX_PER_CYCLE = 256
+"""Datagrams read per socket and cycle at most (a refused one costs about 4 µs)."""
+_MAX_BACKLOG = 65536
 _MAX_SOURCES = 32
 _SEEN_PER_SOURCE = 256
+_MAX_SENDERS = 64
 _RECV_BYTES = 65536
+_LOG_EVERY_S = 1.0
+
+
+class _Port:
+    """One input port's gate and counters."""
+
+    def __init__(self, role: str, key: bytes | None) -> None:
+        self.role = role
+        self.gate = InputGate(role, key)
+        self.counts: Counter[str] = Counter()
+        self.reasons: Counter[str] = Counter()
+        self.refused_from: Counter[str] = Counter()
+        self.admitted_from: Counter[str] = Counter()
+        self._last_log = -float("inf")
+        self._unlogged = 0
+
+    def refused(self, exc: InputRefusedError, address: Any, now: float) -> None:
+        self.counts["refused"] += 1
+        self.reasons[exc.reason] += 1
+        _bump(self.refused_from, _sender(address))
+        self._unlogged += 1
+        if now - self._last_log >= _LOG_EVERY_S:
+            _log.warning(
+                "%s datagram from %s refused (%s); %d refused since the last such line",
+                self.role,
+                _sender(address),
+                exc,
+                self._unlogged,
+            )
+            self._last_log, self._unlogged = now, 0
+
+    def datagrams(self, sock: socket.socket, limit: int) -> Iterator[tuple[bytes, Any]]:
+        """What is waiting on ``sock``, at most ``limit`` datagrams, counted."""
+        for _ in range(limit):
+            item = _recv(sock)
+            if item is None:
+                return
+            self.counts["received"] += 1
+            yield item
+        self.counts["budget_exhausted"] += 1
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "refused": self.counts["refused"],
+            "refused_reasons": dict(self.reasons),
+            "refused_from": dict(self.refused_from),
+            "admitted_from": dict(self.admitted_from),
+            "budget_exhausted": self.counts["budget_exhausted"],
+            "authenticated": self.gate.authenticated,
+        }
 
 
 class InputSockets:
-    """Pose and footswitch datagrams, drained once per cycle.
+    """Pose and footswitch datagrams, drained completely once per cycle.
 
     Parameters
     ----------
     pose_sock, foot_sock : socket.socket
         Bound, non-blocking sockets.
+    key : bytes or None
+        The cell's key (``[auth]``); None: plain datagrams, which the configuration only
+        allows on loopback bindings (``docs/security.md``).
+    clock : callable
+        Monotonic seconds for the rate limits and the log's rate (default
+        :func:`time.monotonic`).
     """
 
-    def __init__(self, pose_sock: socket.socket, foot_sock: socket.socket) -> None:
+    def __init__(
+        self,
+        pose_sock: socket.socket,
+        foot_sock: socket.socket,
+        key: bytes | None = None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.pose_sock = pose_sock
         self.foot_sock = foot_sock
-        self.pose: Counter[str] = Counter()
-        self.pose_reasons: Counter[str] = Counter()
-        self.foot: Counter[str] = Counter()
-        self.foot_reasons: Counter[str] = Counter()
-        self._seen: OrderedDict[str, tuple[deque[int], set[int]]] = OrderedDict()
+        self._pose = _Port("pose", key)
+        self._foot = _Port("footswitch", key)
+        self.pose = self._pose.counts
+        self.foot = self._foot.counts
+        self._clock = clock
+        self._started = False
+        self._seen: dict[str, tuple[list[int], set[int]]] = {}
 
     def drain(self, cycle_input: CycleInput, t_read: float) -> None:
         """Move what has arrived into ``cycle_input``, read at ``t_read`` (the cycle's time)."""
-        for datagram in _datagrams(self.pose_sock, _MAX_POSE_PER_CYCLE, self.pose):
+        now = self._clock()
+        if not self._started:
+            self._started = True
+            for _ in self._pose.datagrams(self.pose_sock, _MAX_BACKLOG):
+                self.pose["stale"] += 1
+            self.pose["budget_exhausted"] = 0
+            if self.pose["stale"]:
+                _log.info("dropped %d pose datagrams queued before start", self.pose["stale"])
+        port = self._pose
+        for datagram, address in port.datagrams(self.pose_sock, MAX_PER_CYCLE):
             try:
-                message = decode_pose(datagram)
-            except MessageError as exc:
-                self._dropped(self.pose, self.pose_reasons, exc)
+                message = port.gate.receive(datagram, address, now)
+            except InputRefusedError as exc:
+                port.refused(exc, address, now)
                 continue
+            _bump(port.admitted_from, message.source or _sender(address))
             cycle_input.add_frame(message.t, t_read, message.pose)
-        for datagram in _datagrams(self.foot_sock, _MAX_FOOTSWITCH_PER_CYCLE, self.foot):
+        port = self._foot
+        for datagram, address in port.datagrams(self.foot_sock, MAX_PER_CYCLE):
             try:
-                press = decode_footswitch(datagram)
-            except MessageError as exc:
-                self._dropped(self.foot, self.foot_reasons, exc)
+                press = port.gate.receive(datagram, address, now)
+            except InputRefusedError as exc:
+                port.refused(exc, address, now)
                 continue
-            if self._first_time(press.source, press.seq):
+            if port.gate.authenticated or self._first_time(press.source, press.seq, port):
+                _bump(port.admitted_from, press.source)
                 self.foot["presses"] += 1
                 cycle_input.add_press(press.source, t_read)
                 _log.info("footswitch press %d from %s", press.seq, press.source)
-            else:
-                self.foot["duplicates"] += 1
 
-    @staticmethod
-    def _dropped(counts: Counter[str], reasons: Counter[str], exc: MessageError) -> None:
-        counts["malformed"] += 1
-        reasons[exc.reason] += 1
-        _log.debug("datagram dropped (%s)", exc)
-
-    def _first_time(self, source: str, seq: int) -> bool:
+    def _first_time(self, source: str, seq: int, port: _Port) -> bool:
+        """Keyless de-duplication: a bounded table that never evicts a source."""
         entry = self._seen.get(source)
         if entry is None:
             if len(self._seen) >= _MAX_SOURCES:
-                self._seen.popitem(last=False)
-            entry = (deque(), set())
-            self._seen[source] = entry
+                port.counts["refused"] += 1
+                port.reasons["table-full"] += 1
+                return False
+            entry = self._seen[source] = ([], set())
         order, members = entry
         if seq in members:
+            self.foot["duplicates"] += 1
             return False
         order.append(seq)
         members.add(seq)
         if len(order) > _SEEN_PER_SOURCE:
-            members.discard(order.popleft())
+            members.discard(order.pop(0))
         return True
 
     def summary(self, accepted: int, rejected: int, resyncs: int) -> tuple[dict, dict]:
         """The ``pose`` and ``footswitch`` sections of the service summary."""
+        malformed = _malformed(self._pose.reasons)
         pose: dict[str, Any] = {
             "received": self.pose["received"],
             "accepted": accepted,
-            "malformed": self.pose["malformed"],
+            "malformed": sum(malformed.values()),
             "rejected": rejected,
-            "malformed_reasons": dict(self.pose_reasons),
+            "malformed_reasons": malformed,
             "clock_resyncs": resyncs,
+            "stale": self.pose["stale"],
+            **self._pose.summary(),
         }
+        reasons = self._foot.reasons
         foot = {
             "received": self.foot["received"],
             "presses": self.foot["presses"],
-            "duplicates": self.foot["duplicates"],
-            "malformed": self.foot["malformed"],
-            "malformed_reasons": dict(self.foot_reasons),
+            "duplicates": self.foot["duplicates"] + reasons["duplicate"] + reasons["too-old"],
+            "malformed": sum(_malformed(reasons).values()),
+            "malformed_reasons": _malformed(reasons),
+            **self._foot.summary(),
         }
         return pose, foot
 
+    def telemetry(self) -> dict[str, int]:
+        """Flat counters for the ``link`` object of telemetry (every value an int)."""
+        out: dict[str, int] = {}
+        for port in (self._pose, self._foot):
+            out[f"{port.role}_received"] = port.counts["received"]
+            out[f"{port.role}_refused"] = port.counts["refused"]
+            for reason, n in port.reasons.items():
+                out[f"{port.role}_refused_{reason}"] = n
+        out["footswitch_presses"] = self.foot["presses"]
+        return out
 
-def _datagrams(sock: socket.socket, limit: int, counts: Counter[str]) -> Iterator[bytes]:
-    """What is waiting on a non-blocking socket, at most ``limit`` datagrams, counted."""
-    for _ in range(limit):
-        datagram = _recv(sock)
-        if datagram is None:
-            return
-        counts["received"] += 1
-        yield datagram
+
+_MALFORMED = frozenset(("oversize", "encoding", "json", "not-object", "version", "type", "field"))
 
 
-def _recv(sock: socket.socket) -> bytes | None:
+def _malformed(reasons: Counter[str]) -> dict[str, int]:
+    return {k: v for k, v in reasons.items() if k in _MALFORMED}
+
+
+def _sender(address: Any) -> str:
+    if isinstance(address, tuple) and len(address) >= 2:
+        return f"{address[0]}:{address[1]}"
+    return str(address)
+
+
+def _bump(table: Counter[str], name: str) -> None:
+    """Count per sender in a bounded table (the rest under ``"others"``)."""
+    if name in table or len(table) < _MAX_SENDERS:
+        table[name] += 1
+    else:
+        table["others"] += 1
+
+
+def _recv(sock: socket.socket) -> tuple[bytes, Any] | None:
     try:
-        return sock.recv(_RECV_BYTES)
+        return sock.recvfrom(_RECV_BYTES)
     except OSError:  # BlockingIOError (nothing waiting), InterruptedError, ICMP errors
         return None

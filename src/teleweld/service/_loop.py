@@ -374,7 +374,7 @@ class Service:
             gc.disable()
         timing = _Timing(self._capacity)
         reporter = CycleReporter(self.config.box, self.telemetry)
-        inputs = InputSockets(self.pose_sock, self.foot_sock)
+        inputs = InputSockets(self.pose_sock, self.foot_sock, self.config.key)
         try:
             if on_ready is not None:
                 on_ready(self.addresses)

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 from teleweld.control import InputBox
 from teleweld.motion import PATTERNS, CameraModel, camera_frames
+from teleweld.security import SequenceCounter
 from teleweld.session import SessionWelder
-from teleweld.wire import encode_footswitch, encode_pose
+from teleweld.wire import seal_footswitch, seal_pose
 
 __all__ = ["PoseSimResult", "PoseSimulator"]
 
@@ -101,6 +102,10 @@ class PoseSimulator:
         Datagrams per footswitch press (same ``seq``), >= 1.
     source : str
         The ``source`` of the footswitch datagrams.
+    key : bytes, optional
+        The cell's key: every datagram is sealed with it (``docs/security.md``). Sequence
+        numbers start at the start time in microseconds (:class:`SequenceCounter`) either
+        way, so a restarted simulator is never taken for a replay.
     """
 
     def __init__(
@@ -119,6 +124,7 @@ class PoseSimulator:
         box: InputBox | None = None,
         repeat: int = 3,
         source: str = "pose-sim",
+        key: bytes | None = None,
     ) -> None:
         for name, value in (("port", port), ("footswitch_port", footswitch_port)):
             if not (isinstance(value, int) and 1 <= value <= 65535):
@@ -155,8 +161,12 @@ class PoseSimulator:
         self.camera = camera if camera is not None else CameraModel()
         weld = self.welder.weld()
         self.frames = camera_frames(weld, self.camera, seed=seed + 1)
+        self.key = None if key is None else bytes(key)
+        start_ns = time.time_ns()
+        base = SequenceCounter(start_ns).next()
+        self._press_seq = SequenceCounter(start_ns)
         self._datagrams = [
-            encode_pose(int(k), float(t), pose, source="welder-sim")
+            seal_pose(self.key, base + int(k), float(t), pose, "welder-sim")
             for k, t, pose in zip(
                 self.frames.frame_index, self.frames.t, self.frames.poses.tolist(), strict=True
             )
@@ -204,7 +214,7 @@ class PoseSimulator:
                     sent += 1
                 else:
                     presses += 1
-                    datagram = encode_footswitch(presses, self.source)
+                    datagram = seal_footswitch(self.key, self._press_seq.next(), self.source)
                     for _ in range(self.repeat):
                         sock.sendto(datagram, foot_address)
                     _log.info("footswitch press %d at %.3f s", presses, due)

@@ -321,6 +321,7 @@ class Cell:
                     "pattern": self.pattern,
                     "seed": self.seed,
                     "box": self.config.box,
+                    "key": self.config.key,  # the cell's key seals the simulator's datagrams
                 }
                 pose_options.update(self.pose_options)
                 self._pose = self._spawn(_posesim_main, pose_options, "pose-sim")

@@ -37,10 +37,10 @@ __all__ = [
     "check_one_port_per_role",
 ]
 
-SERVICE_VERIFIES_MACS = False
-"""Whether ``teleweld serve`` checks the MAC of pose and footswitch datagrams. Until its loop
-does (through :class:`teleweld.security.AuthenticatedReceiver`), pose and footswitch sockets
-stay on loopback even with a key; the loop that verifies sets this True."""
+SERVICE_VERIFIES_MACS = True
+"""Whether ``teleweld serve`` checks the MAC of pose and footswitch datagrams. It does
+(:class:`teleweld.service.InputSockets` through :class:`teleweld.wire.InputGate`), so with a
+key the pose and footswitch sockets may listen beyond loopback; without one they may not."""
 
 MAX_CONFIG_BYTES = 1 << 20
 """Largest configuration file read (1 MiB; the example with every key is under 10 kB)."""

@@ -26,7 +26,11 @@ __all__ = ["TrackRun", "camera_frames", "encode_pose_datagram", "open_camera", "
 
 
 def encode_pose_datagram(
-    seq: int, t: float, pose: Sequence[float], source: str | None = "camera"
+    seq: int,
+    t: float,
+    pose: Sequence[float],
+    source: str | None = "camera",
+    key: bytes | None = None,
 ) -> bytes:
     """Format a ``pose`` datagram with the cell's own encoder (the one import site).
 
@@ -39,16 +43,22 @@ def encode_pose_datagram(
     pose : sequence of 6 floats
         x, y, z (mm), a, b, c (deg).
     source : str or None
-        The datagram's ``"source"`` field.
+        The datagram's ``"source"`` field (required with a key).
+    key : bytes, optional
+        The cell's key: the datagram is sealed with it (``docs/security.md``).
 
     Returns
     -------
     bytes
         The datagram.
     """
-    from teleweld.wire import encode_pose
+    from teleweld.wire import encode_pose, seal_pose
 
-    return encode_pose(seq, t, pose, source)
+    if key is None:
+        return encode_pose(seq, t, pose, source)
+    if source is None:
+        raise ValueError("a sealed pose datagram needs a source")
+    return seal_pose(key, seq, t, pose, source)
 
 
 def open_camera(
@@ -149,6 +159,7 @@ def stream_poses(
     on_frame: Callable[[np.ndarray, TrackedFrame], None] | None = None,
     clock: Callable[[], float] = time.monotonic,
     source: str = "camera",
+    key: bytes | None = None,
 ) -> TrackRun:
     """Track every frame and send each accepted pose as a ``pose`` datagram.
 
@@ -172,12 +183,16 @@ def stream_poses(
         The time source for ``realtime`` (s).
     source : str
         The datagrams' ``"source"`` field.
+    key : bytes, optional
+        The cell's key: every datagram is sealed with it, numbered from the start time in
+        microseconds (restart-safe, :class:`teleweld.security.SequenceCounter`).
 
     Returns
     -------
     TrackRun
         Counts, per-frame poses and cost.
     """
+    seq0 = 0 if key is None else time.time_ns() // 1000
     times: list[float] = []
     poses: list[np.ndarray] = []
     costs: list[float] = []
@@ -205,7 +220,7 @@ def stream_poses(
         times.append(t)
         poses.append(tracked.pose if tracked.pose is not None else nan)
         if tracked.pose is not None and send is not None:
-            send(encode_pose_datagram(len(times) - 1, t, tracked.pose, source))
+            send(encode_pose_datagram(seq0 + len(times) - 1, t, tracked.pose, source, key))
             sent += 1
         if on_frame is not None:
             on_frame(image, tracked)

@@ -7,6 +7,9 @@ nothing here imports numpy, FastAPI or matplotlib (``docs/wire-formats.md`` is t
   datagram passes, drop reasons and :class:`MessageError`.
 * :mod:`~teleweld.wire._messages` -- ``pose`` and ``footswitch`` as typed messages, and the
   ``telemetry`` check; encoders and decoders (decoders raise only :class:`MessageError`).
+* :mod:`~teleweld.wire._sealed` -- sealing ``pose`` / ``footswitch`` with the cell's key, and
+  :class:`InputGate`, a port's admission (MAC, parse, replay, rate; only
+  :class:`InputRefusedError` escapes).
 * :mod:`~teleweld.wire._telemetry` -- the per-cycle ``telemetry`` encoder.
 * :mod:`~teleweld.wire._kinds` -- the closed enums of states, phases, events, alarms and
   severities.
@@ -44,14 +47,24 @@ from teleweld.wire._messages import (
     encode_footswitch,
     encode_pose,
 )
+from teleweld.wire._sealed import (
+    AUTH_REASONS,
+    INPUT_REASONS,
+    InputGate,
+    InputRefusedError,
+    seal_footswitch,
+    seal_pose,
+)
 from teleweld.wire._telemetry import BoxLike, TelemetryEncoder, jsonable
 
 __all__ = [
     "ALARM_SEVERITY",
+    "AUTH_REASONS",
     "DEFAULT_FOOTSWITCH_PORT",
     "DEFAULT_POSE_PORT",
     "DEFAULT_RSI_PORT",
     "DEFAULT_TELEMETRY_PORT",
+    "INPUT_REASONS",
     "MAX_DATAGRAM",
     "MAX_SEQ",
     "MAX_SOURCE",
@@ -65,6 +78,8 @@ __all__ = [
     "DropCounter",
     "EventKind",
     "FootswitchMessage",
+    "InputGate",
+    "InputRefusedError",
     "MessageError",
     "PoseMessage",
     "Severity",
@@ -76,4 +91,6 @@ __all__ = [
     "encode_pose",
     "envelope",
     "jsonable",
+    "seal_footswitch",
+    "seal_pose",
 ]
