@@ -152,7 +152,8 @@ def test_pen_messages_become_pose_datagrams_once_the_pen_is_selected(client, fak
         ws.send_json({"type": "source", "source": "pen"})
         ws.send_json({"type": "pen", "u": 1.0, "v": 0.0, "t": 2.0})
         pose = decode_pose(fake_service.pose_sock.recv(4096))
-    assert pose.source == "pen" and pose.seq == 1
+    # numbered from the server's start time in µs (restart-safe, docs/security.md)
+    assert pose.source == "pen" and 0 < time.time_ns() // 1000 - pose.seq < 600e6
     assert list(pose.pose[:3]) == [150.0, BOX_SIZE[1] / 2, BOX_SIZE[2] / 2]
     assert client.get("/api/status").json()["pose_source"] == "pen"
 
