@@ -26,18 +26,21 @@ from typing import Any
 from teleweld.cell import CycleInput
 from teleweld.wire import InputGate, InputRefusedError
 
-__all__ = ["MAX_PER_CYCLE", "InputSockets"]
+__all__ = ["FLOOD_STRIKES", "MAX_PER_CYCLE", "InputSockets"]
 
 _log = logging.getLogger("teleweld.service")
 
-MAX_PER_CYCLE = 256
-"""Datagrams read per socket and cycle at most (a refused one costs about 4 µs)."""
+MAX_PER_CYCLE = 1024
+"""Datagrams read per socket and cycle at most (a flooder's costs about 1 µs, a bad MAC 4)."""
+FLOOD_STRIKES = 50
+"""Refusals per second after which a never-admitted sender address is shunned."""
 _MAX_BACKLOG = 65536
 _MAX_SOURCES = 32
 _SEEN_PER_SOURCE = 256
 _MAX_SENDERS = 64
 _RECV_BYTES = 65536
 _LOG_EVERY_S = 1.0
+_RCVBUF_BYTES = 4 << 20
 
 
 class _Port:
@@ -52,10 +55,36 @@ class _Port:
         self.admitted_from: Counter[str] = Counter()
         self._last_log = -float("inf")
         self._unlogged = 0
+        self._strikes: Counter[Any] = Counter()
+        self._window = -float("inf")
+        self._good: set[Any] = set()
+
+    def shunned(self, address: Any, now: float) -> bool:
+        """Whether ``address`` floods: over :data:`FLOOD_STRIKES` refusals in this second
+        and never admitted. Its datagrams are then dropped unopened (``flooding``), which
+        costs a dictionary look-up instead of a MAC: a sender cannot forge the address of a
+        camera that is already bound to it without privileges, and a camera that has
+        been admitted once is never shunned.
+        """
+        if now - self._window >= 1.0:
+            self._window = now
+            self._strikes.clear()
+        if self._strikes[address] < FLOOD_STRIKES or address in self._good:
+            return False
+        self.counts["refused"] += 1
+        self.reasons["flooding"] += 1
+        return True
+
+    def admitted(self, address: Any, name: str) -> None:
+        if len(self._good) < _MAX_SENDERS:
+            self._good.add(address)
+        _bump(self.admitted_from, name)
 
     def refused(self, exc: InputRefusedError, address: Any, now: float) -> None:
         self.counts["refused"] += 1
         self.reasons[exc.reason] += 1
+        if len(self._strikes) < 4 * _MAX_SENDERS or address in self._strikes:
+            self._strikes[address] += 1
         _bump(self.refused_from, _sender(address))
         self._unlogged += 1
         if now - self._last_log >= _LOG_EVERY_S:
@@ -114,6 +143,8 @@ class InputSockets:
     ) -> None:
         self.pose_sock = pose_sock
         self.foot_sock = foot_sock
+        for sock in (pose_sock, foot_sock):  # room for a flood between two drains
+            _grow_buffer(sock)
         self._pose = _Port("pose", key)
         self._foot = _Port("footswitch", key)
         self.pose = self._pose.counts
@@ -134,22 +165,26 @@ class InputSockets:
                 _log.info("dropped %d pose datagrams queued before start", self.pose["stale"])
         port = self._pose
         for datagram, address in port.datagrams(self.pose_sock, MAX_PER_CYCLE):
+            if port.shunned(address, now):
+                continue
             try:
                 message = port.gate.receive(datagram, address, now)
             except InputRefusedError as exc:
                 port.refused(exc, address, now)
                 continue
-            _bump(port.admitted_from, message.source or _sender(address))
+            port.admitted(address, message.source or _sender(address))
             cycle_input.add_frame(message.t, t_read, message.pose)
         port = self._foot
         for datagram, address in port.datagrams(self.foot_sock, MAX_PER_CYCLE):
+            if port.shunned(address, now):
+                continue
             try:
                 press = port.gate.receive(datagram, address, now)
             except InputRefusedError as exc:
                 port.refused(exc, address, now)
                 continue
             if port.gate.authenticated or self._first_time(press.source, press.seq, port):
-                _bump(port.admitted_from, press.source)
+                port.admitted(address, press.source)
                 self.foot["presses"] += 1
                 cycle_input.add_press(press.source, t_read)
                 _log.info("footswitch press %d from %s", press.seq, press.source)
@@ -228,6 +263,14 @@ def _bump(table: Counter[str], name: str) -> None:
         table[name] += 1
     else:
         table["others"] += 1
+
+
+def _grow_buffer(sock: socket.socket) -> None:
+    """Ask for a 4 MiB receive buffer (the kernel caps it at ``net.core.rmem_max``)."""
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _RCVBUF_BYTES)
+    except (OSError, AttributeError):  # not a real socket, or no such option: keep its own
+        pass
 
 
 def _recv(sock: socket.socket) -> tuple[bytes, Any] | None:
