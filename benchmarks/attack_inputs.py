@@ -166,8 +166,8 @@ def attack_huge_integer() -> str:
     atk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     big = "9" * 400
     for text in (
-        '{"v":1,"type":"pose","seq":1,"t":%s,"pose":[150,0,0,0,15,0]}' % big,
-        '{"v":1,"type":"pose","seq":1,"t":1.0,"pose":[%s,0,0,0,15,0]}' % big,
+        '{"v":1,"type":"pose","seq":1,"t":' + big + ',"pose":[150,0,0,0,15,0]}',
+        '{"v":1,"type":"pose","seq":1,"t":1.0,"pose":[' + big + ",0,0,0,15,0]}",
     ):
         atk.sendto(text.encode(), run.pose_addr)
     run.cycles(200)

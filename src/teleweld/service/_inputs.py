@@ -60,8 +60,9 @@ class _Port:
         self._good: set[Any] = set()
 
     def shunned(self, address: Any, now: float) -> bool:
-        """Whether ``address`` floods: over :data:`FLOOD_STRIKES` refusals in this second
-        and never admitted. Its datagrams are then dropped unopened (``flooding``), which
+        """Whether ``address`` floods: too many refusals this second, never admitted.
+
+        Over :data:`FLOOD_STRIKES` refusals in this second and never admitted: its datagrams are then dropped unopened (``flooding``), which
         costs a dictionary look-up instead of a MAC: a sender cannot forge the address of a
         camera that is already bound to it without privileges, and a camera that has
         been admitted once is never shunned.
