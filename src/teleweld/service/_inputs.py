@@ -62,10 +62,10 @@ class _Port:
     def shunned(self, address: Any, now: float) -> bool:
         """Whether ``address`` floods: too many refusals this second, never admitted.
 
-        Over :data:`FLOOD_STRIKES` refusals in this second and never admitted: its datagrams are then dropped unopened (``flooding``), which
-        costs a dictionary look-up instead of a MAC: a sender cannot forge the address of a
-        camera that is already bound to it without privileges, and a camera that has
-        been admitted once is never shunned.
+        Over :data:`FLOOD_STRIKES` refusals in this second from an address never admitted:
+        its datagrams are dropped unopened (``flooding``) for a dictionary look-up instead
+        of a MAC. Without privileges a sender cannot forge the address a camera is bound
+        to, and an address admitted once is never shunned.
         """
         if now - self._window >= 1.0:
             self._window = now
