@@ -100,7 +100,7 @@ class Run:
         self.camera_sent = 0
         self.seq0 = time.time_ns() // 1000
 
-    def cycles(self, n: int, hook=None) -> None:
+    def cycles(self, n: int, hook=None, camera: bool = True) -> None:
         start = time.monotonic()
         base = len(self.corrections) + self.missing
         for i in range(n):
@@ -108,7 +108,7 @@ class Run:
             wait = start + 0.004 * i - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
-            if k % 5 == 0:
+            if camera and k % 5 == 0:
                 self.cam.sendto(_pose(self.seq0 + k, 0.004 * k, CAMERA_POSE), self.pose_addr)
                 self.camera_sent += 1
             if hook is not None:
@@ -218,15 +218,16 @@ def attack_forged_pose() -> str:
     atk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     wrong = bytes(32)
 
-    def hook(k: int) -> None:  # another local process, 50 Hz at y = +60 mm, no key / wrong key
-        if k % 5 == 2:
-            pose = (150.0, 60.0, 0.0, 0.0, 15.0, 0.0)
+    def hook(k: int) -> None:  # another local process, 50 Hz, ramps y to +60 mm in 4 s
+        if k % 5 == 0:
+            y = min(60.0, 60.0 * (k - 300) / 1000.0)
+            pose = (150.0, y, 0.0, 0.0, 15.0, 0.0)
             atk.sendto(_pose(k, 0.004 * k, pose, "camera", key=None), run.pose_addr)
             atk.sendto(_pose(run.seq0 + 10**9 + k, 0.004 * k, pose, "camera", wrong), run.pose_addr)
 
-    run.cycles(1000, hook)
+    run.cycles(1500, hook, camera=False)  # the camera has gone quiet; the forger takes over
     r = run.finish()
-    return f"max|RKorr.Y| {r['max_abs_y']:.3f} mm (forger at +60 mm)"
+    return f"max|RKorr.Y| {r['max_abs_y']:.3f} mm (forger ramps to +60 mm)"
 
 
 def attack_forged_press() -> str:

@@ -16,14 +16,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from teleweld.control import InputBox
+from teleweld.security import seal
 from teleweld.wire import (
+    INPUT_REASONS,
     MESSAGE_REASONS,
+    InputGate,
+    InputRefusedError,
     MessageError,
     TelemetryEncoder,
     decode_footswitch,
     decode_pose,
     decode_telemetry,
     encode_pose,
+    seal_pose,
 )
 
 DECODERS = (decode_pose, decode_footswitch, decode_telemetry)
@@ -176,3 +181,72 @@ def test_encoders_round_trip_through_the_decoders():
     message = decode_pose(data)
     assert (message.seq, message.t, message.source) == (2**40, 12.25, "camera")
     assert message.pose == (150.0, -1.0, 2.5, 0.0, 15.0, 0.0)
+
+
+# --- sealed datagrams through the input gate (docs/security.md) -----------------------
+
+GATE_KEY = bytes(range(32))
+
+
+def _gate_only_declared(gate, datagram: bytes, address=("127.0.0.1", 5000), now=1.0):
+    try:
+        message = gate.receive(datagram, address, now)
+    except InputRefusedError as exc:
+        assert exc.reason in INPUT_REASONS
+        return None
+    except Exception as exc:  # pragma: no cover - the failure this test looks for
+        raise AssertionError(f"{type(exc).__name__} escaped the gate: {exc}") from exc
+    return message
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(["pose", "footswitch"]), st.booleans(), st.binary(max_size=2200))
+def test_arbitrary_bytes_through_a_gate_raise_only_its_declared_error(role, keyed, data):
+    gate = InputGate(role, GATE_KEY if keyed else None)
+    _gate_only_declared(gate, data)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(["pose", "footswitch"]), st.data())
+def test_sealed_bodies_of_any_content_raise_only_the_declared_error(role, data):
+    """The tag is right, so the parser, the source check and the replay window all run."""
+    message = json.loads(json.dumps(VALID[role]))
+    message["source"] = "camera"
+    key = data.draw(st.sampled_from([*sorted(message), "extra"]))
+    message[key] = data.draw(json_values)
+    gate = InputGate(role, GATE_KEY)
+    body = _dumps(message) if data.draw(st.booleans()) else data.draw(st.binary(max_size=2100))
+    _gate_only_declared(gate, seal(GATE_KEY, role, body))
+
+
+def test_a_sealed_pose_is_admitted_once_and_its_replay_refused():
+    gate = InputGate("pose", GATE_KEY)
+    datagram = seal_pose(GATE_KEY, 10**15, 1.0, (150, 0, 0, 0, 15, 0), "camera")
+    assert gate.receive(datagram, ("127.0.0.1", 1), 1.0).pose == (150, 0, 0, 0, 15, 0)
+    with pytest.raises(InputRefusedError) as info:
+        gate.receive(datagram, ("127.0.0.1", 1), 1.1)
+    assert info.value.reason == "duplicate"
+    # the same bytes without the tag, or sealed for the other port, or with another key
+    for forged in (
+        datagram[:-32],
+        seal(GATE_KEY, "footswitch", datagram[:-32]),
+        seal(bytes(32), "pose", datagram[:-32]),
+    ):
+        with pytest.raises(InputRefusedError) as info:
+            gate.receive(forged, ("127.0.0.1", 2), 1.2)
+        assert info.value.reason == "bad-mac"
+
+
+def test_with_a_key_a_pose_needs_a_source_without_one_it_may_omit_it():
+    body = encode_pose(5, 1.0, (150, 0, 0, 0, 15, 0), source=None)
+    with pytest.raises(InputRefusedError) as info:
+        InputGate("pose", GATE_KEY).receive(seal(GATE_KEY, "pose", body), "a", 0.0)
+    assert info.value.reason == "bad-source"
+    assert InputGate("pose", None).receive(body, "a", 0.0).source is None
+
+
+def test_the_400_digit_integer_sealed_is_a_field_error_not_a_crash():
+    body = ('{"v":1,"type":"pose","seq":1,"source":"camera","t":1' + "0" * 400 + "}").encode()
+    with pytest.raises(InputRefusedError) as info:
+        InputGate("pose", GATE_KEY).receive(seal(GATE_KEY, "pose", body), "a", 0.0)
+    assert info.value.reason == "field"
