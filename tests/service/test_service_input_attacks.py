@@ -127,7 +127,8 @@ def test_a_backlog_of_stale_frames_is_dropped_at_start():
 
 FLOODER = """
 import socket, sys, time
-pose, foot, rate, seconds = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+pose, foot = int(sys.argv[1]), int(sys.argv[2])
+rate, seconds = float(sys.argv[3]), float(sys.argv[4])
 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 junk = bytes(range(256)) * 2
 start = time.monotonic()
