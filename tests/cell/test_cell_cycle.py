@@ -106,3 +106,32 @@ def test_the_same_inputs_give_the_same_outputs():
     np.testing.assert_array_equal([r[5] for r in a], [r[5] for r in b])
     first.close()
     second.close()
+
+
+def test_a_pose_source_dying_while_extrapolating_says_the_robot_continues():
+    """A weave, a press, then the camera dies: the robot keeps moving, and the alarm says
+    so (one alarm for the one condition, not "the robot holds")."""
+    params = ControllerParams(
+        extrapolation=ExtrapolationParams(fit_window_s=2.0), method="paper", fit_worker="inline"
+    )
+    cycle = CellCycle(CellSettings(controller=params, watchdog_timeout_s=0.1))
+    cycle_input, out = CycleInput(), CycleOutput()
+    alarms, corrections = [], []
+    for k in range(1, 1501):
+        t = k * DT
+        if k % 5 == 0 and t <= 3.0:  # a 2 Hz weave; the camera dies at 3 s
+            y = 6.0 * np.sin(2 * np.pi * t / 0.5) + 4.0 * t
+            cycle_input.add_frame(t, t, (150.0, y, 0.0, 0.0, 15.0, 0.0))
+        if k == 650:  # press at 2.6 s: hand over to the extrapolation
+            cycle_input.add_press("pedal", t)
+        cycle_input.t, cycle_input.robot_pose = t, START
+        cycle.update(cycle_input, out)
+        alarms += [a for a in out.alarms if a.active]
+        corrections.append(out.correction[1])
+    cycle.close()
+    assert out.state.value == "extrapolating"
+    (watchdog,) = [a for a in alarms if a.kind is AlarmKind.WATCHDOG]
+    assert "continues the extrapolation" in watchdog.message and "holds" not in watchdog.message
+    assert not [a for a in alarms if a.kind is AlarmKind.INPUT_LOST]
+    after = np.array(corrections[800:])  # from 3.2 s: the source is dead
+    assert np.ptp(after) > 6.0  # and the robot still weaves (±6 mm), it does not hold

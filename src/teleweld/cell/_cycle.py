@@ -281,9 +281,12 @@ class CellCycle:
         usable = usable_status and not watchdog
         if watchdog and self.phase is CellPhase.RUNNING:
             if last is None:
-                message = "no pose frame received: the robot holds"
+                message = f"no pose frame received: {self._what_the_robot_does()}"
             else:
-                message = f"pose source silent for {1e3 * (t - last):.0f} ms: the robot holds"
+                message = (
+                    f"pose source silent for {1e3 * (t - last):.0f} ms: "
+                    f"{self._what_the_robot_does()}"
+                )
             self.alarms.raise_alarm(AlarmKind.WATCHDOG, message)
         self._watchdog = watchdog
         out.watchdog = watchdog
@@ -298,6 +301,15 @@ class CellCycle:
         )
         out.hand, out.margin_mm, out.near_edge = hand, margin, margin <= self._warning
         return hand
+
+    def _what_the_robot_does(self) -> str:
+        """What the robot does without a hand pose, in the controller's present state."""
+        if self.controller.state is ControlState.EXTRAPOLATING:
+            return (
+                "the robot continues the extrapolation (it does not hold); the hand cannot "
+                "take over until the pose source is back"
+            )
+        return "the robot holds"
 
     def _step(self, cycle_input: CycleInput, device: np.ndarray | None, out: CycleOutput) -> None:
         hand = None
@@ -328,7 +340,10 @@ class CellCycle:
                 self._watchdog or self.phase is not CellPhase.RUNNING
             ):
                 continue  # the watchdog (or the start-up phase) already says why
-            self.alarms.raise_alarm(kind, messages.get(kind, kind.value))
+            message = messages.get(kind, kind.value)
+            if kind is AlarmKind.INPUT_LOST:
+                message = f"no live hand pose: {self._what_the_robot_does()}"
+            self.alarms.raise_alarm(kind, message)
 
     def _link_alarms(self, cycle_input: CycleInput) -> None:
         late = cycle_input.robot_late
