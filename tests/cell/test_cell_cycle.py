@@ -135,3 +135,37 @@ def test_a_pose_source_dying_while_extrapolating_says_the_robot_continues():
     assert not [a for a in alarms if a.kind is AlarmKind.INPUT_LOST]
     after = np.array(corrections[800:])  # from 3.2 s: the source is dead
     assert np.ptp(after) > 6.0  # and the robot still weaves (±6 mm), it does not hold
+
+
+def test_a_killed_fit_worker_process_is_restarted_with_an_alarm_never_a_thread():
+    import os
+    import signal
+    import time
+
+    params = ControllerParams(
+        extrapolation=ExtrapolationParams(fit_window_s=2.0), method="paper", fit_worker="process"
+    )
+    cycle = CellCycle(CellSettings(controller=params))
+    try:
+        controller = cycle.controller
+        deadline = time.monotonic() + 60
+        while not controller.fit_worker_pids() and time.monotonic() < deadline:
+            time.sleep(0.05)  # the spawned worker comes up
+        (first,) = controller.fit_worker_pids()
+        os.kill(first, signal.SIGKILL)
+        while controller.fit_worker_alive() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        records = run(cycle, 500)
+        raised = [a for r in records for a in r[2] if a.active]
+        assert [a.kind for a in raised] == [AlarmKind.FIT_WORKER]
+        assert f"pid {first}" in raised[0].message and "restarted" in raised[0].message
+        assert raised[0].severity is Severity.WARNING
+        from concurrent.futures import ProcessPoolExecutor
+
+        assert isinstance(controller._executor, ProcessPoolExecutor)  # not a thread
+        while not controller.fit_worker_pids() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        (second,) = controller.fit_worker_pids()
+        assert second != first and controller.fit_worker_alive()
+    finally:
+        cycle.close()

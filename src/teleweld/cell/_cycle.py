@@ -44,6 +44,7 @@ __all__ = ["CellCounters", "CellCycle", "CycleInput", "CycleOutput"]
 _USABLE = (FilterStatus.OK, FilterStatus.BRIDGING)
 _MAX_FRAMES = 64
 _MAX_PRESSES = 16
+_WATCH_EVERY_CYCLES = 250  # look for a dead fit worker once a second (4 ms cycles)
 
 
 class CycleInput:
@@ -229,6 +230,8 @@ class CellCycle:
         else:
             self._step(cycle_input, hand, out)
         self._link_alarms(cycle_input)
+        if self.controller.cycle % _WATCH_EVERY_CYCLES == 0:
+            self._watch_worker()
         self.alarms.expire()
         out.alarms[:] = self.alarms.changes
         out.phase = self.phase
@@ -244,6 +247,13 @@ class CellCycle:
         close_controller(self.controller)
 
     # -- one cycle, in pieces ---------------------------------------------------------------
+
+    def _watch_worker(self) -> None:
+        from teleweld.cell._worker import watch_fit_worker
+
+        message = watch_fit_worker(self.controller)
+        if message is not None:
+            self.alarms.raise_alarm(AlarmKind.FIT_WORKER, message)
 
     def _can_start(self, cycle_input: CycleInput) -> bool:
         return self._configured_start is not None or cycle_input.robot_pose is not None

@@ -1,4 +1,8 @@
-"""Ending a controller's fit worker for sure (no process outlives the cell)."""
+"""The controller's fit worker: restarted when it dies, ended for sure with the cell.
+
+A fit never runs inside the real-time process when the worker is a process: a dead worker
+is replaced by a new one (:func:`watch_fit_worker`, with an alarm), never by a thread.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ import logging
 
 from teleweld.control import HandoverController
 
-__all__ = ["close_controller"]
+__all__ = ["close_controller", "watch_fit_worker"]
 
 _log = logging.getLogger("teleweld.cell")
 
@@ -31,3 +35,27 @@ def close_controller(controller: HandoverController | None) -> None:
             _log.warning("fit worker %s did not stop by itself: terminating it", worker.pid)
             worker.terminate()
             worker.join(2.0)
+
+
+def watch_fit_worker(controller: HandoverController) -> str | None:
+    """Restart the controller's fit worker process if it has died.
+
+    Returns
+    -------
+    str or None
+        The alarm message when it was restarted (which process died, and its exit code),
+        else None.
+    """
+    if controller.params.fit_worker != "process" or controller.fit_worker_alive():
+        return None
+    executor = getattr(controller, "_executor", None)
+    dead = [
+        f"pid {pid} (exit code {process.exitcode})"
+        for pid, process in (getattr(executor, "_processes", None) or {}).items()
+    ]
+    if not controller.restart_fit_worker():
+        return None
+    what = ", ".join(dead) or "its process"
+    message = f"the fit worker {what} died; restarted (fits never run in the real-time process)"
+    _log.warning(message)
+    return message

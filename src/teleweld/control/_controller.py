@@ -236,10 +236,7 @@ class HandoverController:
         self._pending: tuple[Future[Model], int, int, float] | None = None
         self._executor: Executor | None = None
         if self.params.fit_worker == "process" and self.params.fit_delay_cycles > 0:
-            self._executor = ProcessPoolExecutor(
-                max_workers=1, mp_context=multiprocessing.get_context("spawn")
-            )
-            self._executor.submit(_warm_up)  # start the worker and its imports now
+            self._executor = _process_pool()
         self._inline_ns = 0
         self.hand_history = PoseHistory(p.fit_window_samples)
         self._holding: tuple[int, int, np.ndarray] | None = None
@@ -385,7 +382,9 @@ class HandoverController:
                 self._refuse(t, f"no usable pattern: {exc}", out)
             return
         if self._executor is None:
-            if self.params.fit_worker == "inline":
+            if self.params.fit_worker == "process":  # never a fit inside the real-time process
+                self._executor = _process_pool()
+            elif self.params.fit_worker == "inline":
                 self._executor = _InlineExecutor()
             else:
                 self._executor = ThreadPoolExecutor(
@@ -408,6 +407,35 @@ class HandoverController:
                 {"switch_t": (self.cycle + delay) * p.sample_time},
             )
         )
+
+    def fit_worker_alive(self) -> bool:
+        """Whether the fit worker can take a fit (True for an inline or thread worker)."""
+        executor = self._executor
+        if not isinstance(executor, ProcessPoolExecutor):
+            return self.params.fit_worker != "process" or executor is not None
+        if getattr(executor, "_broken", False):
+            return False
+        processes = getattr(executor, "_processes", None) or {}
+        return all(process.is_alive() for process in processes.values())
+
+    def fit_worker_pids(self) -> tuple[int, ...]:
+        """The fit worker's process ids (empty for an inline or thread worker)."""
+        processes = getattr(self._executor, "_processes", None) or {}
+        return tuple(sorted(int(pid) for pid in processes))
+
+    def restart_fit_worker(self) -> bool:
+        """Replace a dead process worker by a new one; True if it was replaced.
+
+        A pending fit is abandoned (its future fails, and the press is refused with the
+        reason). Inline and thread workers are left alone.
+        """
+        if self.params.fit_worker != "process" or self.fit_worker_alive():
+            return False
+        old = self._executor
+        if old is not None:
+            old.shutdown(wait=False, cancel_futures=True)
+        self._executor = _process_pool()
+        return True
 
     def close(self) -> None:
         """Stop the fit worker and wait for it (a pending fit is abandoned)."""
@@ -441,7 +469,10 @@ class HandoverController:
             return
         except Exception as exc:  # a broken worker must not stop the cell
             self._refuse(t, f"the fit worker failed ({type(exc).__name__}: {exc})", out)
-            self.close()
+            if self.params.fit_worker == "process":
+                self.restart_fit_worker()  # unless the cell's watch has done so already
+            else:
+                self.close()
             return
         self._switch_to(t, model, self.cycle - 1 - snapshot_cycle, out)
 
@@ -605,3 +636,10 @@ class _InlineExecutor(Executor):
             future.set_exception(exc)
         self.last_ns = time.perf_counter_ns() - started
         return future
+
+
+def _process_pool() -> ProcessPoolExecutor:
+    """A one-process fit worker (spawned: no fork of the real-time process), warming up."""
+    executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    executor.submit(_warm_up)  # start the worker and its imports now
+    return executor

@@ -61,11 +61,13 @@ class AlarmKind(StrEnum):
     WORKSPACE = "workspace"
     """The command was held at the workspace's wall."""
     INPUT_LOST = "input-lost"
-    """Pose frames arrive but the filter has no usable hand pose: the robot holds."""
+    """Pose frames arrive but the filter has no usable hand pose: the robot holds (or, while
+    extrapolating, continues the extrapolation; the message says which)."""
     INVALID_INPUT = "invalid-input"
     """The hand pose was not 6 finite numbers: ignored."""
     WATCHDOG = "watchdog"
-    """The pose source has been silent longer than the watchdog timeout: the robot holds."""
+    """The pose source has been silent longer than the watchdog timeout: the robot holds (or,
+    while extrapolating, continues the extrapolation; the message says which)."""
     LATE_LIMIT = "late-limit"
     """The robot reports as many late replies as its limit: it has stopped."""
     CORRECTION_LIMIT = "correction-limit"
@@ -74,6 +76,8 @@ class AlarmKind(StrEnum):
     """The GUI server saw the link's late count rise (derived from telemetry)."""
     MALFORMED_PACKETS = "malformed-packets"
     """The GUI server saw the link's malformed count rise (derived from telemetry)."""
+    FIT_WORKER = "fit-worker"
+    """The fit worker process died and was restarted (a fit pending then was refused)."""
 
 
 class Severity(StrEnum):
@@ -98,5 +102,6 @@ ALARM_SEVERITY: dict[AlarmKind, Severity] = {
     AlarmKind.CORRECTION_LIMIT: Severity.WARNING,
     AlarmKind.LATE_PACKETS: Severity.ADVISORY,
     AlarmKind.MALFORMED_PACKETS: Severity.ADVISORY,
+    AlarmKind.FIT_WORKER: Severity.WARNING,
 }
 """The severity of each alarm kind."""
