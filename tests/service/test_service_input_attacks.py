@@ -7,6 +7,7 @@ what the attacker sent by construction (how many forged, replayed, flooded datag
 the robot's replies.
 """
 
+import json
 import socket
 import subprocess
 import sys
@@ -181,3 +182,59 @@ def test_a_flood_on_both_ports_starves_neither_the_camera_nor_the_presses():
     assert presses == 5 and summary.footswitch["presses"] == 5
     assert summary.pose["admitted_from"]["camera"] >= 0.99 * frames
     assert summary.pose["refused"] > 1000  # the flood did arrive, and was refused
+
+
+def test_telemetry_stays_strict_json_and_counts_what_was_dropped_and_from_whom():
+    """1e308, a 400-digit integer and absurd but finite frames (1e4..1e30 mm)."""
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    receiver.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+    receiver.settimeout(1.0)
+    seq0 = time.time_ns() // 1000
+    step = 0.5
+    config = keyed_config(
+        telemetry_port=receiver.getsockname()[1],
+        rsi={"correction_step": [step] * 3 + [0.1] * 3},
+    )
+    with running(config) as (client, service, result):
+        address = service.addresses["pose"]
+        camera = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        client.exchange(0)
+        previous = correction(client.exchange(4))
+        huge = '{"v":1,"type":"pose","source":"camera","seq":%d,"t":1' + "0" * 400 + "}"
+        wild = [1e308, -1e308, 1e4, 1e6, 1e12, 1e30]
+        for k in range(2, 402):
+            t = 0.004 * k
+            if k % 5 == 0:
+                camera.sendto(seal_pose(KEY, seq0 + k, t, HAND, "camera"), address)
+            if k % 50 == 1:
+                y = wild[(k // 50) % len(wild)]
+                pose = (150.0, y, y if abs(y) > 1e100 else 0.0, 0.0, 15.0, 0.0)
+                camera.sendto(seal_pose(KEY, seq0 + 10**6 + k, t, pose, "camera"), address)
+                camera.sendto(seal(KEY, "pose", (huge % (seq0 + 2 * 10**6 + k)).encode()), address)
+            now = correction(client.exchange(4 * k))
+            assert np.all(np.isfinite(now))
+            assert np.all(np.abs(now - previous)[:3] <= step + 1e-9)  # no bang-bang
+            previous = now
+        camera.close()
+
+    def refuse(constant):
+        raise ValueError(constant)
+
+    messages = []
+    try:
+        while True:
+            messages.append(json.loads(receiver.recv(65536), parse_constant=refuse))
+    except TimeoutError:
+        pass
+    receiver.close()
+    assert len(messages) >= 400
+    last = messages[-1]["link"]["inputs"]
+    summary = result["summary"]
+    assert last["pose_refused_field"] == 8 == summary.pose["refused_reasons"]["field"]
+    rejected = (
+        summary.pose["filter"]["rejected_magnitude"] + summary.pose["filter"]["rejected_nonfinite"]
+    )
+    assert rejected == 8  # the six absurd frames' kinds, each refused by the filter's gates
+    assert last["filter_accepted"] == summary.pose["filter"]["accepted"] > 0
+    assert summary.pose["refused_from"] and all(":" in a for a in summary.pose["refused_from"])

@@ -230,7 +230,10 @@ def test_corrections_stay_within_the_limits_whatever_the_pose_source_sends():
     receiver.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
     config = make_config(telemetry_port=receiver.getsockname()[1],
                          rsi={"correction_total": [20.0] * 3 + [2.0] * 3,
-                              "correction_step": [0.5] * 3 + [0.1] * 3})  # fmt: skip
+                              "correction_step": [0.5] * 3 + [0.1] * 3},
+                         # one frame per exchange, exchanged as fast as the machine can:
+                         # above a camera's rate, which this test is not about
+                         auth={"rate_hz": 1e5, "burst": 1e5})  # fmt: skip
     total = np.array([20.0] * 3 + [2.0] * 3)
     step = np.array([0.5] * 3 + [0.1] * 3)
     rng = np.random.default_rng(7)

@@ -46,9 +46,9 @@ _RCVBUF_BYTES = 4 << 20
 class _Port:
     """One input port's gate and counters."""
 
-    def __init__(self, role: str, key: bytes | None) -> None:
+    def __init__(self, role: str, key: bytes | None, rate: float, burst: float) -> None:
         self.role = role
-        self.gate = InputGate(role, key)
+        self.gate = InputGate(role, key, rate=rate, burst=burst)
         self.counts: Counter[str] = Counter()
         self.reasons: Counter[str] = Counter()
         self.refused_from: Counter[str] = Counter()
@@ -129,6 +129,8 @@ class InputSockets:
     key : bytes or None
         The cell's key (``[auth]``); None: plain datagrams, which the configuration only
         allows on loopback bindings (``docs/security.md``).
+    rate, burst : float
+        Each source's token bucket (``[auth] rate_hz``, ``burst``).
     clock : callable
         Monotonic seconds for the rate limits and the log's rate (default
         :func:`time.monotonic`).
@@ -140,14 +142,16 @@ class InputSockets:
         foot_sock: socket.socket,
         key: bytes | None = None,
         *,
+        rate: float = 100.0,
+        burst: float = 20.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.pose_sock = pose_sock
         self.foot_sock = foot_sock
         for sock in (pose_sock, foot_sock):  # room for a flood between two drains
             _grow_buffer(sock)
-        self._pose = _Port("pose", key)
-        self._foot = _Port("footswitch", key)
+        self._pose = _Port("pose", key, rate, burst)
+        self._foot = _Port("footswitch", key, rate, burst)
         self.pose = self._pose.counts
         self.foot = self._foot.counts
         self._clock = clock
@@ -233,9 +237,17 @@ class InputSockets:
         }
         return pose, foot
 
-    def telemetry(self) -> dict[str, int]:
-        """Flat counters for the ``link`` object of telemetry (every value an int)."""
-        out: dict[str, int] = {}
+    def telemetry(self, filter_counters: Any = None) -> dict[str, int]:
+        """Flat counters for ``link.inputs`` of telemetry (every value an int).
+
+        ``<port>_received``, ``<port>_refused``, ``<port>_refused_<reason>``,
+        ``pose_stale``, ``footswitch_presses`` and, given the filter's
+        :class:`~teleweld.filtering.FilterCounters`, ``filter_<counter>``.
+        """
+        out: dict[str, int] = {"pose_stale": self.pose["stale"]}
+        if filter_counters is not None:
+            for name, value in filter_counters.as_dict().items():
+                out[f"filter_{name}"] = int(value)
         for port in (self._pose, self._foot):
             out[f"{port.role}_received"] = port.counts["received"]
             out[f"{port.role}_refused"] = port.counts["refused"]

@@ -374,7 +374,10 @@ class Service:
             gc.disable()
         timing = _Timing(self._capacity)
         reporter = CycleReporter(self.config.box, self.telemetry)
-        inputs = InputSockets(self.pose_sock, self.foot_sock, self.config.key)
+        auth = self.config.auth
+        inputs = InputSockets(
+            self.pose_sock, self.foot_sock, self.config.key, rate=auth.rate_hz, burst=auth.burst
+        )
         try:
             if on_ready is not None:
                 on_ready(self.addresses)
@@ -432,7 +435,7 @@ class Service:
                 clamped = link.reply(packet, out.correction)
             t2 = perf()
             timing.cycle(packet.t_recv_ns, t1, t2)
-            reporter.report(out, counters)
+            reporter.report(out, counters, inputs.telemetry(cycle.filter.counters))
             timing.telemetry(perf() - t2)
             if gc_every and t2 - last_gc > gc_every:
                 gc.collect(0)
@@ -471,6 +474,7 @@ class Service:
         pose, footswitch = inputs.summary(
             cell.frames_accepted, cell.frames_rejected, cycle.frame_clock.resyncs
         )
+        pose["filter"] = cycle.filter.counters.as_dict()
         sender = self.telemetry
         start = cycle.start_pose
         summary = ServiceSummary(

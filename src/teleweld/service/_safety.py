@@ -61,10 +61,16 @@ class AuthConfig:
     key_env : str
         Environment variable to read the key from when ``key`` is empty (default
         ``TELEWELD_KEY``); empty: none.
+    rate_hz, burst : float
+        The token bucket of each pose and footswitch source (datagrams/s in (0, 100000],
+        capacity in [1, 100000]); without a key, of each sender address, and all of them
+        together get twice the rate.
     """
 
     key: str = ""
     key_env: str = KEY_ENV
+    rate_hz: float = 100.0
+    burst: float = 20.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.key, str):
@@ -78,6 +84,14 @@ class AuthConfig:
             self.key_env and not _ENV_NAME.fullmatch(self.key_env)
         ):
             raise ValueError(f"key_env must be an environment variable name, got {self.key_env!r}")
+        for name, low in (("rate_hz", 0.0), ("burst", 1.0)):
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and low <= value <= 1e5 and value > 0)
+            ):
+                raise ValueError(f"{name} must be a number in ({low:g}, 100000], got {value!r}")
 
     def resolve(self, environ: Mapping[str, str] | None = None) -> bytes | None:
         """The key bytes, or None when neither ``key`` nor the variable holds one.

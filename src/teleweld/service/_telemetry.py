@@ -39,8 +39,13 @@ class CycleReporter:
         self.events: list[dict[str, Any]] = []
         self.alarms: list[dict[str, Any]] = []
 
-    def report(self, out: CycleOutput, link: LinkCounters) -> None:
-        """Journal this cycle's events and alarm changes; send its telemetry datagram."""
+    def report(
+        self, out: CycleOutput, link: LinkCounters, inputs: dict[str, int] | None = None
+    ) -> None:
+        """Journal this cycle's events and alarm changes; send its telemetry datagram.
+
+        ``inputs``: the input and filter counters for ``link.inputs`` (optional).
+        """
         encoder = self.encoder
         for event in out.events:
             kind = event.kind.value
@@ -81,6 +86,7 @@ class CycleReporter:
                 link.malformed,
                 out.watchdog,
                 out.phase.value,
+                inputs,
             )
         )
 

@@ -89,14 +89,17 @@ class InputGate:
         enforces): datagrams are plain JSON, rate-limited per sender address; a pose may
         omit ``source``.
     rate, burst : float
-        Each authenticated source's token bucket (:class:`AuthenticatedReceiver`).
+        Each source's token bucket (:class:`AuthenticatedReceiver`); without a key each
+        sender address's, and all unauthenticated datagrams together get ``2 × rate``.
     """
 
     def __init__(
         self, role: str, key: bytes | None, *, rate: float = 100.0, burst: float = 20.0
     ) -> None:
         self.role = role
-        self.receiver = AuthenticatedReceiver(role, key, rate=rate, burst=burst)
+        self.receiver = AuthenticatedReceiver(
+            role, key, rate=rate, burst=burst, unauthenticated_rate=2.0 * rate
+        )
         self._decode = decode_pose if role == "pose" else decode_footswitch
         self.authenticated = key is not None
 

@@ -61,6 +61,14 @@ def _finite_six(values: Sequence[float] | None) -> bool:
     return all(math.isfinite(v) and abs(v) < _LARGEST for v in values)
 
 
+def _counters_json(counters: Mapping[str, int]) -> str:
+    """Counters as a JSON object: string names, integer values (bools and floats refused)."""
+    for name, value in counters.items():
+        if type(name) is not str or type(value) is not int:
+            raise ValueError(f"telemetry counters are names and integers, got {name!r}: {value!r}")
+    return json.dumps(counters, separators=(",", ":"), sort_keys=True)
+
+
 class TelemetryEncoder:
     """Formats one ``telemetry`` datagram per cycle (docs/wire-formats.md).
 
@@ -142,8 +150,12 @@ class TelemetryEncoder:
         malformed: int,
         watchdog: bool,
         phase: str = "running",
+        inputs: Mapping[str, int] | None = None,
     ) -> bytes:
         """One datagram; takes as many queued events and alarms as fit.
+
+        ``inputs``, when given, becomes ``link.inputs``: the input sockets' and the filter's
+        counters (names to integers; anything else is refused).
 
         Raises
         ------
@@ -167,6 +179,8 @@ class TelemetryEncoder:
             "true" if near_edge else "false",
         )
         tail = self._tail % (packets, late, malformed, "true" if watchdog else "false")
+        if inputs is not None:
+            tail = tail[:-2] + ',"inputs":' + _counters_json(inputs) + "}}"
         if not self._events and not self._alarms:
             return (head + '"events":[],"alarms":[],' + tail).encode()
         room = self.limit - len(head) - len(tail) - len('"events":[],"alarms":[],')
