@@ -376,3 +376,18 @@ def test_the_gates_pass_the_synthetic_welder_untouched(pattern):
     assert gated.counters == ungated.counters
     np.testing.assert_allclose(run.position, free.position, rtol=0, atol=1e-9)
     assert gated.innovation_d2 < gated.gate_threshold
+
+
+def test_the_magnitude_gate_follows_a_configured_input_box():
+    """A box raised by 400 mm: a frame at z = 540 mm is inside it (and the gate made for it),
+    but beyond the default gate (148 + 200 mm margin)."""
+    from teleweld.control import InputBox
+
+    box = InputBox(center=(150.0, 0.0, 400.0))
+    params = FilterParams().for_box(box.low, box.high)
+    assert params.gate_low_mm == tuple(box.low) and params.gate_high_mm == tuple(box.high)
+    frame = np.array([150.0, 0.0, 540.0, 0.0, 15.0, 0.0])
+    assert PoseFilter(params).push_frame(0.02, frame)
+    refusing = PoseFilter(FilterParams())
+    assert not refusing.push_frame(0.02, frame)
+    assert refusing.counters.rejected_magnitude == 1

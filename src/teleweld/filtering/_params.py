@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -306,6 +308,21 @@ class FilterParams:
         if not isinstance(self.wrap_angles, bool | np.bool_):
             raise ValueError(f"wrap_angles must be True or False, got {self.wrap_angles!r}")
         self._check_gate()
+
+    def for_box(self, low: Sequence[float], high: Sequence[float]) -> FilterParams:
+        """These parameters with the magnitude gate around an input box's corners.
+
+        Parameters
+        ----------
+        low, high : sequence of 3 floats
+            The box's corners, mm (e.g. :attr:`teleweld.control.InputBox.low` and
+            ``high``); the gate is that box widened by ``gate_margin_mm``.
+        """
+        return dataclasses.replace(
+            self,
+            gate_low_mm=tuple(float(v) for v in low),
+            gate_high_mm=tuple(float(v) for v in high),
+        )
 
     def _check_gate(self) -> None:
         for name in ("gate_low_mm", "gate_high_mm"):

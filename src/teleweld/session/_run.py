@@ -17,7 +17,7 @@ from teleweld.control import (
     Footswitch,
     HandoverController,
 )
-from teleweld.filtering import FilterStatus, PoseFilter, run_filter
+from teleweld.filtering import FilterParams, FilterStatus, PoseFilter, run_filter
 from teleweld.motion import CameraModel, SyntheticWeld, camera_frames
 from teleweld.session._welder import SessionWelder
 
@@ -406,5 +406,11 @@ def simulate_welder_session(
     else:
         frames = camera_frames(weld, camera, seed=welder.seed + 1)
         frame_t, frame_poses = frames.t, frames.poses
-    settings = CellSettings(controller=params, start_pose=tuple(float(v) for v in weld.truth[0]))
+    box = welder.box  # the filter's magnitude gate around the welder's own input box
+    settings = CellSettings(
+        controller=params,
+        filter=FilterParams().for_box(box.low, box.high),
+        box=box,
+        start_pose=tuple(float(v) for v in weld.truth[0]),
+    )
     return run_cell_session(frame_t, frame_poses, presses, settings, weld.t.size, weld=weld)
