@@ -6,7 +6,9 @@ body of about 130 bytes:
 * baseline: ``json.loads`` of the body (what every receiver pays anyway);
 * ``unseal``: the HMAC-SHA256 tag check of the sealed datagram (constant-time compare);
 * a bad tag (what a flood of forgeries costs per datagram: the tag check, nothing parsed);
-* ``AuthenticatedReceiver`` open + json.loads + admit: the whole receiving order.
+* ``AuthenticatedReceiver`` open + json.loads + admit: the whole receiving order;
+* ``teleweld.wire.InputGate.receive``: what the service's loop runs per pose datagram
+  (size, tag, ``decode_pose``, replay window, rate), sealed, with a bad tag, and keyless.
 
 Usage: python benchmarks/bench_security.py [--runs 200000]
 """
@@ -18,6 +20,7 @@ import time
 import numpy as np
 
 from teleweld.security import AuthenticatedReceiver, AuthError, SequenceCounter, seal, unseal
+from teleweld.wire import InputGate, InputRefusedError
 
 KEY = bytes(range(32))
 
@@ -58,11 +61,28 @@ def main() -> None:
         message = json.loads(rx.open(sealed[i], ("10.0.0.5", 40000), i * 1e-6))
         rx.admit(message["source"], message["seq"], ("10.0.0.5", 40000), i * 1e-6)
 
+    gate = InputGate("pose", KEY, rate=1e9, burst=1e9)
+    keyless = InputGate("pose", None, rate=1e9, burst=1e9)
+    address = ("127.0.0.1", 40000)
+
+    def gate_bad(i: int) -> None:
+        try:
+            gate.receive(forged[i], address, i * 1e-6)
+        except InputRefusedError:
+            pass
+
     results = {
         "json.loads (baseline)": timed(lambda i: json.loads(bodies[i]), runs),
         "unseal (tag check)": timed(lambda i: unseal(KEY, "pose", sealed[i]), runs),
         "unseal, bad tag": timed(bad, runs),
         "receiver open+decode+admit": timed(whole, runs),
+        "InputGate.receive (sealed)": timed(
+            lambda i: gate.receive(sealed[i], address, i * 1e-6), runs
+        ),
+        "InputGate.receive, bad tag": timed(gate_bad, runs),
+        "InputGate.receive (no key)": timed(
+            lambda i: keyless.receive(bodies[i], address, i * 1e-6), runs
+        ),
     }
     base = np.median(results["json.loads (baseline)"])
     print(f"per datagram, us ({runs} runs, {len(bodies[0])}-byte body + 32-byte tag)")
