@@ -215,3 +215,17 @@ def test_check_warns_when_the_input_box_reaches_beyond_the_filters_gate():
     (warning,) = [line for line in describe_config(moved) if "magnitude gate" in line]
     assert "0, -263.5, 252 .. 300, 263.5, 548 mm" in warning
     assert "-200, -463.5, -348 .. 500, 463.5, 348 mm" in warning
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ({"rate_hz": 0}, r"\[auth\] rate_hz must be a number in \(0, 100000\]"),
+        ({"rate_hz": float("nan")}, "rate_hz must be a number"),
+        ({"burst": 0.5}, r"burst must be a number in \[1, 100000\]"),
+        ({"burst": True}, "burst must be a number"),
+    ],
+)
+def test_rate_limits_outside_their_range_are_refused(table, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_config({"auth": table})

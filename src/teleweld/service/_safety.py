@@ -84,14 +84,14 @@ class AuthConfig:
             self.key_env and not _ENV_NAME.fullmatch(self.key_env)
         ):
             raise ValueError(f"key_env must be an environment variable name, got {self.key_env!r}")
-        for name, low in (("rate_hz", 0.0), ("burst", 1.0)):
+        for name, low, shown in (("rate_hz", 0.0, "(0, 100000]"), ("burst", 1.0, "[1, 100000]")):
             value = getattr(self, name)
             if (
                 isinstance(value, bool)
                 or not isinstance(value, int | float)
                 or not (math.isfinite(value) and low <= value <= 1e5 and value > 0)
             ):
-                raise ValueError(f"{name} must be a number in ({low:g}, 100000], got {value!r}")
+                raise ValueError(f"{name} must be a number in {shown}, got {value!r}")
 
     def resolve(self, environ: Mapping[str, str] | None = None) -> bytes | None:
         """The key bytes, or None when neither ``key`` nor the variable holds one.
