@@ -253,9 +253,24 @@ def attack_replay() -> str:
     for _ in range(20):  # a captured press and a captured pose, replayed
         atk.sendto(press, run.foot_addr)
     run.cycles(300, lambda k: atk.sendto(old, run.pose_addr) if k % 5 == 1 else None)
+    others = [_press(run.seq0 + 1, f"panel-{n}") for n in range(40)]
+
+    def panels(k: int) -> None:  # 40 other sources, one press each, 4 per 40 ms
+        if k % 10 == 0 and others:
+            for _ in range(4):
+                if others:
+                    atk.sendto(others.pop(), run.foot_addr)
+
+    run.cycles(120, panels)
+    atk.sendto(press, run.foot_addr)  # the captured press once more
+    run.cycles(50)
     r = run.finish()
+    taken = r["summary"].footswitch["presses"]
+    panel = r["summary"].footswitch.get("admitted_from", {})
+    panel_presses = sum(v for k, v in panel.items() if k.startswith("panel-")) if panel else 40
     return (
-        f"presses taken {r['summary'].footswitch['presses']} of 1 original + 20 replays; "
+        f"captured press taken {taken - panel_presses} times (1 original, 20 replays, 1 more "
+        f"after 40 other sources); "
         f"max|RKorr.Y| {r['max_abs_y']:.3f} mm (replayed pose at +40 mm, 1 original)"
     )
 

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from teleweld.control import InputBox
-from teleweld.security import seal
+from teleweld.security import AuthenticatedReceiver, AuthError, seal
 from teleweld.wire import (
     INPUT_REASONS,
     MESSAGE_REASONS,
@@ -250,3 +250,18 @@ def test_the_400_digit_integer_sealed_is_a_field_error_not_a_crash():
     with pytest.raises(InputRefusedError) as info:
         InputGate("pose", GATE_KEY).receive(seal(GATE_KEY, "pose", body), "a", 0.0)
     assert info.value.reason == "field"
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.booleans(), st.binary(max_size=2200), json_values, json_values)
+def test_the_security_layer_raises_only_auth_error(keyed, data, source, seq):
+    """AuthenticatedReceiver.open on any bytes, admit on any decoded source and seq."""
+    receiver = AuthenticatedReceiver("pose", GATE_KEY if keyed else None)
+    for step in (
+        lambda: receiver.open(data, ("127.0.0.1", 1), 0.0),
+        lambda: receiver.admit(source, seq, ("127.0.0.1", 1), 0.0),
+    ):
+        try:
+            step()
+        except AuthError as exc:
+            assert exc.reason in INPUT_REASONS
