@@ -435,7 +435,8 @@ class Service:
                 clamped = link.reply(packet, out.correction)
             t2 = perf()
             timing.cycle(packet.t_recv_ns, t1, t2)
-            reporter.report(out, counters, inputs.telemetry(cycle.filter.counters))
+            counts = inputs.telemetry(cycle.filter.counters) if reporter.sender else None
+            reporter.report(out, counters, counts)
             timing.telemetry(perf() - t2)
             if gc_every and t2 - last_gc > gc_every:
                 gc.collect(0)
