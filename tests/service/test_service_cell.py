@@ -128,3 +128,29 @@ def test_a_stalled_service_is_counted_late_like_the_robot_counts_it():
     assert service.superseded >= 1  # the backlog was skipped to the newest packet
     assert service.malformed == 0
     check_within_limits(robot)
+
+
+def test_with_a_key_the_cell_seals_every_datagram_and_the_press_is_taken():
+    """The demo's Cell hands [auth]'s key to its pose simulator; the service takes only
+    sealed datagrams, and refuses nothing of the simulator's."""
+    with TelemetryReceiver() as gui:
+        config = parse_config(
+            {
+                "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0,
+                         "telemetry_port": gui.port},
+                "extrapolation": {"fit_window_s": 2.0},
+                "auth": {"key": bytes(range(32)).hex()},
+            },
+            source="test",
+        )  # fmt: skip
+        with Cell(config, duration=5.0, presses=(3.0,), pattern="line") as cell:
+            result = cell.wait()
+    service = result.service
+    assert service.pose["authenticated"] and service.footswitch["authenticated"]
+    assert service.pose["admitted_from"].get("welder-sim", 0) > 100  # 50 Hz for ~5 s
+    assert service.pose["refused"] == 0 and service.footswitch["refused_reasons"].keys() <= {
+        "duplicate"
+    }
+    assert service.footswitch["presses"] == 1 and service.footswitch["duplicates"] == 2
+    assert "extrapolating" in [m["state"] for m in gui.messages]
+    check_within_limits(result.robot)
