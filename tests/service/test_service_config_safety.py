@@ -165,7 +165,9 @@ def test_a_key_in_the_config_or_the_environment_allows_it(monkeypatch):
     monkeypatch.setenv(KEY_ENV, KEY)
     config = parse_config(table)
     assert config.key == bytes.fromhex(KEY)
-    assert config.auth.describe() == f"key from ${KEY_ENV} (32 bytes)"
+    assert config.auth.describe() == (
+        f"key from ${KEY_ENV} (32 bytes); each source at most 100/s, burst 20"
+    )
     monkeypatch.setenv("CELL_7_KEY", KEY)
     monkeypatch.delenv(KEY_ENV)
     assert parse_config({**table, "auth": {"key_env": "CELL_7_KEY"}}).key is not None

@@ -113,10 +113,11 @@ class AuthConfig:
     def describe(self, environ: Mapping[str, str] | None = None) -> str:
         """Where the key comes from and its length -- never the key."""
         key = self.resolve(environ)
+        rate = f"; each source at most {self.rate_hz:g}/s, burst {self.burst:g}"
         if self.key:
-            return f"key from the configuration ({len(key or b'')} bytes)"
+            return f"key from the configuration ({len(key or b'')} bytes){rate}"
         if key is not None:
-            return f"key from ${self.key_env} ({len(key)} bytes)"
+            return f"key from ${self.key_env} ({len(key)} bytes){rate}"
         where = f"${self.key_env} unset" if self.key_env else "no key_env"
         return f"no key ({where}): pose and footswitch only on loopback"
 
