@@ -34,7 +34,7 @@ MAX_PER_CYCLE = 1024
 """Datagrams read per socket and cycle at most (a flooder's costs about 1 µs, a bad MAC 4)."""
 FLOOD_STRIKES = 50
 """Refusals per second after which a never-admitted sender address is shunned."""
-_MAX_BACKLOG = 65536
+_MAX_BACKLOG = 4 * MAX_PER_CYCLE
 _MAX_SOURCES = 32
 _SEEN_PER_SOURCE = 256
 _MAX_SENDERS = 64
@@ -156,6 +156,7 @@ class InputSockets:
         self.foot = self._foot.counts
         self._clock = clock
         self._started = False
+        self.discard_backlog()
         self._seen: dict[str, tuple[list[int], set[int]]] = {}
 
     def drain(self, cycle_input: CycleInput, t_read: float) -> None:
@@ -163,11 +164,7 @@ class InputSockets:
         now = self._clock()
         if not self._started:
             self._started = True
-            for _ in self._pose.datagrams(self.pose_sock, _MAX_BACKLOG):
-                self.pose["stale"] += 1
-            self.pose["budget_exhausted"] = 0
-            if self.pose["stale"]:
-                _log.info("dropped %d pose datagrams queued before start", self.pose["stale"])
+            self.discard_backlog()
         port = self._pose
         for datagram, address in port.datagrams(self.pose_sock, MAX_PER_CYCLE):
             if port.shunned(address, now):
@@ -193,6 +190,20 @@ class InputSockets:
                 self.foot["presses"] += 1
                 cycle_input.add_press(press.source, t_read)
                 _log.info("footswitch press %d from %s", press.seq, press.source)
+
+    def discard_backlog(self) -> int:
+        """Drop the pose datagrams waiting now, unread (counted ``stale``); return how many.
+
+        Called once at construction (what queued during the warm-up) and at the first
+        drain (what queued before the robot's first packet): bounded by
+        :data:`_MAX_BACKLOG` datagrams, a few milliseconds of ``recvfrom`` at most.
+        """
+        dropped = sum(1 for _ in self._pose.datagrams(self.pose_sock, _MAX_BACKLOG))
+        self.pose["budget_exhausted"] = 0
+        self.pose["stale"] += dropped
+        if dropped:
+            _log.info("dropped %d pose datagrams queued before start", dropped)
+        return dropped
 
     def _first_time(self, source: str, seq: int, port: _Port) -> bool:
         """Keyless de-duplication: a bounded table that never evicts a source."""
