@@ -157,26 +157,17 @@ def test_a_non_loopback_binding_without_a_key_is_refused(role):
         parse_config({"link": {f"{role}_host": "0.0.0.0"}})
 
 
-def test_a_key_does_not_expose_the_sockets_while_the_service_does_not_verify_macs():
-    from teleweld.service import _safety
-
-    assert _safety.SERVICE_VERIFIES_MACS is False  # flip (and drop this test) when it does
-    with pytest.raises(ConfigError, match="does not verify the datagrams' MACs yet"):
-        parse_config({"link": {"pose_host": "0.0.0.0"}, "auth": {"key": KEY}})
-
-
 def test_a_key_in_the_config_or_the_environment_allows_it(monkeypatch):
-    """The rule for a service that verifies the MACs (the next phase's loop)."""
-    from teleweld.service import _safety
-
-    monkeypatch.setattr(_safety, "SERVICE_VERIFIES_MACS", True)
+    """The service verifies the MACs, so a key makes a network binding acceptable."""
     table = {"link": {"pose_host": "0.0.0.0", "footswitch_host": "192.168.10.2"}}
     config = parse_config({**table, "auth": {"key": "hex:" + KEY}})
     assert config.key == bytes.fromhex(KEY)
     monkeypatch.setenv(KEY_ENV, KEY)
     config = parse_config(table)
     assert config.key == bytes.fromhex(KEY)
-    assert config.auth.describe() == f"key from ${KEY_ENV} (32 bytes)"
+    assert config.auth.describe() == (
+        f"key from ${KEY_ENV} (32 bytes); each source at most 100/s, burst 20"
+    )
     monkeypatch.setenv("CELL_7_KEY", KEY)
     monkeypatch.delenv(KEY_ENV)
     assert parse_config({**table, "auth": {"key_env": "CELL_7_KEY"}}).key is not None
@@ -203,8 +194,8 @@ def test_serve_refuses_the_exposed_binding_at_start_up_and_in_check(tmp_path, mo
         errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
         assert len(errors) == 1 and "pose_host = '0.0.0.0' is not loopback" in errors[0]
         assert "Traceback" not in result.stderr
-    result = serve_check(path, "--check", env={KEY_ENV: KEY})  # not yet, even with a key
-    assert result.returncode == 2 and "does not verify the datagrams' MACs yet" in result.stderr
+    result = serve_check(path, "--check", env={KEY_ENV: KEY})  # with a key: the MACs guard it
+    assert result.returncode == 0, result.stdout + result.stderr
     assert KEY not in result.stdout + result.stderr  # the key itself is never printed
     monkeypatch.setenv(KEY_ENV, KEY)
     described = runner.invoke(app, ["serve", "--check"])  # loopback with a key: fine
@@ -226,3 +217,17 @@ def test_check_warns_when_the_input_box_reaches_beyond_the_filters_gate():
     (warning,) = [line for line in describe_config(moved) if "magnitude gate" in line]
     assert "0, -263.5, 252 .. 300, 263.5, 548 mm" in warning
     assert "-200, -463.5, -348 .. 500, 463.5, 348 mm" in warning
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ({"rate_hz": 0}, r"\[auth\] rate_hz must be a number in \(0, 100000\]"),
+        ({"rate_hz": float("nan")}, "rate_hz must be a number"),
+        ({"burst": 0.5}, r"burst must be a number in \[1, 100000\]"),
+        ({"burst": True}, "burst must be a number"),
+    ],
+)
+def test_rate_limits_outside_their_range_are_refused(table, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_config({"auth": table})

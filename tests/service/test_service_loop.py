@@ -181,6 +181,7 @@ def test_bad_pose_and_footswitch_datagrams_are_counted_and_dropped():
     with running(config) as (client, service, result):
         pose_address = service.addresses["pose"]
         foot_address = service.addresses["footswitch"]
+        client.exchange(0)  # pose datagrams queued before the robot's first packet are stale
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         bad_pose = [
             b"x" * 3000,
@@ -201,7 +202,7 @@ def test_bad_pose_and_footswitch_datagrams_are_counted_and_dropped():
         sender.sendto(encode_footswitch(2, "gui"), foot_address)
         sender.sendto(encode_footswitch(1, "pedal"), foot_address)
         sender.close()
-        for k in range(5):
+        for k in range(1, 5):
             client.exchange(4 * k)
     summary = result["summary"]
     assert summary.pose["malformed"] == len(bad_pose)
@@ -229,7 +230,10 @@ def test_corrections_stay_within_the_limits_whatever_the_pose_source_sends():
     receiver.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
     config = make_config(telemetry_port=receiver.getsockname()[1],
                          rsi={"correction_total": [20.0] * 3 + [2.0] * 3,
-                              "correction_step": [0.5] * 3 + [0.1] * 3})  # fmt: skip
+                              "correction_step": [0.5] * 3 + [0.1] * 3},
+                         # one frame per exchange, exchanged as fast as the machine can:
+                         # above a camera's rate, which this test is not about
+                         auth={"rate_hz": 1e5, "burst": 1e5})  # fmt: skip
     total = np.array([20.0] * 3 + [2.0] * 3)
     step = np.array([0.5] * 3 + [0.1] * 3)
     rng = np.random.default_rng(7)

@@ -37,10 +37,10 @@ __all__ = [
     "check_one_port_per_role",
 ]
 
-SERVICE_VERIFIES_MACS = False
-"""Whether ``teleweld serve`` checks the MAC of pose and footswitch datagrams. Until its loop
-does (through :class:`teleweld.security.AuthenticatedReceiver`), pose and footswitch sockets
-stay on loopback even with a key; the loop that verifies sets this True."""
+SERVICE_VERIFIES_MACS = True
+"""Whether ``teleweld serve`` checks the MAC of pose and footswitch datagrams. It does
+(:class:`teleweld.service.InputSockets` through :class:`teleweld.wire.InputGate`), so with a
+key the pose and footswitch sockets may listen beyond loopback; without one they may not."""
 
 MAX_CONFIG_BYTES = 1 << 20
 """Largest configuration file read (1 MiB; the example with every key is under 10 kB)."""
@@ -61,10 +61,16 @@ class AuthConfig:
     key_env : str
         Environment variable to read the key from when ``key`` is empty (default
         ``TELEWELD_KEY``); empty: none.
+    rate_hz, burst : float
+        The token bucket of each pose and footswitch source (datagrams/s in (0, 100000],
+        capacity in [1, 100000]); without a key, of each sender address, and all of them
+        together get twice the rate.
     """
 
     key: str = ""
     key_env: str = KEY_ENV
+    rate_hz: float = 100.0
+    burst: float = 20.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.key, str):
@@ -78,6 +84,14 @@ class AuthConfig:
             self.key_env and not _ENV_NAME.fullmatch(self.key_env)
         ):
             raise ValueError(f"key_env must be an environment variable name, got {self.key_env!r}")
+        for name, low, shown in (("rate_hz", 0.0, "(0, 100000]"), ("burst", 1.0, "[1, 100000]")):
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and low <= value <= 1e5 and value > 0)
+            ):
+                raise ValueError(f"{name} must be a number in {shown}, got {value!r}")
 
     def resolve(self, environ: Mapping[str, str] | None = None) -> bytes | None:
         """The key bytes, or None when neither ``key`` nor the variable holds one.
@@ -99,10 +113,11 @@ class AuthConfig:
     def describe(self, environ: Mapping[str, str] | None = None) -> str:
         """Where the key comes from and its length -- never the key."""
         key = self.resolve(environ)
+        rate = f"; each source at most {self.rate_hz:g}/s, burst {self.burst:g}"
         if self.key:
-            return f"key from the configuration ({len(key or b'')} bytes)"
+            return f"key from the configuration ({len(key or b'')} bytes){rate}"
         if key is not None:
-            return f"key from ${self.key_env} ({len(key)} bytes)"
+            return f"key from ${self.key_env} ({len(key)} bytes){rate}"
         where = f"${self.key_env} unset" if self.key_env else "no key_env"
         return f"no key ({where}): pose and footswitch only on loopback"
 
