@@ -34,6 +34,16 @@ FIT_DETAILS = {
 }
 
 
+SEVERITY = {
+    "velocity-limit": "advisory",
+    "acceleration-limit": "advisory",
+    "workspace": "warning",
+    "watchdog": "critical",
+    "late-limit": "critical",
+}
+"""Alarm severities as docs/wire-formats.md lists them."""
+
+
 def hand_at(t: float) -> list[float]:
     """The fake welder's hand: a 1.25 s zigzag of ±20 mm in y, travelling +2 mm/s in z."""
     phase = (t / 1.25) % 1.0
@@ -95,7 +105,8 @@ class FakeService:
         self.presses_taken: set[tuple[str, int]] = set()
         self.state = "tracking"
         self.hand_override: list[float] | None = None
-        self.pending_alarms: list[tuple[str, str]] = []
+        self.pending_alarms: list[tuple[str, str, bool, int]] = []
+        self.phase = "running"
         self.alarms_sent: list[dict] = []
         self.cycle = 0
         self._stop = threading.Event()
@@ -120,10 +131,13 @@ class FakeService:
         for s in (self.footswitch_sock, self.pose_sock, self.out):
             s.close()
 
-    def raise_alarm(self, kind: str, message: str) -> None:
-        """Send an alarm in the next cycle's telemetry (its t is that cycle's)."""
+    def raise_alarm(self, kind: str, message: str, *, active: bool = True, count: int = 1) -> None:
+        """Send an alarm record in the next cycle's telemetry (its t is that cycle's).
+
+        ``active=False`` is the record of the condition clearing (docs/wire-formats.md).
+        """
         with self.lock:
-            self.pending_alarms.append((kind, message))
+            self.pending_alarms.append((kind, message, active, count))
 
     def set_hand(self, pose: list[float] | None) -> None:
         with self.lock:
@@ -172,7 +186,8 @@ class FakeService:
     def message(self, cycle: int, events: list[dict]) -> dict:
         with self.lock:
             hand = list(self.hand_override) if self.hand_override else None
-        return telemetry_message(cycle, self.state, events, hand)
+            phase = self.phase
+        return {**telemetry_message(cycle, self.state, events, hand), "phase": phase}
 
     def _run(self) -> None:
         start = time.monotonic()
@@ -183,8 +198,9 @@ class FakeService:
             self._drain(t, events)
             message = self.message(self.cycle, events)
             with self.lock:
-                for kind, text in self.pending_alarms:
+                for kind, text, active, count in self.pending_alarms:
                     alarm = {"t": message["t"], "kind": kind, "message": text}
+                    alarm.update(active=active, count=count, severity=SEVERITY[kind])
                     message["alarms"].append(alarm)
                     self.alarms_sent.append(alarm)
                 self.pending_alarms.clear()

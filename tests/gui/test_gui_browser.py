@@ -62,13 +62,14 @@ def test_the_page_shows_live_telemetry(cell, page: Page, tmp_path):
     # the plots hold the streamed samples
     _wait_for(lambda: page.evaluate("teleweld.plots.y.data[0].length") > 50, "plotted samples")
     expect(page.locator("#plot-yz canvas")).to_have_count(1)
-    # alarms are listed with their time, newest first
-    fake.raise_alarm("velocity-limit", "velocity limit acted; the command was clamped")
+    # an alarm is one row with its severity and the time it was first raised
+    fake.raise_alarm("workspace", "the command was held at the workspace's wall")
     row = page.locator("#alarms tr").first
-    expect(row).to_contain_text("velocity-limit", timeout=WAIT_MS)
+    expect(row).to_contain_text("workspace", timeout=WAIT_MS)
     (alarm,) = fake.alarms_sent
-    expect(row.locator("td").first).to_have_text(f"{alarm['t']:.2f}")
-    expect(page.locator("#alarm-count")).to_have_text("(1)")
+    expect(row.locator("td").nth(0)).to_have_text("WARN")
+    expect(row.locator("td").nth(4)).to_have_text(f"first {alarm['t']:.1f} s")
+    expect(page.locator("#alarm-count")).to_have_text("1 active, 1 unacknowledged")
     page.wait_for_timeout(500)
     page.screenshot(path=tmp_path / "teleweld-gui.png", full_page=True)
     assert not errors

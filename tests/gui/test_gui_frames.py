@@ -136,8 +136,11 @@ def test_hub_memory_is_bounded_and_a_new_page_gets_the_recent_path():
     assert len(snapshot["history"]) == 100  # 2 s at 50 Hz
     assert snapshot["history"][-1][0] == pytest.approx(6.0, abs=0.021)
     assert len(snapshot["alarms"]) == 5
-    (pending,) = stuck.take()
-    assert len(pending["points"]) <= 100
+    # the workspace alarm was raised every 0.2 s and never cleared: one condition, one row
+    *lists, pending = stuck.take()
+    assert [m["type"] for m in lists] == ["alarms"]  # only the newest alarm list waits
+    assert [a["kind"] for a in lists[0]["active"]] == ["workspace"]
+    assert pending["type"] == "frame" and len(pending["points"]) <= 100
 
 
 def test_link_counters_become_alarms():

@@ -65,9 +65,12 @@ def test_missing_cycles_are_interpolated_and_the_state_carried_on():
     # times start at T on the first recorded cycle: the switch is the 201st cycle
     assert session.events[1].t == pytest.approx(201 * DT)
     assert session.presses == (pytest.approx(201 * DT),)
-    assert recorded.alarms == [
-        {"t_s": pytest.approx(201 * DT), "kind": "watchdog", "message": "no pose"}
-    ]
+    # the watchdog was raised once, never cleared: one active critical row on the list
+    (alarm,) = recorded.alarms
+    assert alarm["kind"] == "watchdog" and alarm["severity"] == "critical"
+    assert alarm["active"] is True and alarm["message"] == "no pose"
+    assert alarm["first_t"] == pytest.approx(201 * DT)
+    assert recorded.active_alarms == [alarm]
     (switch,) = session.switches()
     assert switch["from"] == "tracking" and switch["to"] == "extrapolating"
     assert switch["position_jump_mm"] == pytest.approx(0.0, abs=1e-9)  # a straight line

@@ -7,13 +7,16 @@ frames out over websockets with one merging mailbox per page (:class:`ClientChan
 slow browser never backs anything up. The page shows the y-z path of hand and robot, y and z
 over time (uPlot), the state in the colours of :data:`teleweld.session.STATE_COLOURS`, the
 last extrapolation's summary and any refusal, the input box with an edge warning (colour
-and sound) and the alarms. It sends the footswitch (space bar, button, or a USB footswitch
-that types a key) as ``footswitch`` datagrams and a pen, touch or mouse on the box canvas as
+and sound) and the alarms (:class:`AlarmPanel`: one row per active condition, acknowledged
+for every page, history apart, routine clamps counted). It sends the footswitch (space
+bar, button, or a USB footswitch that types a key) as ``footswitch`` datagrams and a pen,
+touch or mouse on the box canvas as
 ``pose`` datagrams (:class:`PoseSwitch`). Same origin only (:class:`PageGuard`): Host on
 every request, Origin and the page's per-start token on ``/ws`` and ``/api/``, JSON-only
 POSTs, an access token for a page on the network; telemetry only from the service.
 """
 
+from teleweld.gui._alarms import ROUTINE_ALARMS, AlarmPanel, AlarmRow
 from teleweld.gui._app import STATIC_DIR, GuiServer, create_app
 from teleweld.gui._frames import STATES, ClientChannel, FrameDecimator, frame_point
 from teleweld.gui._guard import TOKEN_HEADER, PageGuard
@@ -30,9 +33,12 @@ from teleweld.gui._record import RecordedSession, TelemetryRecorder, session_fro
 
 __all__ = [
     "POSE_SOURCES",
+    "ROUTINE_ALARMS",
     "STATES",
     "STATIC_DIR",
     "TOKEN_HEADER",
+    "AlarmPanel",
+    "AlarmRow",
     "ClientChannel",
     "FootswitchSender",
     "FrameDecimator",

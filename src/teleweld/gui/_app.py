@@ -1,13 +1,15 @@
 """The operator page's web server: FastAPI app, UDP endpoints, websocket fan-out.
 
 HTTP: ``/`` (the page), ``/static/…`` (its files, uPlot vendored), ``/api/status``,
-``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/source``. Same origin only
+``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/source``, ``POST /api/alarms/ack``
+(``{"kind": …}``, or all active alarms without a kind). Same origin only
 (:mod:`teleweld.gui._guard`): every request's Host must be this server's; ``/ws`` and
 ``/api/`` need the page token embedded in the served page and this server's Origin; a POST
 must be JSON.
 Websocket ``/ws``: the server sends ``hello`` (snapshot) once, then ``frame`` (about 30 per
-second), ``status`` (twice a second) and ``footswitch`` (an echo of each press); the page
-sends ``{"type": "footswitch"}``, ``{"type": "pen", "u", "v", "t"}`` and
+second), ``status`` (twice a second), ``alarms`` (the operator's alarm list, whenever it changes)
+and ``footswitch`` (an echo of each press); the page sends ``{"type": "footswitch"}``,
+``{"type": "ack", "kind": …}``, ``{"type": "pen", "u", "v", "t"}`` and
 ``{"type": "source", "source": "pen" | "welder-sim"}``.
 """
 
@@ -38,6 +40,7 @@ from teleweld.gui._hub import (
     TelemetryHub,
 )
 from teleweld.session import STATE_COLOURS
+from teleweld.wire import AlarmKind
 
 __all__ = ["STATIC_DIR", "GuiServer", "create_app"]
 
@@ -226,6 +229,10 @@ def create_app(
     async def api_footswitch() -> dict[str, Any]:
         return {"seq": press("gui")}
 
+    @app.post("/api/alarms/ack")
+    async def api_ack(kind: str | None = Body(None, embed=True)) -> dict[str, Any]:
+        return {"acknowledged": hub.acknowledge(_alarm_kind(kind))}
+
     @app.post("/api/source")
     async def api_source(source: str = Body(..., embed=True)) -> dict[str, Any]:
         if source not in POSE_SOURCES:
@@ -251,7 +258,7 @@ def create_app(
             sender = asyncio.create_task(send())
             try:
                 while True:
-                    _handle(await ws.receive_json(), press, select, poses)
+                    _handle(await ws.receive_json(), press, select, poses, hub)
             finally:
                 sender.cancel()
         except WebSocketDisconnect:
@@ -277,11 +284,24 @@ def _page_config(config: GuiConfig, poses: PoseSwitch) -> dict[str, Any]:
     }
 
 
+def _alarm_kind(kind: Any) -> str | None:
+    """An alarm kind to acknowledge (None: all), or ValueError naming the bad value."""
+    if kind is None or kind in _ALARM_KINDS:
+        return kind
+    raise ValueError(
+        f"kind must be an alarm kind ({', '.join(sorted(_ALARM_KINDS))}), got {kind!r}"
+    )
+
+
+_ALARM_KINDS = frozenset(kind.value for kind in AlarmKind)
+
+
 def _handle(
     message: Any,
     press: Callable[[str], int],
     select: Callable[[str], None],
     poses: PoseSwitch,
+    hub: TelemetryHub,
 ) -> None:
     """One message from a page; a malformed one is logged and ignored."""
     if not isinstance(message, dict):
@@ -295,6 +315,8 @@ def _handle(
             poses.pen(message.get("u"), message.get("v"), message.get("t"))
         elif kind == "source":
             select(message.get("source"))
+        elif kind == "ack":
+            hub.acknowledge(_alarm_kind(message.get("kind")))
         else:
             log.debug("ignored websocket message of type %r", kind)
     except (TypeError, ValueError) as exc:

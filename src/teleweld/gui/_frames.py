@@ -126,6 +126,7 @@ class FrameDecimator:
         self._next_frame = _advance(self._next_frame, t, self.frame_period)
         frame: dict[str, Any] = {"type": "frame"}
         frame.update({key: message[key] for key in _LATEST})
+        frame["phase"] = message.get("phase", "running")  # start-up is a state, not an alarm
         frame["points"] = self._points
         frame["events"] = self._events
         frame["alarms"] = self._alarms
@@ -161,6 +162,9 @@ class ClientChannel:
     def offer(self, frame: dict[str, Any]) -> None:
         """Leave a frame; merge it into the pending one if the browser has not taken that."""
         if frame.get("type") != "frame":
+            if frame.get("type") == "alarms":  # a newer alarm list replaces a pending one
+                for old in [m for m in self._extra if m.get("type") == "alarms"]:
+                    self._extra.remove(old)
             self._extra.append(frame)
             self._ready.set()
             return

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from teleweld.control import InputBox
+from teleweld.gui._alarms import AlarmPanel
 from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
 from teleweld.security import is_loopback
 from teleweld.wire import (
@@ -486,6 +487,8 @@ class TelemetryHub:
         self.clients: set[ClientChannel] = set()
         self.history: deque[list[Any]] = deque(maxlen=int(config.history_s * config.point_rate_hz))
         self.alarms: deque[dict[str, Any]] = deque(maxlen=config.max_alarms)
+        self.panel = AlarmPanel(max_history=config.max_alarms)
+        """The operator's alarm list (active rows, acknowledgements, history), shared by pages."""
         self.fit: dict[str, Any] | None = None
         self.refusal: dict[str, Any] | None = None
         self.latest: dict[str, Any] | None = None
@@ -524,9 +527,9 @@ class TelemetryHub:
             return
         self.counter.accepted += 1
         self._last_arrival = self.clock()
-        # cleared conditions are for the record (issue 14's alarm panel), not new alarms
-        raised = [a for a in message["alarms"] if a.get("active", True) is not False]
-        message["alarms"] = raised + self._link_alarms(message)
+        message["alarms"] = list(message["alarms"]) + self._link_alarms(message)
+        if self.panel.update(message["t"], message["alarms"]):
+            self.broadcast(self.alarm_view())
         self._plot_hand(message)
         if self.on_message is not None:
             self.on_message(message)
@@ -614,6 +617,17 @@ class TelemetryHub:
         for channel in list(self.clients):
             channel.offer(message)
 
+    def alarm_view(self) -> dict[str, Any]:
+        """The ``alarms`` message: the operator's list as :meth:`AlarmPanel.view` gives it."""
+        return {"type": "alarms", **self.panel.view()}
+
+    def acknowledge(self, kind: str | None = None) -> int:
+        """Acknowledge an active alarm (all when ``kind`` is None) for every page."""
+        changed = self.panel.acknowledge(kind)
+        if changed:
+            self.broadcast(self.alarm_view())
+        return changed
+
     def telemetry_age_s(self) -> float | None:
         """Seconds since the last accepted telemetry datagram (None before the first)."""
         return None if self._last_arrival is None else self.clock() - self._last_arrival
@@ -625,6 +639,7 @@ class TelemetryHub:
             "box": self.box,
             "history": list(self.history),
             "alarms": list(self.alarms),
+            "alarm_view": self.panel.view(),
             "fit": self.fit,
             "refusal": self.refusal,
             "latest": self.latest,

@@ -13,12 +13,13 @@ import logging
 import socket
 import threading
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from teleweld.control import ControllerEvent, EventKind
+from teleweld.gui._alarms import AlarmPanel
 from teleweld.motion import SyntheticWeld
 from teleweld.session import SessionResult
 from teleweld.wire import MessageError, decode_telemetry
@@ -118,8 +119,13 @@ class RecordedSession:
     first_cycle : int
         The service's cycle number of the first row.
     alarms : list of dict
-        Every alarm in the recording, ``{"t_s", "kind", "message"}``, time rebased like
-        ``result.t``.
+        The operator's alarm list at the end (:class:`~teleweld.gui.AlarmPanel`): the
+        cleared conditions (history) and then the still active ones, each
+        ``{"kind", "severity", "message", "first_t", "last_t", "count", "acknowledged",
+        "cleared_t", "active"}``, times rebased like ``result.t``; routine clamps that did
+        not persist are in ``alarm_counters``, not here.
+    alarm_counters : dict of str to int
+        Routine conditions (clamps, late replies) that did not persist, by kind.
     """
 
     result: SessionResult
@@ -127,6 +133,12 @@ class RecordedSession:
     missing: int
     first_cycle: int
     alarms: list[dict[str, Any]]
+    alarm_counters: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def active_alarms(self) -> list[dict[str, Any]]:
+        """The alarms still active at the end of the recording."""
+        return [a for a in self.alarms if a["active"]]
 
 
 def session_from_telemetry(
@@ -170,7 +182,7 @@ def session_from_telemetry(
     state = np.empty(n, dtype=object)
     state[:] = None
     events: list[ControllerEvent] = []
-    alarms: list[dict[str, Any]] = []
+    panel = AlarmPanel()
     kinds = {kind.value for kind in EventKind}
     for row, cycle in zip(rows, cycles, strict=True):
         message = by_cycle[int(cycle)]
@@ -189,14 +201,7 @@ def session_from_telemetry(
                     event.get("details") if isinstance(event.get("details"), dict) else {},
                 )
             )
-        for alarm in message["alarms"]:
-            alarms.append(
-                {
-                    "t_s": float(alarm.get("t", message["t"])) - t0 + sample_time,
-                    "kind": str(alarm.get("kind", "")),
-                    "message": str(alarm.get("message", "")),
-                }
-            )
+        panel.update(message["t"], message["alarms"])
     index = np.arange(n)
     for axis in range(6):
         command[:, axis] = np.interp(index, rows, command[rows, axis])
@@ -229,5 +234,19 @@ def session_from_telemetry(
         received=len(by_cycle),
         missing=n - len(by_cycle),
         first_cycle=first,
-        alarms=alarms,
+        alarms=_rebased(panel, sample_time - t0),
+        alarm_counters=dict(panel.counters),
     )
+
+
+def _rebased(panel: AlarmPanel, shift: float) -> list[dict[str, Any]]:
+    """The panel's history then its active rows, times shifted by ``shift`` (s)."""
+    rows = []
+    for row, active in [(r, False) for r in panel.history] + [(r, True) for r in panel.active]:
+        item = row.as_dict()
+        for key in ("first_t", "last_t", "cleared_t"):
+            if item[key] is not None:
+                item[key] = round(item[key] + shift, 4)
+        item["active"] = active
+        rows.append(item)
+    return rows

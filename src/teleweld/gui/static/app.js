@@ -254,11 +254,14 @@
   // ---- incoming messages -------------------------------------------------------------------
   const fmt = (v, d = 1) => (v == null || !isFinite(v) ? "—" : Number(v).toFixed(d));
 
-  function showState(state) {
+  // Start-up is a state of the cell, not an alarm: the banner says what it waits for.
+  const PHASES = { "waiting-for-robot": "waiting for robot", "waiting-for-camera": "waiting for camera" };
+  function showState(state, phase) {
     const banner = $("state-banner");
-    banner.dataset.state = state || "";
-    banner.style.backgroundColor = app.stale ? "#333" : (app.colours[state] || "#333");
-    $("state").textContent = app.stale ? "no telemetry" : (state || "—");
+    const waiting = !app.stale && PHASES[phase];
+    banner.dataset.state = app.stale ? "" : (waiting ? phase : state || "");
+    banner.style.backgroundColor = app.stale || waiting ? "#333" : (app.colours[state] || "#333");
+    $("state").textContent = app.stale ? "no telemetry" : (waiting || state || "—");
   }
 
   function showFit(fit) {
@@ -277,32 +280,50 @@
     el.textContent = `refused at ${fmt(refusal.t, 2)} s: ${refusal.message}`;
   }
 
-  let alarmCount = 0;
-  function addAlarm(a) {
-    alarmCount++;
-    const body = $("alarms");
-    // a repeat of a recent alarm (same kind and message) is counted in its row, moved up
-    const key = `${a.kind}\u0000${a.message}`;
-    let row = body.firstElementChild;
-    for (let k = 0; row && k < 8 && row.dataset.key !== key; k++) row = row.nextElementSibling;
-    if (row && row.dataset.key === key) {
-      row.dataset.count = String(Number(row.dataset.count) + 1);
-      row.children[0].textContent = fmt(a.t, 2);
-      row.children[2].textContent = `${a.message ?? ""} (×${row.dataset.count} since ` +
-        `${row.dataset.first} s)`;
-      body.prepend(row);
-      $("alarm-count").textContent = `(${alarmCount})`;
-      return;
+  // ---- alarms: the GUI server's list (one row per active condition, shared acks) -------
+  const SEV = { critical: "CRIT", warning: "WARN", advisory: "ADV" };
+  const COUNTER_WORDS = {
+    "acceleration-limit": "acceleration clamps", "velocity-limit": "velocity clamps",
+    "late-packets": "late-reply bursts",
+  };
+  function alarmRow(a, history) {
+    const tr = document.createElement("tr");
+    tr.dataset.kind = a.kind; tr.dataset.severity = a.severity;
+    tr.className = `sev-${a.severity}` + (a.acknowledged ? " acked" : " unacked");
+    const cells = [SEV[a.severity] || a.severity, a.kind, a.message, `×${a.count}`,
+      `first ${fmt(a.first_t, 1)} s`,
+      history ? `cleared ${fmt(a.cleared_t, 1)} s` : `last ${fmt(a.last_t, 1)} s`];
+    for (const text of cells) {
+      const td = document.createElement("td"); td.textContent = text; tr.appendChild(td);
     }
-    row = document.createElement("tr");
-    row.dataset.key = key; row.dataset.count = "1"; row.dataset.first = fmt(a.t, 2);
-    row.innerHTML = "<td></td><td></td><td></td>";
-    row.children[0].textContent = fmt(a.t, 2);
-    row.children[1].textContent = a.kind ?? "";
-    row.children[2].textContent = a.message ?? "";
-    body.prepend(row);
-    while (body.children.length > 200) body.lastChild.remove();
-    $("alarm-count").textContent = `(${alarmCount})`;
+    const td = document.createElement("td");
+    if (history) td.textContent = a.acknowledged ? "yes" : "no";
+    else if (a.acknowledged) td.textContent = "ack'd";
+    else {
+      const b = document.createElement("button");
+      b.className = "ack"; b.textContent = "ACK"; b.title = "acknowledge this alarm";
+      b.addEventListener("click", () => send({ type: "ack", kind: a.kind }));
+      td.appendChild(b);
+    }
+    tr.appendChild(td);
+    return tr;
+  }
+  function showAlarms(v) {
+    if (!v) return;
+    app.alarms = v;
+    const body = $("alarms");
+    body.replaceChildren(...v.active.map((a) => alarmRow(a, false)));
+    $("alarm-history").replaceChildren(...v.history.map((a) => alarmRow(a, true)));
+    $("history-count").textContent = `(${v.history.length})`;
+    const n = v.active.length, un = v.unacknowledged;
+    $("alarm-count").textContent = n ? `${n} active, ${un} unacknowledged` : "none active";
+    $("alarm-panel").classList.toggle("has-active", n > 0);
+    $("alarm-panel").classList.toggle("has-unacked", un > 0);
+    $("ack-all").hidden = un === 0;
+    const counters = Object.entries(v.counters || {})
+      .map(([k, c]) => `${c} ${COUNTER_WORDS[k] || k}`);
+    $("alarm-counters").textContent = counters.length
+      ? `routine (not alarms): ${counters.join(", ")}` : "";
   }
 
   function addEvent(e) {
@@ -329,13 +350,12 @@
     for (const p of f.points) addPoint(p);
     trimBuffers();
     for (const e of f.events) addEvent(e);
-    for (const a of f.alarms) addAlarm(a);
     if (f.box) app.box = f.box;
     if (f.hand) { trail.push([f.hand[1], f.hand[2]]); if (trail.length > 90) trail.shift(); }
     app.nearEdge = !!f.near_edge;
     app.margin = f.margin_mm;
     app.merged = f.merged || 0;
-    showState(f.state);
+    showState(f.state, f.phase);
     showFit(f.fit);
     showRefusal(f.refusal);
     $("edge-warning").hidden = !app.nearEdge;
@@ -363,7 +383,7 @@
       ? (age == null ? "waiting for telemetry…" : `telemetry lost ${fmt(age, 1)} s ago`)
       : `telemetry ok · ${s.telemetry.accepted} received, ${dropped} dropped`;
     if (s.pose_source && s.pose_source !== app.source) setSource(s.pose_source);
-    if (app.stale) showState(app.latest && app.latest.state);
+    if (app.stale) showState(app.latest && app.latest.state, app.latest && app.latest.phase);
   }
 
   function onHello(h) {
@@ -375,8 +395,7 @@
     if (changed || !plotYZ) remakePlots();
     clearBuffers();
     for (const p of h.history || []) addPoint(p);
-    $("alarms").innerHTML = ""; alarmCount = 0;
-    for (const a of h.alarms || []) addAlarm(a);
+    showAlarms(h.alarm_view);
     showFit(h.fit);
     showRefusal(h.refusal);
     setSource(h.pose_source || "welder-sim");
@@ -408,6 +427,7 @@
       else if (m.type === "status") onStatus(m);
       else if (m.type === "hello") onHello(m);
       else if (m.type === "footswitch") onFootswitchEcho(m);
+      else if (m.type === "alarms") showAlarms(m);
     };
   }
   function send(message) {
@@ -423,6 +443,7 @@
     if (!e.repeat) press();
   });
   window.addEventListener("keyup", (e) => { if (footswitchCodes.has(e.code)) e.preventDefault(); });
+  $("ack-all").addEventListener("click", () => send({ type: "ack" }));
   $("sound").addEventListener("click", () => setSound(!sound.enabled));
   document.querySelectorAll(".src").forEach((b) => b.addEventListener("click", () => {
     send({ type: "source", source: b.dataset.source });
