@@ -106,3 +106,23 @@ def test_the_same_inputs_give_the_same_outputs():
     np.testing.assert_array_equal([r[5] for r in a], [r[5] for r in b])
     first.close()
     second.close()
+
+
+def test_a_hold_request_reaches_the_controller_and_a_press_releases_it():
+    cycle = CellCycle(settings())
+    run(cycle, 300)  # running, the hand still: the robot stands at the start
+    cycle_input, out = CycleInput(), CycleOutput()
+    cycle_input.t, cycle_input.robot_pose = 301 * DT, START
+    cycle_input.add_frame(301 * DT, 301 * DT, HAND)
+    cycle_input.add_hold("gui", 301 * DT)
+    cycle.update(cycle_input, out)
+    assert cycle.controller.held
+    assert [(e.kind, e.details["action"]) for e in out.events] == [(EventKind.HOLD, "start")]
+    assert cycle_input.holds == []  # consumed
+    cycle_input.t = 302 * DT
+    cycle_input.add_frame(302 * DT, 302 * DT, HAND)
+    cycle_input.add_press("footswitch", 302 * DT)
+    cycle.update(cycle_input, out)
+    assert not cycle.controller.held
+    assert [e.details.get("action") for e in out.events] == ["release"]
+    cycle.close()

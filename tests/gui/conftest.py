@@ -107,6 +107,7 @@ class FakeService:
         self.hand_override: list[float] | None = None
         self.pending_alarms: list[tuple[str, str, bool, int]] = []
         self.phase = "running"
+        self.held = False
         self.alarms_sent: list[dict] = []
         self.cycle = 0
         self._stop = threading.Event()
@@ -156,6 +157,12 @@ class FakeService:
             if key in self.presses_taken:
                 continue
             self.presses_taken.add(key)
+            if message.get("action") == "hold" or self.held:  # docs/wire-formats.md
+                self.held = message.get("action") == "hold"
+                action = "start" if self.held else "release"
+                details = {"action": action, "reason": "request"}
+                events.append({"t": t, "kind": "hold", "message": action, "details": details})
+                continue
             before = self.state
             self.state = "extrapolating" if before == "tracking" else "tracking"
             if self.state == "extrapolating":

@@ -81,3 +81,16 @@ def test_start_up_is_a_state_in_the_banner_not_an_alarm(cell, page: Page):  # no
     expect(page.locator("#alarms tr")).to_have_count(0)
     fake.phase = "running"
     expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+
+
+def test_the_hold_button_sends_a_hold_and_the_footswitch_releases_it(cell, page: Page):  # noqa: F811
+    server, fake = cell
+    page.goto(server.url)
+    expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+    page.locator("#hold").click()
+    expect(page.locator("#state")).to_have_text("held", timeout=WAIT_MS)
+    assert fake.footswitches[-1]["action"] == "hold"  # the datagram of the wire format
+    expect(page.locator("#state-banner")).to_have_attribute("data-state", "held")
+    page.keyboard.press("Space")
+    expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+    assert "action" not in fake.footswitches[-1]  # a plain press

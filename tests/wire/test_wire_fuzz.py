@@ -176,3 +176,16 @@ def test_encoders_round_trip_through_the_decoders():
     message = decode_pose(data)
     assert (message.seq, message.t, message.source) == (2**40, 12.25, "camera")
     assert message.pose == (150.0, -1.0, 2.5, 0.0, 15.0, 0.0)
+
+
+def test_a_footswitch_datagram_carries_a_press_or_a_hold():
+    from teleweld.wire import MessageError, decode_footswitch, encode_footswitch
+
+    assert decode_footswitch(encode_footswitch(3, "gui")).action == "press"
+    assert decode_footswitch(encode_footswitch(4, "gui", "hold")).action == "hold"
+    # as docs/wire-formats.md writes it, without the library's encoder
+    hold = json.dumps({"v": 1, "type": "footswitch", "seq": 5, "source": "gui", "action": "hold"})
+    assert decode_footswitch(hold.encode()).action == "hold"
+    bad = json.dumps({"v": 1, "type": "footswitch", "seq": 5, "source": "gui", "action": "stop"})
+    with pytest.raises(MessageError, match='"action" is'):
+        decode_footswitch(bad.encode())

@@ -34,7 +34,7 @@ import numpy as np
 from teleweld.cell._alarms import AlarmBook, AlarmRecord
 from teleweld.cell._frameclock import FrameClock
 from teleweld.cell._settings import CellSettings
-from teleweld.control import ControllerEvent, Footswitch, HandoverController
+from teleweld.control import ControllerEvent, Footswitch, HandoverController, HoldRequest
 from teleweld.filtering import FilterOutput, FilterStatus, PoseFilter
 from teleweld.robot import DEFAULT_START_POSE
 from teleweld.wire import AlarmKind, CellPhase, ControlState, EventKind
@@ -64,9 +64,11 @@ class CycleInput:
         6 finite floats (decoded by :func:`teleweld.wire.decode_pose`).
     presses : list of (source, t_read)
         Footswitch presses, already de-duplicated.
+    holds : list of (source, t_read)
+        Hold requests (a ``footswitch`` datagram with ``"action": "hold"``).
     """
 
-    __slots__ = ("frames", "link_clamped", "presses", "robot_late", "robot_pose", "t")
+    __slots__ = ("frames", "holds", "link_clamped", "presses", "robot_late", "robot_pose", "t")
 
     def __init__(self) -> None:
         self.t = 0.0
@@ -75,6 +77,7 @@ class CycleInput:
         self.link_clamped = ""
         self.frames: list[tuple[float, float, Sequence[float]]] = []
         self.presses: list[tuple[str, float]] = []
+        self.holds: list[tuple[str, float]] = []
 
     def add_frame(self, t_sender: float, t_read: float, pose: Sequence[float]) -> None:
         """One pose frame (at most 64 per cycle are kept; the newest win)."""
@@ -86,6 +89,11 @@ class CycleInput:
         """One footswitch press (at most 16 per cycle are kept)."""
         if len(self.presses) < _MAX_PRESSES:
             self.presses.append((source, t_read))
+
+    def add_hold(self, source: str, t_read: float) -> None:
+        """One hold request (at most 16 per cycle are kept)."""
+        if len(self.holds) < _MAX_PRESSES:
+            self.holds.append((source, t_read))
 
 
 class CycleOutput:
@@ -234,6 +242,7 @@ class CellCycle:
         out.phase = self.phase
         cycle_input.frames.clear()
         cycle_input.presses.clear()
+        cycle_input.holds.clear()
         out.compute_ns = time.perf_counter_ns() - started
         return out
 
@@ -311,7 +320,8 @@ class CellCycle:
                 hand[3:] = self.start_pose[3:] + (device[3:] - self._angle_ref)  # type: ignore[index]
         controller = self.controller
         t_press = (controller.cycle + 1) * self.cycle_time
-        presses = [Footswitch(t_press, source) for source, _ in cycle_input.presses]
+        presses: list = [Footswitch(t_press, source) for source, _ in cycle_input.presses]
+        presses += [HoldRequest(t_press, source) for source, _ in cycle_input.holds]  # wins
         self.counters.presses += len(presses)
         command = controller.step(hand, presses)
         out.cycle, out.t, out.state = controller.cycle, command.t, command.state

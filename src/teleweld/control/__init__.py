@@ -14,8 +14,10 @@ from teleweld.control._events import (
     ControlState,
     EventKind,
     Footswitch,
+    HoldRequest,
 )
 from teleweld.control._history import PoseHistory
+from teleweld.control._hold import HoldRamp
 from teleweld.control._limits import MotionLimiter, MotionLimits
 
 __all__ = [
@@ -28,6 +30,8 @@ __all__ = [
     "EventKind",
     "Footswitch",
     "HandoverController",
+    "HoldRamp",
+    "HoldRequest",
     "InputBox",
     "MotionLimiter",
     "MotionLimits",

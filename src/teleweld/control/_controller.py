@@ -43,8 +43,10 @@ from teleweld.control._events import (
     ControlState,
     EventKind,
     Footswitch,
+    HoldRequest,
 )
 from teleweld.control._history import PoseHistory
+from teleweld.control._hold import HoldRamp
 from teleweld.control._limits import MotionLimiter, MotionLimits
 from teleweld.extrapolation import (
     DEFAULT_METHOD,
@@ -114,6 +116,14 @@ class ControllerParams:
         How close the two lateral deviations must be.
     holding_max_wait_s : float
         Longest wait for the holding position.
+    hold_deceleration_mm_s2, hold_angular_deceleration_deg_s2 : float
+        How a hold (a :class:`HoldRequest`, or the unattended limit) brings the command to a
+        standstill (:class:`HoldRamp`); at most the limits' accelerations, so the motion
+        limiter never has to clamp a hold.
+    max_unattended_s : float
+        Longest extrapolation without the welder taking control back (s); past it the
+        robot is held (``unattended-limit`` alarm) until a footswitch press releases it.
+        ``inf``: no limit (the paper's experiment; the offline default).
     """
 
     extrapolation: ExtrapolationParams = field(default_factory=ExtrapolationParams)
@@ -126,8 +136,30 @@ class ControllerParams:
     resume_at_holding_position: bool = True
     holding_tolerance_mm: float = 0.3
     holding_max_wait_s: float = 3.0
+    hold_deceleration_mm_s2: float = 1000.0
+    hold_angular_deceleration_deg_s2: float = 200.0
+    max_unattended_s: float = math.inf
 
     def __post_init__(self) -> None:
+        for name, value, limit in (
+            (
+                "hold_deceleration_mm_s2",
+                self.hold_deceleration_mm_s2,
+                self.limits.max_acceleration_mm_s2,
+            ),
+            (
+                "hold_angular_deceleration_deg_s2",
+                self.hold_angular_deceleration_deg_s2,
+                self.limits.max_angular_acceleration_deg_s2,
+            ),
+        ):
+            if not (math.isfinite(value) and 0 < value <= limit):
+                raise ValueError(f"{name} must be in (0, {limit:g}] (the limits), got {value!r}")
+        if not (isinstance(self.max_unattended_s, int | float) and self.max_unattended_s > 0):
+            raise ValueError(
+                f"max_unattended_s must be a positive number of seconds (inf: no limit), got "
+                f"{self.max_unattended_s!r}"
+            )
         if not (math.isfinite(self.holding_tolerance_mm) and self.holding_tolerance_mm > 0):
             raise ValueError(
                 f"holding_tolerance_mm must be positive, got {self.holding_tolerance_mm!r}"
@@ -246,6 +278,14 @@ class HandoverController:
         self._k_offset = 0
         self._transition: Transition | None = None
         self._j = 0
+        self._hold: HoldRamp | None = None
+        self._hold_reason = ""
+        self._extrapolating_since = 0.0
+
+    @property
+    def held(self) -> bool:
+        """True while a hold keeps (or brings) the robot at a standstill."""
+        return self._hold is not None
 
     @property
     def t(self) -> float:
@@ -260,8 +300,9 @@ class HandoverController:
         hand_pose : ndarray, shape (6,), or None
             The filtered hand pose this cycle, or None when the input is lost or stale.
             A pose with NaN or inf is treated as lost (and raises an alarm).
-        events : iterable of Footswitch
-            Footswitch presses since the last cycle.
+        events : iterable of Footswitch or HoldRequest
+            Footswitch presses and hold requests since the last cycle. A press while held
+            releases the hold (and does nothing else).
 
         Returns
         -------
@@ -282,10 +323,18 @@ class HandoverController:
         if self._holding is not None and self.state is ControlState.EXTRAPOLATING:
             self._check_holding(t, hand, out_events)
         for event in events:
-            if isinstance(event, Footswitch):
+            if isinstance(event, HoldRequest):
+                self._start_hold(t, "request", out_events)
+            elif isinstance(event, Footswitch) and self._hold is not None:
+                self._release_hold(t, hand, out_events)
+            elif isinstance(event, Footswitch):
                 self._press(t, hand, out_events)
+        self._check_unattended(t, conditions, out_events)
         state = self.state  # the state this cycle's command is computed in
-        target = self._target_for(t, hand, out_events)
+        if self._hold is not None:
+            target = self._hold_target(t, out_events)
+        else:
+            target = self._target_for(t, hand, out_events)
         pose, limited = self.limiter.step(target)
         for name in limited:
             kind = _LIMIT_ALARMS.get(name)
@@ -514,7 +563,91 @@ class HandoverController:
             self._resume_velocity = np.zeros(3)
         self._change_state(t, ControlState.RESUMING, out)
 
+    # -- hold --------------------------------------------------------------------------------
+
+    def _start_hold(self, t: float, reason: str, out: list[ControllerEvent]) -> None:
+        if self._hold is not None:
+            return
+        p = self.params
+        self._hold = HoldRamp(
+            p.hold_deceleration_mm_s2,
+            p.hold_angular_deceleration_deg_s2,
+            self.sample_time,
+            self.limiter.velocity,
+        )
+        self._hold_reason = reason
+        self._holding = None  # no take-over waits, no fit switches while held
+        self._pending = None
+        speed = float(np.linalg.norm(self.limiter.velocity[:3]))
+        distance = speed * speed / (2.0 * p.hold_deceleration_mm_s2)
+        why = "hold requested" if reason == "request" else "unattended too long"
+        out.append(
+            ControllerEvent(
+                t,
+                EventKind.HOLD,
+                f"{why}: the robot stops within {distance:.1f} mm; press the footswitch "
+                "to take it back",
+                {"action": "start", "reason": reason, "stopping_distance_mm": distance},
+            )
+        )
+
+    def _hold_target(self, t: float, out: list[ControllerEvent]) -> np.ndarray:
+        hold = self._hold
+        was_moving = not hold.standstill  # type: ignore[union-attr]
+        target = hold.target(self.limiter.pose)  # type: ignore[union-attr]
+        if was_moving and hold.standstill:  # type: ignore[union-attr]
+            out.append(
+                ControllerEvent(
+                    t,
+                    EventKind.HOLD,
+                    "the robot stands still",
+                    {"action": "standstill", "reason": self._hold_reason},
+                )
+            )
+        return target
+
+    def _release_hold(self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]) -> None:
+        if hand is None:
+            self._refuse(t, "cannot release the hold: no live hand pose", out)
+            return
+        self._hold = None
+        self._pending = None
+        self._anchored = False  # tracking takes up the hand from where the robot stands
+        self._resume_k = -1
+        out.append(
+            ControllerEvent(
+                t,
+                EventKind.HOLD,
+                "hold released: the robot follows the hand from where it stands",
+                {"action": "release", "reason": self._hold_reason},
+            )
+        )
+        if self.state is not ControlState.TRACKING:
+            self._change_state(t, ControlState.TRACKING, out)
+
+    def _check_unattended(
+        self, t: float, conditions: dict[AlarmKind, str], out: list[ControllerEvent]
+    ) -> None:
+        limit = self.params.max_unattended_s
+        if self._hold is not None and self._hold_reason == "unattended":
+            conditions[AlarmKind.UNATTENDED_LIMIT] = (
+                f"extrapolated unattended for {limit:g} s: the robot is held until a "
+                "footswitch press"
+            )
+            return
+        if (
+            self._hold is None
+            and self.state is ControlState.EXTRAPOLATING
+            and t - self._extrapolating_since >= limit
+        ):
+            self._start_hold(t, "unattended", out)
+            conditions[AlarmKind.UNATTENDED_LIMIT] = (
+                f"extrapolated unattended for {limit:g} s: the robot slows to a standstill"
+            )
+
     def _change_state(self, t: float, state: ControlState, out: list[ControllerEvent]) -> None:
+        if state is ControlState.EXTRAPOLATING:
+            self._extrapolating_since = t
         previous, self.state = self.state, state
         out.append(
             ControllerEvent(

@@ -11,7 +11,15 @@ from typing import Any
 
 from teleweld.wire import AlarmKind, ControlState, EventKind
 
-__all__ = ["Alarm", "AlarmKind", "ControlState", "ControllerEvent", "EventKind", "Footswitch"]
+__all__ = [
+    "Alarm",
+    "AlarmKind",
+    "ControlState",
+    "ControllerEvent",
+    "EventKind",
+    "Footswitch",
+    "HoldRequest",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,6 +36,25 @@ class Footswitch:
 
     t: float
     source: str = "footswitch"
+
+
+@dataclass(frozen=True)
+class HoldRequest:
+    """A request to bring the robot to a standstill (the operator's hold button).
+
+    The robot decelerates within the motion limits and stays; the next footswitch press
+    releases it (tracking then takes up the hand relative to where the robot stands).
+
+    Attributes
+    ----------
+    t : float
+        When it was requested (s, the controller's clock).
+    source : str
+        Where it came from, for the log.
+    """
+
+    t: float
+    source: str = "gui"
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,15 +1,16 @@
 """The operator page's web server: FastAPI app, UDP endpoints, websocket fan-out.
 
 HTTP: ``/`` (the page), ``/static/…`` (its files, uPlot vendored), ``/api/status``,
-``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/source``, ``POST /api/alarms/ack``
-(``{"kind": …}``, or all active alarms without a kind). Same origin only
+``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/hold`` (the robot to a standstill
+until the next press), ``POST /api/source``, ``POST /api/alarms/ack`` (``{"kind": …}``, or
+all active alarms without a kind). Same origin only
 (:mod:`teleweld.gui._guard`): every request's Host must be this server's; ``/ws`` and
 ``/api/`` need the page token embedded in the served page and this server's Origin; a POST
 must be JSON.
 Websocket ``/ws``: the server sends ``hello`` (snapshot) once, then ``frame`` (about 30 per
 second), ``status`` (twice a second), ``alarms`` (the operator's alarm list, whenever it changes)
 and ``footswitch`` (an echo of each press); the page sends ``{"type": "footswitch"}``,
-``{"type": "ack", "kind": …}``, ``{"type": "pen", "u", "v", "t"}`` and
+``{"type": "hold"}``, ``{"type": "ack", "kind": …}``, ``{"type": "pen", "u", "v", "t"}`` and
 ``{"type": "source", "source": "pen" | "welder-sim"}``.
 """
 
@@ -136,9 +137,9 @@ def create_app(
             "refused_requests": dict(refused),
         }
 
-    def press(source: str = "gui") -> int:
-        seq = footswitch.press(source)
-        hub.broadcast({"type": "footswitch", "seq": seq, "source": source})
+    def press(source: str = "gui", action: str = "press") -> int:
+        seq = footswitch.press(source, action)
+        hub.broadcast({"type": "footswitch", "seq": seq, "source": source, "action": action})
         return seq
 
     def select(source: str) -> None:
@@ -229,6 +230,10 @@ def create_app(
     async def api_footswitch() -> dict[str, Any]:
         return {"seq": press("gui")}
 
+    @app.post("/api/hold")
+    async def api_hold() -> dict[str, Any]:
+        return {"seq": press("gui", "hold")}
+
     @app.post("/api/alarms/ack")
     async def api_ack(kind: str | None = Body(None, embed=True)) -> dict[str, Any]:
         return {"acknowledged": hub.acknowledge(_alarm_kind(kind))}
@@ -298,7 +303,7 @@ _ALARM_KINDS = frozenset(kind.value for kind in AlarmKind)
 
 def _handle(
     message: Any,
-    press: Callable[[str], int],
+    press: Callable[..., int],
     select: Callable[[str], None],
     poses: PoseSwitch,
     hub: TelemetryHub,
@@ -315,6 +320,8 @@ def _handle(
             poses.pen(message.get("u"), message.get("v"), message.get("t"))
         elif kind == "source":
             select(message.get("source"))
+        elif kind == "hold":
+            press("gui", "hold")
         elif kind == "ack":
             hub.acknowledge(_alarm_kind(message.get("kind")))
         else:

@@ -279,11 +279,14 @@ class FootswitchSender:
         except OSError as exc:  # full buffer or nobody listening: never fatal
             log.warning("footswitch datagram to %s:%d not sent: %s", *self.address, exc)
 
-    def press(self, source: str = "gui") -> int:
-        """Send a press now (and its repeats later, if an event loop runs); return its seq."""
+    def press(self, source: str = "gui", action: str = "press") -> int:
+        """Send a press now (and its repeats later, if an event loop runs); return its seq.
+
+        ``action="hold"`` asks the service to bring the robot to a standstill instead.
+        """
         self.seq += 1
-        self.presses += 1
-        data = encode_footswitch(self.seq, source)
+        self.presses += action == "press"
+        data = encode_footswitch(self.seq, source, action)
         self._send(data)
         try:
             loop = asyncio.get_running_loop()
@@ -294,7 +297,7 @@ class FootswitchSender:
                 loop.call_later(0.02 * k, self._send, data)
             else:
                 self._send(data)
-        log.info("footswitch press %d from %s", self.seq, source)
+        log.debug("footswitch %s %d from %s", action, self.seq, source)
         return self.seq
 
     def relay(self, data: bytes) -> None:

@@ -103,9 +103,11 @@ def _service_controller(**given: Any) -> ControllerParams:
     return ControllerParams(**{**defaults, **given})
 
 
-_SERVICE_CONTROLLER_DEFAULTS: dict[str, Any] = {"fit_worker": "process"}
+_SERVICE_CONTROLLER_DEFAULTS: dict[str, Any] = {"fit_worker": "process", "max_unattended_s": 60.0}
 """Where the service's defaults differ from the offline controller's: the fit runs in a
-worker process, off the real-time process (the controller's own advice for the service)."""
+worker process, off the real-time process (the controller's own advice for the service), and
+a robot extrapolating unattended for a minute is brought to a standstill (the paper's longest
+extrapolation was 41.2 s)."""
 
 
 class ConfigError(ValueError):

@@ -63,7 +63,10 @@ class InputSockets:
                 continue
             if self._first_time(press.source, press.seq):
                 self.foot["presses"] += 1
-                cycle_input.add_press(press.source, t_read)
+                if press.action == "hold":
+                    cycle_input.add_hold(press.source, t_read)
+                else:
+                    cycle_input.add_press(press.source, t_read)
                 _log.info("footswitch press %d from %s", press.seq, press.source)
             else:
                 self.foot["duplicates"] += 1

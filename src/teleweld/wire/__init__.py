@@ -33,6 +33,7 @@ from teleweld.wire._kinds import (
     Severity,
 )
 from teleweld.wire._messages import (
+    FOOTSWITCH_ACTIONS,
     MAX_SEQ,
     MAX_SOURCE,
     POSE_SOURCES,
@@ -52,6 +53,7 @@ __all__ = [
     "DEFAULT_POSE_PORT",
     "DEFAULT_RSI_PORT",
     "DEFAULT_TELEMETRY_PORT",
+    "FOOTSWITCH_ACTIONS",
     "MAX_DATAGRAM",
     "MAX_SEQ",
     "MAX_SOURCE",

@@ -49,6 +49,9 @@ class EventKind(StrEnum):
     """An extrapolation was fitted and the robot now follows it; ``details`` holds its summary."""
     PHASE = "phase"
     """The cell's start-up phase changed (:class:`CellPhase`); ``details`` has from/to."""
+    HOLD = "hold"
+    """The robot is brought to a standstill, reached it, or was released (``details``:
+    ``action`` start | standstill | release, ``reason`` request | unattended)."""
 
 
 class AlarmKind(StrEnum):
@@ -74,6 +77,8 @@ class AlarmKind(StrEnum):
     """The GUI server saw the link's late count rise (derived from telemetry)."""
     MALFORMED_PACKETS = "malformed-packets"
     """The GUI server saw the link's malformed count rise (derived from telemetry)."""
+    UNATTENDED_LIMIT = "unattended-limit"
+    """The robot extrapolated unattended for its configured limit: it slows to a standstill."""
 
 
 class Severity(StrEnum):
@@ -98,5 +103,6 @@ ALARM_SEVERITY: dict[AlarmKind, Severity] = {
     AlarmKind.CORRECTION_LIMIT: Severity.WARNING,
     AlarmKind.LATE_PACKETS: Severity.ADVISORY,
     AlarmKind.MALFORMED_PACKETS: Severity.ADVISORY,
+    AlarmKind.UNATTENDED_LIMIT: Severity.CRITICAL,
 }
 """The severity of each alarm kind."""

@@ -17,6 +17,7 @@ from teleweld.wire._envelope import MessageError, envelope, finite_number, show
 from teleweld.wire._kinds import CellPhase, ControlState
 
 __all__ = [
+    "FOOTSWITCH_ACTIONS",
     "MAX_SEQ",
     "MAX_SOURCE",
     "POSE_SOURCES",
@@ -66,10 +67,12 @@ class PoseMessage:
 
 @dataclass(frozen=True, slots=True)
 class FootswitchMessage:
-    """One ``footswitch`` datagram: a press, taken once per ``(source, seq)``."""
+    """One ``footswitch`` datagram: a press or a hold request, once per ``(source, seq)``."""
 
     seq: int
     source: str
+    action: str = "press"
+    """``"press"`` or ``"hold"`` (:data:`FOOTSWITCH_ACTIONS`)."""
 
 
 def _seq(message: dict[str, Any]) -> int:
@@ -120,7 +123,13 @@ def decode_footswitch(data: bytes | bytearray | memoryview) -> FootswitchMessage
     """
     message = envelope(data, "footswitch")
     seq = _seq(message)
-    return FootswitchMessage(seq, _source(message.get("source"), required=True))  # type: ignore[arg-type]
+    action = message.get("action", "press")
+    if type(action) is not str or action not in FOOTSWITCH_ACTIONS:
+        raise MessageError(
+            "field", f'"action" is {show(action)}, expected one of {", ".join(FOOTSWITCH_ACTIONS)}'
+        )
+    source = _source(message.get("source"), required=True)
+    return FootswitchMessage(seq, source, action)  # type: ignore[arg-type]
 
 
 def _objects(value: Any, name: str) -> list[dict[str, Any]]:
@@ -232,7 +241,11 @@ def encode_pose(
     return (text + "}").encode()
 
 
-def encode_footswitch(seq: int, source: str) -> bytes:
+FOOTSWITCH_ACTIONS = ("press", "hold")
+"""What a ``footswitch`` datagram asks for: a press, or a hold (standstill until a press)."""
+
+
+def encode_footswitch(seq: int, source: str, action: str = "press") -> bytes:
     """Format a ``footswitch`` datagram (repeat it with the same ``seq`` to survive loss).
 
     Raises
@@ -244,4 +257,9 @@ def encode_footswitch(seq: int, source: str) -> bytes:
         raise ValueError(f"seq must be an integer >= 0, got {seq!r}")
     if not (isinstance(source, str) and 0 < len(source) <= MAX_SOURCE):
         raise ValueError(f"source must be a string of 1 to 64 characters, got {source!r}")
-    return json.dumps({"v": 1, "type": "footswitch", "seq": seq, "source": source}).encode()
+    if action not in FOOTSWITCH_ACTIONS:
+        raise ValueError(f"action must be one of {', '.join(FOOTSWITCH_ACTIONS)}, got {action!r}")
+    message: dict[str, Any] = {"v": 1, "type": "footswitch", "seq": seq, "source": source}
+    if action != "press":
+        message["action"] = action
+    return json.dumps(message).encode()

@@ -28,6 +28,7 @@
     merged: 0,
     stale: true,
     beeps: 0,
+    held: null,
   };
   window.teleweld = app; // for the tests and the curious
 
@@ -261,7 +262,11 @@
     const waiting = !app.stale && PHASES[phase];
     banner.dataset.state = app.stale ? "" : (waiting ? phase : state || "");
     banner.style.backgroundColor = app.stale || waiting ? "#333" : (app.colours[state] || "#333");
-    $("state").textContent = app.stale ? "no telemetry" : (waiting || state || "—");
+    const held = !app.stale && !waiting && app.held;
+    if (held) banner.dataset.state = "held";
+    $("state").textContent = app.stale ? "no telemetry"
+      : (waiting || (held ? (app.held === "unattended" ? "held — unattended too long" : "held")
+        : state || "—"));
   }
 
   function showFit(fit) {
@@ -327,6 +332,10 @@
   }
 
   function addEvent(e) {
+    if (e.kind === "hold" && e.details) {
+      if (e.details.action === "start") app.held = e.details.reason || "request";
+      else if (e.details.action === "release") app.held = null;
+    }
     const li = document.createElement("li");
     li.innerHTML = '<span class="t"></span> <span class="m"></span>';
     li.children[0].textContent = fmt(e.t, 2) + " s";
@@ -443,6 +452,7 @@
     if (!e.repeat) press();
   });
   window.addEventListener("keyup", (e) => { if (footswitchCodes.has(e.code)) e.preventDefault(); });
+  $("hold").addEventListener("click", (e) => { e.preventDefault(); send({ type: "hold" }); });
   $("ack-all").addEventListener("click", () => send({ type: "ack" }));
   $("sound").addEventListener("click", () => setSound(!sound.enabled));
   document.querySelectorAll(".src").forEach((b) => b.addEventListener("click", () => {
