@@ -37,6 +37,10 @@ def test_headless_demo_runs_the_cell_and_writes_the_report(tmp_path):
     )
     assert run.returncode == 0, run.stderr
     assert "presses at none" in run.stdout  # 5 s is too short to fill the 15 s fit window
+    (folder,) = [p for p in out.iterdir() if p.name != "latest"]  # this run's own folder
+    assert (out / "latest").resolve() == folder.resolve()
+    out = out / "latest"
+    assert not (out / "INCOMPLETE").exists()
     summary = json.loads((out / "summary.json").read_text())
     session = read_recording(out / "session.csv")
     executed = read_recording(out / "executed.csv")

@@ -13,6 +13,10 @@ import dataclasses
 import json
 import logging
 import math
+import os
+import signal
+import sys
+import threading
 import time
 import webbrowser
 from pathlib import Path
@@ -21,7 +25,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, ensure_writable, fail
 from teleweld.motion import PATTERNS
 
 __all__ = ["demo", "demo_presses"]
@@ -92,6 +96,11 @@ def _robot_start_pose() -> tuple[float, ...]:
     return tuple(pose)
 
 
+def _robot_options() -> dict[str, Any]:
+    """The robot simulator's options in the demo (its start pose)."""
+    return {"start_pose": _robot_start_pose()}
+
+
 def _local(address: tuple[str, int]) -> tuple[str, int]:
     """A bound address as a destination (a wildcard host means this machine)."""
     host, port = address[:2]
@@ -157,6 +166,7 @@ def demo(
         fail(f"--seed must be >= 0, got {seed}")
     if not 1 <= gui_port <= 65535:
         fail(f"--gui-port must be in 1..65535, got {gui_port}")
+    run_dir = _run_folder(output_dir)
     service = _service_parts()
 
     presses = demo_presses(duration)
@@ -174,46 +184,165 @@ def demo(
         pattern=pattern,
         seed=seed,
         pose_options=pose_options,
-        robot_options={"start_pose": _robot_start_pose()},
+        robot_options=_robot_options(),
         # every alarm is in the page and the report; the children's log only with -v
         log_level=logging.ERROR if quiet else logging.DEBUG,
     )
     typer.echo(
         f"demo: starting the cell ({duration:g} s, {pattern}, presses at "
-        f"{', '.join(f'{p:g} s' for p in presses) or 'none: too short to hand over'})"
+        f"{', '.join(f'{p:g} s' for p in presses) or 'none: too short to hand over'}); "
+        f"Ctrl+C stops it"
     )
-    result = None
-    interrupted = False
-    started = time.monotonic()
+    result, aborted = _run(cell, service, gui, recorder, open_browser, duration)
+    pen_used = gui is not None and gui.app.state.poses.forwarded["pen"] > 0
+    if gui is not None:
+        gui.stop()
+    messages = recorder.stop()
+    if not messages:
+        typer.echo(f"demo: aborted: {aborted or 'no telemetry arrived'}; no report", err=True)
+        raise typer.Exit(code=1)
+    _report(run_dir, messages, result, config, presses, pattern, seed, duration, pen_used)
+    if aborted is not None:
+        _mark_incomplete(run_dir, aborted)
+        typer.echo(f"demo: aborted: {aborted}; the report in {run_dir} is incomplete", err=True)
+        raise typer.Exit(code=1)
+
+
+_STAMP = "%Y%m%d-%H%M%S"
+
+
+def _run_folder(output_dir: Path) -> Path:
+    """The run's own folder ``output_dir/<UTC time>``, with ``output_dir/latest`` to it.
+
+    Checked before anything starts: a folder that cannot be written fails with one line.
+    """
+    ensure_writable(output_dir, directory=True)
+    stamp = time.strftime(_STAMP, time.gmtime())
+    run_dir = output_dir / stamp
+    for k in range(2, 100):
+        if not run_dir.exists():
+            break
+        run_dir = output_dir / f"{stamp}-{k}"
     try:
-        try:
-            cell.start()
-        except service.CellError as exc:
-            fail(str(exc))
-        except KeyboardInterrupt:
-            fail("interrupted while the cell was starting; no report")
+        run_dir.mkdir()
+        latest, link = output_dir / "latest", output_dir / f".latest-{os.getpid()}"
+        link.unlink(missing_ok=True)
+        link.symlink_to(run_dir.name, target_is_directory=True)
+        os.replace(link, latest)  # atomic: latest is never missing
+    except OSError as exc:
+        fail(f"cannot write {output_dir}: {exc.strerror or exc}")
+    return run_dir
+
+
+def _mark_incomplete(run_dir: Path, reason: str) -> None:
+    """Say in the report itself that the run was cut short, and why."""
+    (run_dir / "INCOMPLETE").write_text(reason + "\n")
+    path = run_dir / "summary.json"
+    if path.exists():
+        summary = json.loads(path.read_text())
+        summary = {"incomplete": reason, **summary}
+        path.write_text(json.dumps(summary, indent=2) + "\n")
+
+
+class _StoppedError(Exception):
+    """SIGTERM (or SIGINT) arrived: stop the cell, keep what was recorded."""
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    raise _StoppedError(signal.Signals(signum).name)
+
+
+def _run(
+    cell: Any, service: Any, gui: Any, recorder: Any, open_browser: bool, duration: float
+) -> tuple[Any, str | None]:
+    """Start the cell, wait for it, stop it; the result and why it was cut short (or None)."""
+    previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    started = time.monotonic()
+    live = _LiveLine(recorder, duration)
+    result, aborted = None, None
+    try:
+        cell.start()
         if gui is not None:
             gui.app.state.footswitch.address = _local(cell.addresses["footswitch"])
             gui.app.state.poses.address = _local(cell.addresses["pose"])
             typer.echo(f"operator page: {gui.url}  (space bar = footswitch)")
             if open_browser:
                 webbrowser.open(gui.url)
-        try:
-            result = cell.wait()
-        except KeyboardInterrupt:
-            interrupted = True
-            typer.echo(f"demo: interrupted after {time.monotonic() - started:.1f} s")
-        except service.CellError as exc:
-            typer.echo(f"demo: the cell failed: {exc}", err=True)
+        live.start()
+        result = cell.wait()
+        aborted = _robot_stopped_early(result.robot, duration, cell.config.cycle_time)
+    except (_StoppedError, KeyboardInterrupt) as exc:
+        name = str(exc) if isinstance(exc, _StoppedError) else "SIGINT"
+        aborted = f"stopped by {name} after {time.monotonic() - started:.1f} s"
+    except service.CellError as exc:
+        aborted = f"the cell failed: {exc}"
     finally:
+        live.stop()
+        for signum in previous:  # a second signal must not interrupt the clean-up
+            signal.signal(signum, signal.SIG_IGN)
         cell.close()
-        pen_used = gui is not None and gui.app.state.poses.forwarded["pen"] > 0
-        if gui is not None:
-            gui.stop()
-        messages = recorder.stop()
-    _report(output_dir, messages, result, config, presses, pattern, seed, duration, pen_used)
-    if interrupted or result is None:
-        raise typer.Exit(code=1)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    return result, aborted
+
+
+def _robot_stopped_early(robot: Any, duration: float, cycle_time: float) -> str | None:
+    """Why the robot simulator ended before the demo's time (None if it ran it all)."""
+    if robot is None:
+        return None
+    ran = robot.cycles * cycle_time
+    if robot.stop_reason != "duration":
+        return f"the robot simulator stopped early at {ran:.1f} s: {robot.message}"
+    if ran < duration - 0.5:
+        return f"the robot simulator stopped early at {ran:.1f} s of {duration:g} s"
+    return None
+
+
+class _LiveLine:
+    """One line on the terminal, rewritten every second: time left, state, presses, link.
+
+    Only when stderr is a terminal (a log file gets no carriage returns).
+    """
+
+    def __init__(self, recorder: Any, duration: float) -> None:
+        self.recorder, self.duration = recorder, duration
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="demo-live", daemon=True)
+        self._on = sys.stderr.isatty()
+
+    def start(self) -> None:
+        if self._on:
+            self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(2.0)
+            sys.stderr.write("\r\x1b[K")
+
+    def _loop(self) -> None:
+        started, seen, switches = time.monotonic(), 0, 0
+        while not self._stop.wait(1.0):
+            messages = self.recorder.messages
+            for message in messages[seen:]:
+                switches += sum(e.get("kind") == "state" for e in message["events"])
+            seen = len(messages)
+            left = max(0.0, self.duration - (time.monotonic() - started))
+            sys.stderr.write(
+                "\r\x1b[K" + _live_text(messages[-1] if messages else None, left, switches)
+            )
+            sys.stderr.flush()
+
+
+def _live_text(last: dict[str, Any] | None, left: float, switches: int) -> str:
+    if last is None:
+        return f"{left:4.0f} s left · waiting for telemetry · Ctrl+C stops"
+    link = last["link"]
+    state = last["state"] if last.get("phase", "running") == "running" else last["phase"]
+    return (
+        f"{left:4.0f} s left · {state} · {switches} switches · link {link['packets']} "
+        f"packets, {link['late']} late{' · WATCHDOG' if link['watchdog'] else ''} · Ctrl+C stops"
+    )
 
 
 def _start_page(

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import signal
 import time
 from collections.abc import Iterable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -269,7 +270,9 @@ class HandoverController:
         self._executor: Executor | None = None
         if self.params.fit_worker == "process" and self.params.fit_delay_cycles > 0:
             self._executor = ProcessPoolExecutor(
-                max_workers=1, mp_context=multiprocessing.get_context("spawn")
+                max_workers=1,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_ignore_interrupts,
             )
             self._executor.submit(_warm_up)  # start the worker and its imports now
         self._inline_ns = 0
@@ -716,6 +719,11 @@ class HandoverController:
 def _timed_fit(method: Method, window: np.ndarray) -> Model:
     """Fit and note how long it took (module level, so a worker process can run it)."""
     return method.fit(window)  # the model carries its own fit time (fit_s)
+
+
+def _ignore_interrupts() -> None:
+    """In the fit worker: Ctrl+C reaches the whole process group; its owner stops it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _warm_up() -> None:

@@ -389,13 +389,22 @@ class Cell:
         return self.result
 
     def close(self) -> None:
-        """Stop every process that still runs (their results are lost)."""
+        """Stop every process that still runs (their results are lost).
+
+        Each gets SIGTERM first and a few seconds to end cleanly (the service then shuts
+        its fit worker down), then SIGKILL; so no process of the cell outlives it.
+        """
         self._go.set()
-        for part in (self._robot, self._pose):
-            if part is not None and part[0].is_alive():
-                part[0].kill()
-                part[0].join(5.0)
-        self.service.kill()
+        parts = [p[0] for p in (self._robot, self._pose) if p is not None]
+        for process in [*parts, self.service.process]:
+            if process.is_alive():
+                process.terminate()
+        for process in [*parts, self.service.process]:
+            if process.pid is not None:
+                process.join(10.0)
+            if process.is_alive():
+                process.kill()
+                process.join(5.0)
 
     def __enter__(self) -> Cell:
         return self.start()

@@ -1,0 +1,131 @@
+"""``teleweld demo`` never lies: an early stop says why and exits non-zero, SIGTERM leaves
+no process behind, an output folder that cannot be written is refused before the start."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import teleweld.cli  # noqa: F401 - registers the commands
+from teleweld.cli import _demo
+from teleweld.cli._app import app
+
+pytestmark = pytest.mark.slow
+
+HANG_GUARD_S = 120.0  # how long a test waits for something that must happen (not a speed test)
+
+
+def test_an_early_robot_stop_is_an_abort_with_its_reason_and_an_incomplete_report(
+    tmp_path, monkeypatch
+):
+    # the robot simulator really stops after 1 s of a 4 s demo (its own duration)
+    real = _demo._robot_options
+    monkeypatch.setattr(_demo, "_robot_options", lambda: {**real(), "duration": 1.0})
+    out = tmp_path / "demo"
+    run = CliRunner().invoke(
+        app, ["demo", "--headless", "--duration", "4", "--output-dir", str(out)]
+    )
+    assert run.exit_code == 1, run.output
+    run_dir = out / os.readlink(out / "latest")  # this run's own folder
+    lines = [line for line in run.output.splitlines() if "aborted" in line]
+    assert lines == [
+        "demo: aborted: the robot simulator stopped early at 1.0 s of 4 s; the report in "
+        f"{run_dir} is incomplete"
+    ]
+    latest = out / "latest"
+    assert (latest / "INCOMPLETE").read_text().startswith("the robot simulator stopped early")
+    summary = json.loads((latest / "summary.json").read_text())
+    assert summary["incomplete"].startswith("the robot simulator stopped early at 1.0 s")
+    assert "Traceback" not in run.output
+
+
+def test_an_output_folder_that_cannot_be_written_is_refused_before_the_start(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "teleweld",
+            "demo",
+            "--headless",
+            "--output-dir",
+            str(blocker / "x"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=HANG_GUARD_S,
+        check=False,
+    )
+    assert run.returncode == 2
+    assert run.stderr.strip().splitlines() == [
+        f"error: cannot write {blocker / 'x'}: {blocker} is not a folder"
+    ]
+    assert "starting the cell" not in run.stdout  # nothing ran
+
+
+def _group(pgid: int) -> list[int]:
+    """The processes of a process group (from /proc: field 5 of stat is the group)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            found.append(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="counts processes in /proc")
+def test_sigterm_stops_every_process_of_the_demo_without_a_traceback(tmp_path):
+    out = tmp_path / "demo"
+    demo = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "teleweld",
+            "demo",
+            "--headless",
+            "--duration",
+            "60",
+            "--output-dir",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group: every child of it is counted
+    )
+    try:
+        deadline = time.monotonic() + HANG_GUARD_S
+        # service, its fit worker, robot and pose simulators, the resource tracker: >= 5
+        while len(_group(demo.pid)) < 5:
+            assert demo.poll() is None, demo.communicate()
+            assert time.monotonic() < deadline, "the cell never started"
+            time.sleep(0.2)
+        time.sleep(2.0)  # telemetry flows
+        demo.send_signal(signal.SIGTERM)
+        _, stderr = demo.communicate(timeout=HANG_GUARD_S)
+    finally:
+        if demo.poll() is None:
+            os.killpg(demo.pid, signal.SIGKILL)
+    assert demo.returncode == 1
+    assert "Traceback" not in stderr and "leaked" not in stderr
+    aborted = [line for line in stderr.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and "stopped by SIGTERM" in aborted[0]
+    while _group(demo.pid):  # orphans would stay in the group; the tracker may take a moment
+        assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
+        time.sleep(0.2)
+    assert (out / "latest" / "INCOMPLETE").exists()
