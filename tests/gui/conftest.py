@@ -108,6 +108,7 @@ class FakeService:
         self.pending_alarms: list[tuple[str, str, bool, int]] = []
         self.phase = "running"
         self.held = False
+        self.pending_events: list[dict] = []
         self.alarms_sent: list[dict] = []
         self.cycle = 0
         self._stop = threading.Event()
@@ -139,6 +140,11 @@ class FakeService:
         """
         with self.lock:
             self.pending_alarms.append((kind, message, active, count))
+
+    def send_event(self, kind: str, message: str, details: dict | None = None) -> None:
+        """Send an event in the next cycle's telemetry (its t is that cycle's)."""
+        with self.lock:
+            self.pending_events.append({"kind": kind, "message": message, "details": details or {}})
 
     def set_hand(self, pose: list[float] | None) -> None:
         with self.lock:
@@ -203,6 +209,9 @@ class FakeService:
             t = self.cycle * 0.004
             events: list[dict] = []
             self._drain(t, events)
+            with self.lock:
+                events += [{**e, "t": t} for e in self.pending_events]
+                self.pending_events.clear()
             message = self.message(self.cycle, events)
             with self.lock:
                 for kind, text, active, count in self.pending_alarms:

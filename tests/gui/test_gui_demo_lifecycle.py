@@ -129,3 +129,34 @@ def test_sigterm_stops_every_process_of_the_demo_without_a_traceback(tmp_path):
         assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
         time.sleep(0.2)
     assert (out / "latest" / "INCOMPLETE").exists()
+
+
+def test_a_normal_headless_demo_ends_with_no_active_alarm_and_a_short_history(tmp_path):
+    out = tmp_path / "demo"
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "teleweld",
+            "demo",
+            "--headless",
+            "--duration",
+            "25",
+            "--output-dir",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=HANG_GUARD_S + 25,
+        check=False,
+    )
+    summary = json.loads((out / "latest" / "summary.json").read_text())
+    if run.returncode == 1 and "late replies" in summary.get("incomplete", ""):
+        pytest.xfail(f"this machine could not keep the robot's 4 ms cycle: {summary['incomplete']}")
+    assert run.returncode == 0, run.stderr
+    # start-up is phases, the handover and the take-back are states: none is an alarm, and
+    # the limiter's brief clamps are counted apart (ISA-18.2: an alarm needs an action)
+    alarms = summary["alarms"]
+    assert [a for a in alarms if a["active"]] == []
+    assert len(alarms) < 5, alarms
+    assert [s["state"] for s in summary["sections"]][:2] == ["tracking", "extrapolating"]

@@ -154,8 +154,16 @@
     return [lo - pad, hi + pad];
   }
 
+  // The y-z path fits the recent seconds (a 15 mm weave must fill the plot, not ±200 mm).
+  const YZ_RECENT_S = 8;
+  function recent(a) {
+    const cut = buf.t.length ? buf.t[buf.t.length - 1] - YZ_RECENT_S : -Infinity;
+    let i = 0;
+    while (i < buf.t.length && buf.t[i] < cut) i++;
+    return a.slice(i);
+  }
   function renderPlots() {
-    const bx = bounds([buf.hy, ...buf.cy]), by = bounds([buf.hz, ...buf.cz]);
+    const bx = bounds([buf.hy, ...buf.cy].map(recent)), by = bounds([buf.hz, ...buf.cz].map(recent));
     if (bx && by) yzBounds = { x: bx, y: by };
     plotYZ.batch(() => {
       plotYZ.setData([null, [buf.hy, buf.hz], ...STATES.map((_, k) => [buf.cy[k], buf.cz[k]])],
@@ -368,6 +376,18 @@
     showFit(f.fit);
     showRefusal(f.refusal);
     $("edge-warning").hidden = !app.nearEdge;
+    // the warning sits on the half of the box away from the hand, never over it
+    if (f.hand) {
+      const [, cy, cz] = app.box.center;
+      $("edge-warning").classList.toggle("low", f.hand[2] > cz);
+      const [, sy, sz] = app.box.size;
+      app.nearMiddle = Math.abs(f.hand[1] - cy) < 0.15 * sy && Math.abs(f.hand[2] - cz) < 0.15 * sz;
+    } else app.nearMiddle = false;
+    if (f.refusal && (!app.refusalShown || app.refusalShown.t !== f.refusal.t)) {
+      app.refusalShown = f.refusal;
+    }
+    showLights(f);
+    showElapsed(f);
     $("box-frame").classList.toggle("near-edge", app.nearEdge);
     $("margin").textContent = fmt(f.margin_mm, 1);
     $("hand-y").textContent = f.hand ? fmt(f.hand[1]) : "—";
@@ -382,11 +402,49 @@
     app.dirty = true;
   }
 
+  // ---- status lights: camera, robot link, service, with the numbers behind them ----------
+  const rate = { t: null, packets: null, hz: null };
+  function light(id, level, text) {
+    const el = $(id);
+    el.dataset.level = level;
+    el.querySelector("span").textContent = text;
+  }
+  function showLights(f) {
+    const L = f.link || {};
+    if (rate.t != null && f.t > rate.t + 0.5) {
+      rate.hz = (L.packets - rate.packets) / (f.t - rate.t);
+      rate.t = f.t; rate.packets = L.packets;
+    } else if (rate.t == null || f.t < rate.t) { rate.t = f.t; rate.packets = L.packets; }
+    const waitingCamera = f.phase === "waiting-for-camera";
+    light("light-camera", L.watchdog ? "bad" : (f.hand ? "ok" : (waitingCamera ? "warn" : "bad")),
+      L.watchdog ? "silent: the robot holds" : (f.hand ? "hand live" : "no hand pose"));
+    const hz = rate.hz == null ? "—" : fmt(rate.hz, 0);
+    light("light-robot", f.phase === "waiting-for-robot" ? "warn" : (L.late > 0 ? "warn" : "ok"),
+      `${hz} Hz · ${L.late ?? "—"} late · ${L.malformed ?? "—"} bad`);
+  }
+  function showElapsed(f) {
+    const detail = $("state-detail");
+    if (app.refusalShown && f.t - app.refusalShown.t < 6) {
+      detail.className = "state-detail refused";
+      detail.textContent = "REFUSED: " + app.refusalShown.message;
+      return;
+    }
+    detail.className = "state-detail";
+    if (f.state !== app.prevState) { app.stateSince = f.t; app.prevState = f.state; }
+    const since = app.stateSince == null ? 0 : f.t - app.stateSince;
+    if (f.state === "extrapolating" && !app.held) {
+      const ready = app.nearMiddle ? " · hand at the middle: ready to take back" : "";
+      detail.textContent = `robot on its own for ${fmt(since, 1)} s${ready}`;
+    } else detail.textContent = "";
+  }
+
   function onStatus(s) {
     const age = s.telemetry_age_s;
     app.stale = age == null || age > 1.0;
     const health = $("telemetry-health");
     health.classList.toggle("stale", app.stale);
+    light("light-service", app.stale ? "bad" : "ok", age == null ? "no telemetry yet"
+      : `telemetry ${fmt(age * 1000, 0)} ms old`);
     const dropped = Object.values(s.telemetry.dropped || {}).reduce((a, b) => a + b, 0);
     health.textContent = app.stale
       ? (age == null ? "waiting for telemetry…" : `telemetry lost ${fmt(age, 1)} s ago`)

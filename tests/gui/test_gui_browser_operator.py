@@ -1,0 +1,58 @@
+"""The operator's cues in chromium: status lights with their numbers, how long the robot
+has been on its own, the take-back cue, refusals in the banner."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from conftest import BOX_CENTER
+from playwright.sync_api import Page, expect
+from test_gui_browser import WAIT_MS, cell  # noqa: F401 - the fixture
+
+pytestmark = pytest.mark.browser
+
+
+def test_the_lights_show_the_numbers_behind_them(cell, page: Page):  # noqa: F811
+    server, _ = cell
+    page.goto(server.url)
+    expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+    # the fake service counts one packet per 4 ms of its clock: 250 Hz, nothing late
+    robot = page.locator("#light-robot")
+    expect(robot.locator("span")).to_have_text("250 Hz · 0 late · 0 bad", timeout=WAIT_MS)
+    expect(robot).to_have_attribute("data-level", "ok")
+    expect(page.locator("#light-camera span")).to_have_text("hand live")
+    expect(page.locator("#light-service span")).to_have_text(
+        re.compile(r"^telemetry \d+ ms old$"), timeout=WAIT_MS
+    )
+
+
+def test_the_banner_counts_the_robots_time_on_its_own_and_cues_the_take_back(
+    cell,  # noqa: F811
+    page: Page,
+):
+    server, fake = cell
+    page.goto(server.url)
+    expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+    page.keyboard.press("Space")
+    expect(page.locator("#state")).to_have_text("extrapolating", timeout=WAIT_MS)
+    detail = page.locator("#state-detail")
+    expect(detail).to_have_text(re.compile(r"^robot on its own for \d+\.\d s"), timeout=WAIT_MS)
+    first = float(re.search(r"for (\d+\.\d) s", detail.inner_text()).group(1))
+    page.wait_for_timeout(1200)
+    later = float(re.search(r"for (\d+\.\d) s", detail.inner_text()).group(1))
+    assert later > first  # it counts on the service's clock
+    # the hand back at the middle of the box: the take-back cue
+    fake.set_hand([150.0, BOX_CENTER[1], BOX_CENTER[2], 0.0, 15.0, 0.0])
+    expect(detail).to_contain_text("ready to take back", timeout=WAIT_MS)
+
+
+def test_a_refusal_is_in_the_banner(cell, page: Page):  # noqa: F811
+    server, fake = cell
+    page.goto(server.url)
+    expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+    words = "too little history: 3.99 s of 15 s; keep welding 11 s more"
+    fake.send_event("refused", words, {"state": "tracking"})
+    detail = page.locator("#state-detail")
+    expect(detail).to_have_text("REFUSED: " + words, timeout=WAIT_MS)
+    expect(detail).to_have_class("state-detail refused")
