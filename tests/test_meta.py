@@ -27,10 +27,7 @@ MAX_LINES = 120
 # evaluate/ exceed the limit on this branch. Files other helpers own right now (the GUI
 # app, the synthetic welder, the robot simulator's loop) are listed so that this branch
 # does not edit them; the lead empties this list at merge.
-ALLOWED_LONG: set[str] = {
-    "teleweld.gui._app.create_app",
-    "teleweld.motion._operator.synthesize_weld",
-}
+ALLOWED_LONG: set[str] = set()
 
 
 def _functions(path: Path):

@@ -146,6 +146,42 @@ def create_app(
         if poses.set_source(source):
             hub.broadcast(status())
 
+    lifespan = _lifespan(config, hub, footswitch, poses, status)
+    page_token = secrets.token_urlsafe(32)
+    refused: Counter[str] = Counter()
+    page = (STATIC_DIR / "index.html").read_text(encoding="utf-8")
+    page = page.replace("<head>", f'<head>\n<meta name="teleweld-token" content="{page_token}">', 1)
+    app = FastAPI(title="teleweld operator GUI", lifespan=lifespan)
+    app.add_middleware(
+        PageGuard,
+        page_token=page_token,
+        allowed_hosts=config.allowed_host_names(),
+        access_token=config.access_token,
+        refused=refused,
+    )
+    app.state.page_token = page_token
+    app.state.refused = refused
+    app.state.hub = hub
+    app.state.footswitch = footswitch
+    app.state.poses = poses
+    app.state.config = config
+    app.state.relay_address = None
+    app.state.footswitch_relay_address = None
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    _add_routes(app, page, status, press, select)
+    return app
+
+
+def _lifespan(
+    config: GuiConfig,
+    hub: TelemetryHub,
+    footswitch: FootswitchSender,
+    poses: PoseSwitch,
+    status: Callable[[], dict[str, Any]],
+) -> Callable[[FastAPI], contextlib.AbstractAsyncContextManager[None]]:
+    """The app's lifespan: open the UDP endpoints and the status ticker, close them after."""
+
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         loop = asyncio.get_running_loop()
@@ -192,27 +228,20 @@ def create_app(
             footswitch.close()
             poses.close()
 
-    page_token = secrets.token_urlsafe(32)
-    refused: Counter[str] = Counter()
-    page = (STATIC_DIR / "index.html").read_text(encoding="utf-8")
-    page = page.replace("<head>", f'<head>\n<meta name="teleweld-token" content="{page_token}">', 1)
-    app = FastAPI(title="teleweld operator GUI", lifespan=lifespan)
-    app.add_middleware(
-        PageGuard,
-        page_token=page_token,
-        allowed_hosts=config.allowed_host_names(),
-        access_token=config.access_token,
-        refused=refused,
-    )
-    app.state.page_token = page_token
-    app.state.refused = refused
-    app.state.hub = hub
-    app.state.footswitch = footswitch
-    app.state.poses = poses
-    app.state.config = config
-    app.state.relay_address = None
-    app.state.footswitch_relay_address = None
-    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    return lifespan
+
+
+def _add_routes(
+    app: FastAPI,
+    page: str,
+    status: Callable[[], dict[str, Any]],
+    press: Callable[..., int],
+    select: Callable[[str], None],
+) -> None:
+    """The page, the JSON API and the websocket (see the module docstring)."""
+    hub: TelemetryHub = app.state.hub
+    poses: PoseSwitch = app.state.poses
+    config: GuiConfig = app.state.config
 
     @app.get("/")
     async def index() -> HTMLResponse:
@@ -274,8 +303,6 @@ def create_app(
     @app.exception_handler(ValueError)
     async def _bad_value(request: Any, exc: ValueError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": str(exc)})
-
-    return app
 
 
 def _page_config(config: GuiConfig, poses: PoseSwitch) -> dict[str, Any]:

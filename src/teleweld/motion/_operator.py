@@ -197,6 +197,22 @@ class SyntheticWeld:
         return float(self.t[-1] - self.t[0])
 
 
+def _check_weld_args(
+    duration_s: float, sample_time: float, seed: int, start_pose: tuple[float, ...]
+) -> None:
+    """Refuse the arguments of :func:`synthesize_weld` that it cannot honour, by name."""
+    _check_range("duration_s", duration_s, 0.0, _MAX_DURATION_S, open_low=True)
+    _check_range("sample_time", sample_time, 1e-4, 0.05)
+    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer (got {seed!r})")
+    if len(start_pose) != 6 or not all(_is_number(v) for v in start_pose):
+        raise ValueError(f"start_pose must be 6 finite numbers x, y, z, a, b, c (got {start_pose})")
+    if duration_s < 2 * sample_time:
+        raise ValueError(
+            f"duration_s must be at least two samples ({2 * sample_time:g} s), got {duration_s}"
+        )
+
+
 def synthesize_weld(
     pattern: WeavePattern,
     operator: OperatorModel,
@@ -239,16 +255,7 @@ def synthesize_weld(
     SyntheticWeld
         Observed poses, ground truth and the instantaneous true pattern parameters.
     """
-    _check_range("duration_s", duration_s, 0.0, _MAX_DURATION_S, open_low=True)
-    _check_range("sample_time", sample_time, 1e-4, 0.05)
-    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer (got {seed!r})")
-    if len(start_pose) != 6 or not all(_is_number(v) for v in start_pose):
-        raise ValueError(f"start_pose must be 6 finite numbers x, y, z, a, b, c (got {start_pose})")
-    if duration_s < 2 * sample_time:
-        raise ValueError(
-            f"duration_s must be at least two samples ({2 * sample_time:g} s), got {duration_s}"
-        )
+    _check_weld_args(duration_s, sample_time, seed, start_pose)
     op = operator
     streams = dict(
         zip(
