@@ -93,4 +93,6 @@ def test_the_hold_button_sends_a_hold_and_the_footswitch_releases_it(cell, page:
     expect(page.locator("#state-banner")).to_have_attribute("data-state", "held")
     page.keyboard.press("Space")
     expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
-    assert "action" not in fake.footswitches[-1]  # a plain press
+    hold_seq = max(m["seq"] for m in fake.footswitches if m.get("action") == "hold")
+    press = [m for m in fake.footswitches if m["seq"] > hold_seq]  # (repeats may interleave)
+    assert press and all("action" not in m for m in press)  # a plain press
