@@ -219,7 +219,7 @@ def test_input_loss_holds_refuses_and_resumes_without_a_jump():
     assert held[0].alarms and held[0].alarms[0].kind is AlarmKind.INPUT_LOST
     assert all(not c.alarms for c in held[1:])  # raised once, not every cycle
     refused = [e for e in held[49].events if e.kind is EventKind.REFUSED]
-    assert refused and "lost" in refused[0].message
+    assert refused and "no live hand pose now" in refused[0].message
     speeds = [np.linalg.norm(c.velocity[:3]) for c in held]
     assert speeds[-1] == 0.0  # stopped within the acceleration limit
     # The hand comes back 40 mm away: tracking continues from where the robot is.
@@ -233,6 +233,10 @@ def test_input_loss_holds_refuses_and_resumes_without_a_jump():
     assert np.linalg.norm(back[0].pose[:3] - held[-1].pose[:3]) < 1.0
     refused = [e for e in back[4].events if e.kind is EventKind.REFUSED]
     assert refused and "needs 15 s of live input" in refused[0].message
+    # 4 live cycles of the 3750 needed: 14.984 s more, in seconds; "lost" is not said (a
+    # deliberate switch of the pose source gives the same gap)
+    assert "keep welding 15.0 s more" in refused[0].message
+    assert "lost" not in refused[0].message
 
 
 def test_nan_input_never_reaches_the_output():

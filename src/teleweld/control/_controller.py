@@ -420,11 +420,17 @@ class HandoverController:
             )
             return
         live = self.cycle - 1 - self._last_unreliable_cycle
+        if live <= 0:
+            self._refuse(
+                t, f"no live hand pose now: extrapolation needs {p.fit_window_s:g} s of it", out
+            )
+            return
         if live < need:
             self._refuse(
                 t,
-                f"the hand input was lost {live * p.sample_time:.2f} s ago; extrapolation "
-                f"needs {p.fit_window_s:g} s of live input",
+                f"the hand has been live for only {live * p.sample_time:.1f} s (after a gap "
+                f"or a change of pose source); extrapolation needs {p.fit_window_s:g} s of "
+                f"live input: keep welding {(need - live) * p.sample_time:.1f} s more",
                 out,
             )
             return
