@@ -8,7 +8,12 @@ and runs the service's own :class:`teleweld.cell.CellCycle` on it cycle by cycle
 :class:`teleweld.control.HandoverController` with one hand pose per cycle.
 """
 
-from teleweld.session._report import STATE_COLOURS, plot_session, write_session_csv
+from teleweld.session._report import (
+    STATE_COLOURS,
+    plot_session,
+    seam_coordinates,
+    write_session_csv,
+)
 from teleweld.session._run import (
     DEFAULT_CAMERA,
     SessionResult,
@@ -29,6 +34,7 @@ __all__ = [
     "reposition_profile",
     "run_cell_session",
     "run_session",
+    "seam_coordinates",
     "simulate_welder_session",
     "write_session_csv",
 ]
