@@ -358,7 +358,7 @@ def test_at_outside_the_recording(files, tmp_path, at):
 def test_duration_must_be_positive(files, tmp_path, duration):
     assert_clean_failure(
         run(files["rec"], "-o", tmp_path / "out.csv", "--duration", duration),
-        ["--duration must be a positive number of seconds"],
+        ["--duration must be a number of seconds > 0"],
     )
 
 

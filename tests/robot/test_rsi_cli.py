@@ -47,7 +47,7 @@ def test_robot_sim_runs_against_peer(tmp_path):
     [
         (["--start-pose", "1,2,3"], "--start-pose '1,2,3' must be 6 finite numbers"),
         (["--start-pose", "a,b,c,d,e,f"], "is not 6 numbers"),
-        (["--duration", "0"], "--duration 0 must be in (0, 3600]"),
+        (["--duration", "0"], "--duration must be in (0, 3600] s, got 0"),
         (["--mode", "sideways"], "--mode 'sideways' must be 'absolute' or 'relative'"),
         (["--max-late", "0"], "--max-late 0 must be at least 1"),
         (["--port", "70000"], "--port 70000 is outside 1..65535"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import os
 import sys
 from pathlib import Path
@@ -18,6 +19,8 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # a docstring's paragraphs are re-wrapped to the terminal (not broken at its source lines)
+    rich_markup_mode="markdown",
 )
 
 
@@ -54,6 +57,13 @@ def fail(message: str) -> NoReturn:
     """Print one clear line on stderr and exit with code 2 (bad input, never a traceback)."""
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code=2)
+
+
+def check_duration(duration: float, maximum: float = math.inf) -> None:
+    """Fail with THE one wording of a bad ``--duration`` (every command says it alike)."""
+    if not (math.isfinite(duration) and 0 < duration <= maximum):
+        bound = f"in (0, {maximum:g}] s" if math.isfinite(maximum) else "a number of seconds > 0"
+        fail(f"--duration must be {bound}, got {duration:g}")
 
 
 def ensure_writable(path: Path | None, *, directory: bool = False) -> None:

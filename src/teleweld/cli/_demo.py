@@ -25,7 +25,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, ensure_writable, fail
+from teleweld.cli._app import app, check_duration, ensure_writable, fail
 from teleweld.motion import PATTERNS
 
 __all__ = ["demo", "demo_presses"]
@@ -120,9 +120,14 @@ def _service_parts() -> Any:
 
 @app.command()
 def demo(
-    output_dir: Annotated[Path, typer.Option("--output-dir", help="Where the report goes.")] = Path(
-        "out/demo"
-    ),
+    output_dir: Annotated[
+        Path,
+        typer.Option(
+            "--output-dir",
+            help="Where the reports go: each run in its own <UTC time> folder, 'latest' "
+            "points at the newest.",
+        ),
+    ] = Path("out/demo"),
     duration: Annotated[
         float, typer.Option(help="Seconds the cell runs (the robot is the clock).")
     ] = 90.0,
@@ -158,8 +163,7 @@ def demo(
     paper's Fig. 8), executed.csv (the robot simulator's trajectory) and summary.json to
     the output folder. The offline experiment is `teleweld session`.
     """
-    if not (math.isfinite(duration) and 0 < duration <= _MAX_DURATION_S):
-        fail(f"--duration must be in (0, {_MAX_DURATION_S:g}] s, got {duration:g}")
+    check_duration(duration, _MAX_DURATION_S)
     if pattern not in PATTERNS:
         fail(f"--pattern must be one of {', '.join(PATTERNS)}, got {pattern!r}")
     if seed < 0:
@@ -185,8 +189,9 @@ def demo(
         seed=seed,
         pose_options=pose_options,
         robot_options=_robot_options(),
-        # every alarm is in the page and the report; the children's log only with -v
-        log_level=logging.ERROR if quiet else logging.DEBUG,
+        # every alarm is in the page and the report, an abort in one line of its own: the
+        # children's log records only with -v, never mixed into the demo's lines
+        log_level=logging.CRITICAL if quiet else logging.DEBUG,
     )
     typer.echo(
         f"demo: starting the cell ({duration:g} s, {pattern}, presses at "

@@ -9,7 +9,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, ensure_writable, fail
+from teleweld.cli._app import app, check_duration, ensure_writable, fail
 from teleweld.extrapolation import (
     DEFAULT_METHOD,
     METHODS,
@@ -55,8 +55,7 @@ def extrapolate(
     OUT.csv has the recording's header and starts with the first sample after T. Bad input
     prints one line on stderr and exits with code 2.
     """
-    if not np.isfinite(duration) or duration <= 0:
-        fail(f"--duration must be a positive number of seconds, got {duration:g}")
+    check_duration(duration)
     if at is not None and np.isnan(at):
         fail("--at must be a time in seconds, got nan")
     if method not in METHODS:

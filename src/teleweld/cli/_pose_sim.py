@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, check_duration, fail
 from teleweld.motion import PATTERNS
 from teleweld.service import PoseSimulator
 
@@ -43,8 +43,7 @@ def pose_sim(
 ) -> None:
     """Stream the welder (see the help text above)."""
     presses = sorted(press or [])
-    if not (math.isfinite(duration) and 0 < duration <= 86400):
-        fail(f"--duration {duration:g} must be in (0, 86400] seconds")
+    check_duration(duration, 86400.0)
     for value in presses:
         if not (math.isfinite(value) and 0 <= value < duration):
             fail(f"--press {value:g} must be a time in [0, --duration={duration:g}) seconds")

@@ -18,7 +18,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, check_duration, fail
 from teleweld.recording import POSE_COLUMNS
 from teleweld.robot import (
     DEFAULT_KINEMATIC_START_POSE,
@@ -145,8 +145,7 @@ def robot_sim(
     """Run the simulated controller (see the help text above)."""
     if not 1 <= port <= 65535:
         fail(f"--port {port} is outside 1..65535")
-    if not (math.isfinite(duration) and 0 < duration <= _MAX_DURATION_S):
-        fail(f"--duration {duration:g} must be in (0, {_MAX_DURATION_S:g}] seconds")
+    check_duration(duration, _MAX_DURATION_S)
     if max_late < 1:
         fail(f"--max-late {max_late} must be at least 1")
     if mode not in ("absolute", "relative"):

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from teleweld.cli._app import app, fail
+from teleweld.cli._app import app, check_duration, fail
 from teleweld.robot import RsiConfigError
 from teleweld.service import (
     ConfigError,
@@ -49,8 +48,8 @@ def serve(
     ] = None,
 ) -> None:
     """Run the service (see the help text above)."""
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        fail(f"--duration {duration:g} must be a finite number of seconds > 0")
+    if duration is not None:
+        check_duration(duration)
     try:
         settings = load_config(config) if config is not None else ServiceConfig()
         lines = describe_config(settings)
