@@ -56,3 +56,34 @@ def test_a_refusal_is_in_the_banner(cell, page: Page):  # noqa: F811
     detail = page.locator("#state-detail")
     expect(detail).to_have_text("REFUSED: " + words, timeout=WAIT_MS)
     expect(detail).to_have_class("state-detail refused")
+
+
+def test_a_guide_arrow_points_from_the_hand_to_the_box_middle_while_extrapolating(
+    cell,  # noqa: F811
+    page: Page,
+    tmp_path,
+):
+    server, fake = cell
+    page.set_viewport_size({"width": 1280, "height": 800})
+    page.goto(server.url)
+    expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+    assert page.evaluate("teleweld.guide") is None  # tracking: no arrow
+    fake.set_hand([150.0, BOX_CENTER[1] + 200.0, BOX_CENTER[2] + 100.0, 0.0, 15.0, 0.0])
+    page.keyboard.press("Space")
+    expect(page.locator("#state")).to_have_text("extrapolating", timeout=WAIT_MS)
+    page.wait_for_function("teleweld.guide !== null", timeout=WAIT_MS)
+    guide = page.evaluate("teleweld.guide")
+    width, height = page.evaluate(
+        "(c => [c.width, c.height])($('#box-canvas'))".replace(
+            "$('#box-canvas')", "document.getElementById('box-canvas')"
+        )
+    )
+    # the hand at +200 mm y, +100 mm z of a 527 × 296 mm face; the middle at the centre
+    assert guide["to"] == pytest.approx([width / 2, height / 2], abs=1.0)
+    assert guide["from"][0] == pytest.approx(width * (0.5 + 200.0 / 527.0), abs=1.0)
+    assert guide["from"][1] == pytest.approx(height * (0.5 - 100.0 / 296.0), abs=1.0)
+    page.locator("#box-frame").screenshot(path=tmp_path / "guide.png")
+    # the hand at the middle: no arrow, the take-back cue instead
+    fake.set_hand([150.0, BOX_CENTER[1], BOX_CENTER[2], 0.0, 15.0, 0.0])
+    page.wait_for_function("teleweld.guide === null", timeout=WAIT_MS)
+    expect(page.locator("#state-detail")).to_contain_text("ready to take back")

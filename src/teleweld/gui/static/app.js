@@ -29,6 +29,7 @@
     stale: true,
     beeps: 0,
     held: null,
+    guide: null,
   };
   window.teleweld = app; // for the tests and the curious
 
@@ -217,6 +218,25 @@
       ctx.fillStyle = app.nearEdge ? "#ffd400" : (app.colours[L.state] || "#fff");
       ctx.fill(); ctx.strokeStyle = "#fff"; ctx.lineWidth = 2 * dpr; ctx.stroke();
     }
+    // while the robot is on its own: an arrow from the hand to the box middle (where the
+    // welder takes back), until the hand is there
+    if (L && L.hand && L.state === "extrapolating" && !app.nearMiddle) {
+      const [hx, hy] = boxToCanvas(L.hand[1], L.hand[2]);
+      const [mx2, my2] = boxToCanvas(app.box.center[1], app.box.center[2]);
+      const len = Math.hypot(mx2 - hx, my2 - hy);
+      if (len > 30 * dpr) {
+        const ux = (mx2 - hx) / len, uy = (my2 - hy) / len, r = 14 * dpr, head = 14 * dpr;
+        const ex = mx2 - ux * r, ey = my2 - uy * r;
+        ctx.strokeStyle = "#7CFC00"; ctx.fillStyle = "#7CFC00"; ctx.lineWidth = 3 * dpr;
+        ctx.beginPath(); ctx.moveTo(hx + ux * r, hy + uy * r); ctx.lineTo(ex, ey); ctx.stroke();
+        ctx.beginPath(); ctx.moveTo(ex + ux * head * 0.2, ey + uy * head * 0.2);
+        ctx.lineTo(ex - ux * head - uy * head * 0.5, ey - uy * head + ux * head * 0.5);
+        ctx.lineTo(ex - ux * head + uy * head * 0.5, ey - uy * head - ux * head * 0.5);
+        ctx.closePath(); ctx.fill();
+        ctx.beginPath(); ctx.arc(mx2, my2, r, 0, 7); ctx.stroke();
+        app.guide = { from: [hx, hy], to: [mx2, my2] };
+      } else app.guide = null;
+    } else app.guide = null;
     if (app.source === "pen") {
       const px = app.pen.u * w, py = app.pen.v * h;
       ctx.strokeStyle = app.pen.down ? "#7cf" : "#5a7d99"; ctx.lineWidth = 1.5 * dpr;
