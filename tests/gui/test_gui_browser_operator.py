@@ -87,3 +87,22 @@ def test_a_guide_arrow_points_from_the_hand_to_the_box_middle_while_extrapolatin
     fake.set_hand([150.0, BOX_CENTER[1], BOX_CENTER[2], 0.0, 15.0, 0.0])
     page.wait_for_function("teleweld.guide === null", timeout=WAIT_MS)
     expect(page.locator("#state-detail")).to_contain_text("ready to take back")
+
+
+def test_session_ended_shows_the_report_with_links_served_by_the_page(cell, page: Page, tmp_path):  # noqa: F811
+    server, _ = cell
+    page.goto(server.url)
+    expect(page.locator("#state")).to_have_text("tracking", timeout=WAIT_MS)
+    (tmp_path / "summary.json").write_text('{"sections": []}\n')
+    (tmp_path / "session.csv").write_text("t,x\n0.004,1\n")
+    server.announce_report(tmp_path, ("session.csv", "summary.json"))
+    expect(page.locator("#state")).to_have_text("session ended", timeout=WAIT_MS)
+    links = page.locator("#state-detail a")
+    expect(links).to_have_count(2)
+    expect(links.nth(1)).to_have_text("summary.json")
+    # the link is served by the page's own server, byte for byte the file written
+    response = page.request.get(server.url + "report/summary.json")
+    assert response.status == 200 and response.text() == '{"sections": []}\n'
+    assert page.request.get(server.url + "report/secret.txt").status == 404  # not announced
+    page.wait_for_timeout(300)  # frames keep coming: the banner stays "session ended"
+    expect(page.locator("#state")).to_have_text("session ended")

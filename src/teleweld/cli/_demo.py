@@ -200,17 +200,41 @@ def demo(
     )
     result, aborted = _run(cell, service, gui, recorder, open_browser, duration)
     pen_used = gui is not None and gui.app.state.poses.forwarded["pen"] > 0
-    if gui is not None:
-        gui.stop()
     messages = recorder.stop()
-    if not messages:
-        typer.echo(f"demo: aborted: {aborted or 'no telemetry arrived'}; no report", err=True)
-        raise typer.Exit(code=1)
-    _report(run_dir, messages, result, config, presses, pattern, seed, duration, pen_used)
-    if aborted is not None:
-        _mark_incomplete(run_dir, aborted)
-        typer.echo(f"demo: aborted: {aborted}; the report in {run_dir} is incomplete", err=True)
-        raise typer.Exit(code=1)
+    try:
+        if not messages:
+            aborted = aborted or "no telemetry arrived"
+            _mark_incomplete(run_dir, aborted)
+            typer.echo(f"demo: aborted: {aborted}; no telemetry, no report", err=True)
+            raise typer.Exit(code=1)
+        _report(run_dir, messages, result, config, presses, pattern, seed, duration, pen_used)
+        if aborted is not None:
+            _mark_incomplete(run_dir, aborted)
+        if gui is not None:
+            files = tuple(p.name for p in sorted(run_dir.iterdir()) if p.is_file())
+            gui.announce_report(run_dir, files, aborted)
+            _linger(gui, aborted)
+        if aborted is not None:
+            typer.echo(f"demo: aborted: {aborted}; the report in {run_dir} is incomplete", err=True)
+            raise typer.Exit(code=1)
+    finally:
+        if gui is not None:
+            gui.stop()
+
+
+def _linger(gui: Any, aborted: str | None) -> None:
+    """On a terminal, keep the page up (it shows "session ended" and the report's links)."""
+    if (aborted is not None and aborted.startswith("stopped by")) or not sys.stdin.isatty():
+        time.sleep(0.5)  # the page gets the news before the server goes
+        return
+    typer.echo(f"demo: the page {gui.url} links the report; Ctrl+C closes it")
+    previous = signal.signal(signal.SIGTERM, _on_signal)
+    try:
+        time.sleep(600.0)
+    except (KeyboardInterrupt, _StoppedError):
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 _STAMP = "%Y%m%d-%H%M%S"

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import Body, FastAPI, HTTPException, WebSocket, WebSocketDisconnect
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from teleweld.gui._guard import PageGuard
@@ -166,6 +166,8 @@ def create_app(
     app.state.poses = poses
     app.state.config = config
     app.state.relay_address = None
+    app.state.report_dir = None
+    app.state.report_files = ()
     app.state.footswitch_relay_address = None
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
@@ -246,6 +248,15 @@ def _add_routes(
     @app.get("/")
     async def index() -> HTMLResponse:
         return HTMLResponse(page, headers={"Cache-Control": "no-store"})
+
+    @app.get("/report/{name}")
+    async def report_file(name: str) -> FileResponse:
+        # only the files the last report announced, and only on a page without an access
+        # token (a page on the network would hand them to anyone who reaches the port)
+        folder: Path | None = app.state.report_dir
+        if folder is None or name not in app.state.report_files or config.access_token:
+            raise HTTPException(status_code=404, detail=f"no report file {name!r}")
+        return FileResponse(folder / name, headers={"Cache-Control": "no-store"})
 
     @app.get("/api/status")
     async def api_status() -> dict[str, Any]:
@@ -415,6 +426,25 @@ class GuiServer:
                 raise RuntimeError(f"the GUI server did not start within {timeout_s:g} s")
             time.sleep(0.02)
         return self
+
+    def announce_report(
+        self, folder: Path, files: tuple[str, ...], incomplete: str | None = None
+    ) -> None:
+        """Tell every page that the session ended and where its report is (links to it).
+
+        The files (names in ``folder``) are served at ``/report/<name>`` from now on.
+        """
+        state = self.app.state
+        state.report_dir, state.report_files = Path(folder), tuple(files)
+        state.hub.broadcast(
+            {
+                "type": "ended",
+                "folder": str(folder),
+                "files": list(files),
+                "links": not self.config.access_token,
+                "incomplete": incomplete,
+            }
+        )
 
     def stop(self) -> None:
         """Stop serving and wait for the thread."""

@@ -286,6 +286,7 @@
   // Start-up is a state of the cell, not an alarm: the banner says what it waits for.
   const PHASES = { "waiting-for-robot": "waiting for robot", "waiting-for-camera": "waiting for camera" };
   function showState(state, phase) {
+    if (app.ended) return;
     const banner = $("state-banner");
     const waiting = !app.stale && PHASES[phase];
     banner.dataset.state = app.stale ? "" : (waiting ? phase : state || "");
@@ -443,6 +444,7 @@
       `${hz} Hz · ${L.late ?? "—"} late · ${L.malformed ?? "—"} bad`);
   }
   function showElapsed(f) {
+    if (app.ended) return;
     const detail = $("state-detail");
     if (app.refusalShown && f.t - app.refusalShown.t < 6) {
       detail.className = "state-detail refused";
@@ -490,6 +492,28 @@
     app.dirty = true;
   }
 
+  // The session is over: say so, and where the report is (served by this page's server).
+  function onEnded(m) {
+    app.ended = m;
+    const banner = $("state-banner");
+    banner.dataset.state = "ended";
+    banner.style.backgroundColor = "#2d3a2d";
+    $("state").textContent = m.incomplete ? "session aborted" : "session ended";
+    const detail = $("state-detail");
+    detail.className = "state-detail ended";
+    detail.replaceChildren(document.createTextNode(
+      (m.incomplete ? `${m.incomplete} — incomplete report: ` : "report written: ")));
+    m.files.forEach((name, i) => {
+      if (i) detail.appendChild(document.createTextNode(" · "));
+      if (m.links) {
+        const a = document.createElement("a");
+        a.href = "/report/" + encodeURIComponent(name); a.target = "_blank"; a.textContent = name;
+        detail.appendChild(a);
+      } else detail.appendChild(document.createTextNode(name));
+    });
+    detail.appendChild(document.createTextNode(` (in ${m.folder})`));
+  }
+
   function onFootswitchEcho() {
     const b = $("footswitch");
     b.classList.add("pressed");
@@ -515,6 +539,7 @@
       else if (m.type === "hello") onHello(m);
       else if (m.type === "footswitch") onFootswitchEcho(m);
       else if (m.type === "alarms") showAlarms(m);
+      else if (m.type === "ended") onEnded(m);
     };
   }
   function send(message) {
