@@ -87,3 +87,9 @@ def test_the_edge_warning_sits_away_from_the_hand(cell, page: Page):  # noqa: F8
         v = ((BOX_CENTER[2] + BOX_SIZE[2] / 2) - hand[2]) / BOX_SIZE[2]
         hand_y = canvas["y"] + v * canvas["height"]
         assert not (box["y"] - 12 <= hand_y <= box["y"] + box["height"] + 12), (hand_y, box)
+        expect(warning).to_have_text("⚠ EDGE — press the footswitch")  # while tracking
+    page.keyboard.press("Space")  # the robot extrapolates: the welder moves back, not presses
+    expect(page.locator("#state")).to_have_text("extrapolating", timeout=WAIT_MS)
+    expect(page.locator("#edge-warning")).to_have_text(
+        "⚠ EDGE — move back to the middle", timeout=WAIT_MS
+    )

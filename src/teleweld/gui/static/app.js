@@ -397,6 +397,8 @@
     showFit(f.fit);
     showRefusal(f.refusal);
     $("edge-warning").hidden = !app.nearEdge;
+    $("edge-warning").textContent = f.state === "extrapolating"
+      ? "⚠ EDGE — move back to the middle" : "⚠ EDGE — press the footswitch";
     // the warning sits on the half of the box away from the hand, never over it
     if (f.hand) {
       const [, cy, cz] = app.box.center;
