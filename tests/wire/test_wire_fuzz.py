@@ -265,3 +265,16 @@ def test_the_security_layer_raises_only_auth_error(keyed, data, source, seq):
             step()
         except AuthError as exc:
             assert exc.reason in INPUT_REASONS
+
+
+def test_a_footswitch_datagram_carries_a_press_or_a_hold():
+    from teleweld.wire import MessageError, decode_footswitch, encode_footswitch
+
+    assert decode_footswitch(encode_footswitch(3, "gui")).action == "press"
+    assert decode_footswitch(encode_footswitch(4, "gui", "hold")).action == "hold"
+    # as docs/wire-formats.md writes it, without the library's encoder
+    hold = json.dumps({"v": 1, "type": "footswitch", "seq": 5, "source": "gui", "action": "hold"})
+    assert decode_footswitch(hold.encode()).action == "hold"
+    bad = json.dumps({"v": 1, "type": "footswitch", "seq": 5, "source": "gui", "action": "stop"})
+    with pytest.raises(MessageError, match='"action" is'):
+        decode_footswitch(bad.encode())

@@ -1,13 +1,16 @@
 """The operator page's web server: FastAPI app, UDP endpoints, websocket fan-out.
 
 HTTP: ``/`` (the page), ``/static/…`` (its files, uPlot vendored), ``/api/status``,
-``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/source``. Same origin only
+``/api/snapshot``, ``POST /api/footswitch``, ``POST /api/hold`` (the robot to a standstill
+until the next press), ``POST /api/source``, ``POST /api/alarms/ack`` (``{"kind": …}``, or
+all active alarms without a kind). Same origin only
 (:mod:`teleweld.gui._guard`): every request's Host must be this server's; ``/ws`` and
 ``/api/`` need the page token embedded in the served page and this server's Origin; a POST
 must be JSON.
 Websocket ``/ws``: the server sends ``hello`` (snapshot) once, then ``frame`` (about 30 per
-second), ``status`` (twice a second) and ``footswitch`` (an echo of each press); the page
-sends ``{"type": "footswitch"}``, ``{"type": "pen", "u", "v", "t"}`` and
+second), ``status`` (twice a second), ``alarms`` (the operator's alarm list, whenever it changes)
+and ``footswitch`` (an echo of each press); the page sends ``{"type": "footswitch"}``,
+``{"type": "hold"}``, ``{"type": "ack", "kind": …}``, ``{"type": "pen", "u", "v", "t"}`` and
 ``{"type": "source", "source": "pen" | "welder-sim"}``.
 """
 
@@ -26,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import Body, FastAPI, HTTPException, WebSocket, WebSocketDisconnect
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from teleweld.gui._guard import PageGuard
@@ -39,6 +42,7 @@ from teleweld.gui._hub import (
 )
 from teleweld.security import key_from_environment
 from teleweld.session import STATE_COLOURS
+from teleweld.wire import AlarmKind
 
 __all__ = ["STATIC_DIR", "GuiServer", "create_app"]
 
@@ -136,14 +140,52 @@ def create_app(
             "refused_requests": dict(refused),
         }
 
-    def press(source: str = "gui") -> int:
-        seq = footswitch.press(source)
-        hub.broadcast({"type": "footswitch", "seq": seq, "source": source})
+    def press(source: str = "gui", action: str = "press") -> int:
+        seq = footswitch.press(source, action)
+        hub.broadcast({"type": "footswitch", "seq": seq, "source": source, "action": action})
         return seq
 
     def select(source: str) -> None:
         if poses.set_source(source):
             hub.broadcast(status())
+
+    lifespan = _lifespan(config, hub, footswitch, poses, status)
+    page_token = secrets.token_urlsafe(32)
+    refused: Counter[str] = Counter()
+    page = (STATIC_DIR / "index.html").read_text(encoding="utf-8")
+    page = page.replace("<head>", f'<head>\n<meta name="teleweld-token" content="{page_token}">', 1)
+    app = FastAPI(title="teleweld operator GUI", lifespan=lifespan)
+    app.add_middleware(
+        PageGuard,
+        page_token=page_token,
+        allowed_hosts=config.allowed_host_names(),
+        access_token=config.access_token,
+        refused=refused,
+    )
+    app.state.page_token = page_token
+    app.state.refused = refused
+    app.state.hub = hub
+    app.state.footswitch = footswitch
+    app.state.poses = poses
+    app.state.config = config
+    app.state.relay_address = None
+    app.state.report_dir = None
+    app.state.report_files = ()
+    app.state.footswitch_relay_address = None
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    _add_routes(app, page, status, press, select)
+    return app
+
+
+def _lifespan(
+    config: GuiConfig,
+    hub: TelemetryHub,
+    footswitch: FootswitchSender,
+    poses: PoseSwitch,
+    status: Callable[[], dict[str, Any]],
+) -> Callable[[FastAPI], contextlib.AbstractAsyncContextManager[None]]:
+    """The app's lifespan: open the UDP endpoints and the status ticker, close them after."""
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -191,31 +233,33 @@ def create_app(
             footswitch.close()
             poses.close()
 
-    page_token = secrets.token_urlsafe(32)
-    refused: Counter[str] = Counter()
-    page = (STATIC_DIR / "index.html").read_text(encoding="utf-8")
-    page = page.replace("<head>", f'<head>\n<meta name="teleweld-token" content="{page_token}">', 1)
-    app = FastAPI(title="teleweld operator GUI", lifespan=lifespan)
-    app.add_middleware(
-        PageGuard,
-        page_token=page_token,
-        allowed_hosts=config.allowed_host_names(),
-        access_token=config.access_token,
-        refused=refused,
-    )
-    app.state.page_token = page_token
-    app.state.refused = refused
-    app.state.hub = hub
-    app.state.footswitch = footswitch
-    app.state.poses = poses
-    app.state.config = config
-    app.state.relay_address = None
-    app.state.footswitch_relay_address = None
-    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    return lifespan
+
+
+def _add_routes(
+    app: FastAPI,
+    page: str,
+    status: Callable[[], dict[str, Any]],
+    press: Callable[..., int],
+    select: Callable[[str], None],
+) -> None:
+    """The page, the JSON API and the websocket (see the module docstring)."""
+    hub: TelemetryHub = app.state.hub
+    poses: PoseSwitch = app.state.poses
+    config: GuiConfig = app.state.config
 
     @app.get("/")
     async def index() -> HTMLResponse:
         return HTMLResponse(page, headers={"Cache-Control": "no-store"})
+
+    @app.get("/report/{name}")
+    async def report_file(name: str) -> FileResponse:
+        # only the files the last report announced, and only on a page without an access
+        # token (a page on the network would hand them to anyone who reaches the port)
+        folder: Path | None = app.state.report_dir
+        if folder is None or name not in app.state.report_files or config.access_token:
+            raise HTTPException(status_code=404, detail=f"no report file {name!r}")
+        return FileResponse(folder / name, headers={"Cache-Control": "no-store"})
 
     @app.get("/api/status")
     async def api_status() -> dict[str, Any]:
@@ -228,6 +272,14 @@ def create_app(
     @app.post("/api/footswitch")
     async def api_footswitch() -> dict[str, Any]:
         return {"seq": press("gui")}
+
+    @app.post("/api/hold")
+    async def api_hold() -> dict[str, Any]:
+        return {"seq": press("gui", "hold")}
+
+    @app.post("/api/alarms/ack")
+    async def api_ack(kind: str | None = Body(None, embed=True)) -> dict[str, Any]:
+        return {"acknowledged": hub.acknowledge(_alarm_kind(kind))}
 
     @app.post("/api/source")
     async def api_source(source: str = Body(..., embed=True)) -> dict[str, Any]:
@@ -254,7 +306,7 @@ def create_app(
             sender = asyncio.create_task(send())
             try:
                 while True:
-                    _handle(await ws.receive_json(), press, select, poses)
+                    _handle(await ws.receive_json(), press, select, poses, hub)
             finally:
                 sender.cancel()
         except WebSocketDisconnect:
@@ -265,8 +317,6 @@ def create_app(
     @app.exception_handler(ValueError)
     async def _bad_value(request: Any, exc: ValueError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": str(exc)})
-
-    return app
 
 
 def _page_config(config: GuiConfig, poses: PoseSwitch) -> dict[str, Any]:
@@ -280,11 +330,24 @@ def _page_config(config: GuiConfig, poses: PoseSwitch) -> dict[str, Any]:
     }
 
 
+def _alarm_kind(kind: Any) -> str | None:
+    """An alarm kind to acknowledge (None: all), or ValueError naming the bad value."""
+    if kind is None or kind in _ALARM_KINDS:
+        return kind
+    raise ValueError(
+        f"kind must be an alarm kind ({', '.join(sorted(_ALARM_KINDS))}), got {kind!r}"
+    )
+
+
+_ALARM_KINDS = frozenset(kind.value for kind in AlarmKind)
+
+
 def _handle(
     message: Any,
-    press: Callable[[str], int],
+    press: Callable[..., int],
     select: Callable[[str], None],
     poses: PoseSwitch,
+    hub: TelemetryHub,
 ) -> None:
     """One message from a page; a malformed one is logged and ignored."""
     if not isinstance(message, dict):
@@ -298,6 +361,10 @@ def _handle(
             poses.pen(message.get("u"), message.get("v"), message.get("t"))
         elif kind == "source":
             select(message.get("source"))
+        elif kind == "hold":
+            press("gui", "hold")
+        elif kind == "ack":
+            hub.acknowledge(_alarm_kind(message.get("kind")))
         else:
             log.debug("ignored websocket message of type %r", kind)
     except (TypeError, ValueError) as exc:
@@ -362,6 +429,25 @@ class GuiServer:
                 raise RuntimeError(f"the GUI server did not start within {timeout_s:g} s")
             time.sleep(0.02)
         return self
+
+    def announce_report(
+        self, folder: Path, files: tuple[str, ...], incomplete: str | None = None
+    ) -> None:
+        """Tell every page that the session ended and where its report is (links to it).
+
+        The files (names in ``folder``) are served at ``/report/<name>`` from now on.
+        """
+        state = self.app.state
+        state.report_dir, state.report_files = Path(folder), tuple(files)
+        state.hub.broadcast(
+            {
+                "type": "ended",
+                "folder": str(folder),
+                "files": list(files),
+                "links": not self.config.access_token,
+                "incomplete": incomplete,
+            }
+        )
 
     def stop(self) -> None:
         """Stop serving and wait for the thread."""

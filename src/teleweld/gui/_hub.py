@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from teleweld.control import InputBox
+from teleweld.gui._alarms import AlarmPanel
 from teleweld.gui._frames import ClientChannel, FrameDecimator, frame_point
 from teleweld.security import AuthError, SequenceCounter, is_loopback, unseal
 from teleweld.wire import (
@@ -281,11 +282,14 @@ class FootswitchSender:
         except OSError as exc:  # full buffer or nobody listening: never fatal
             log.warning("footswitch datagram to %s:%d not sent: %s", *self.address, exc)
 
-    def press(self, source: str = "gui") -> int:
-        """Send a press now (and its repeats later, if an event loop runs); return its seq."""
+    def press(self, source: str = "gui", action: str = "press") -> int:
+        """Send a press now (and its repeats later, if an event loop runs); return its seq.
+
+        ``action="hold"`` asks the service to bring the robot to a standstill instead.
+        """
         self.seq += 1
-        self.presses += 1
-        data = seal_footswitch(self.key, self.seq, source)
+        self.presses += action == "press"
+        data = seal_footswitch(self.key, self.seq, source, action)
         self._send(data)
         try:
             loop = asyncio.get_running_loop()
@@ -296,7 +300,7 @@ class FootswitchSender:
                 loop.call_later(0.02 * k, self._send, data)
             else:
                 self._send(data)
-        log.info("footswitch press %d from %s", self.seq, source)
+        log.debug("footswitch %s %d from %s", action, self.seq, source)
         return self.seq
 
     def relay(self, data: bytes) -> None:
@@ -495,6 +499,8 @@ class TelemetryHub:
         self.clients: set[ClientChannel] = set()
         self.history: deque[list[Any]] = deque(maxlen=int(config.history_s * config.point_rate_hz))
         self.alarms: deque[dict[str, Any]] = deque(maxlen=config.max_alarms)
+        self.panel = AlarmPanel(max_history=config.max_alarms)
+        """The operator's alarm list (active rows, acknowledgements, history), shared by pages."""
         self.fit: dict[str, Any] | None = None
         self.refusal: dict[str, Any] | None = None
         self.latest: dict[str, Any] | None = None
@@ -533,9 +539,9 @@ class TelemetryHub:
             return
         self.counter.accepted += 1
         self._last_arrival = self.clock()
-        # cleared conditions are for the record (issue 14's alarm panel), not new alarms
-        raised = [a for a in message["alarms"] if a.get("active", True) is not False]
-        message["alarms"] = raised + self._link_alarms(message)
+        message["alarms"] = list(message["alarms"]) + self._link_alarms(message)
+        if self.panel.update(message["t"], message["alarms"]):
+            self.broadcast(self.alarm_view())
         self._plot_hand(message)
         if self.on_message is not None:
             self.on_message(message)
@@ -623,6 +629,17 @@ class TelemetryHub:
         for channel in list(self.clients):
             channel.offer(message)
 
+    def alarm_view(self) -> dict[str, Any]:
+        """The ``alarms`` message: the operator's list as :meth:`AlarmPanel.view` gives it."""
+        return {"type": "alarms", **self.panel.view()}
+
+    def acknowledge(self, kind: str | None = None) -> int:
+        """Acknowledge an active alarm (all when ``kind`` is None) for every page."""
+        changed = self.panel.acknowledge(kind)
+        if changed:
+            self.broadcast(self.alarm_view())
+        return changed
+
     def telemetry_age_s(self) -> float | None:
         """Seconds since the last accepted telemetry datagram (None before the first)."""
         return None if self._last_arrival is None else self.clock() - self._last_arrival
@@ -634,6 +651,7 @@ class TelemetryHub:
             "box": self.box,
             "history": list(self.history),
             "alarms": list(self.alarms),
+            "alarm_view": self.panel.view(),
             "fit": self.fit,
             "refusal": self.refusal,
             "latest": self.latest,

@@ -188,7 +188,10 @@ class InputSockets:
             if port.gate.authenticated or self._first_time(press.source, press.seq, port):
                 port.admitted(address, press.source)
                 self.foot["presses"] += 1
-                cycle_input.add_press(press.source, t_read)
+                if press.action == "hold":
+                    cycle_input.add_hold(press.source, t_read)
+                else:
+                    cycle_input.add_press(press.source, t_read)
                 _log.info("footswitch press %d from %s", press.seq, press.source)
 
     def discard_backlog(self) -> int:

@@ -71,9 +71,9 @@ def seal_pose(key: bytes | None, seq: int, t: float, pose: Sequence[float], sour
     return body if key is None else seal(key, "pose", body)
 
 
-def seal_footswitch(key: bytes | None, seq: int, source: str) -> bytes:
+def seal_footswitch(key: bytes | None, seq: int, source: str, action: str = "press") -> bytes:
     """A ``footswitch`` datagram, sealed with ``key`` (plain JSON when ``key`` is None)."""
-    body = encode_footswitch(seq, source)
+    body = encode_footswitch(seq, source, action)
     return body if key is None else seal(key, "footswitch", body)
 
 

@@ -28,6 +28,8 @@
     merged: 0,
     stale: true,
     beeps: 0,
+    held: null,
+    guide: null,
   };
   window.teleweld = app; // for the tests and the curious
 
@@ -153,8 +155,16 @@
     return [lo - pad, hi + pad];
   }
 
+  // The y-z path fits the recent seconds (a 15 mm weave must fill the plot, not ±200 mm).
+  const YZ_RECENT_S = 8;
+  function recent(a) {
+    const cut = buf.t.length ? buf.t[buf.t.length - 1] - YZ_RECENT_S : -Infinity;
+    let i = 0;
+    while (i < buf.t.length && buf.t[i] < cut) i++;
+    return a.slice(i);
+  }
   function renderPlots() {
-    const bx = bounds([buf.hy, ...buf.cy]), by = bounds([buf.hz, ...buf.cz]);
+    const bx = bounds([buf.hy, ...buf.cy].map(recent)), by = bounds([buf.hz, ...buf.cz].map(recent));
     if (bx && by) yzBounds = { x: bx, y: by };
     plotYZ.batch(() => {
       plotYZ.setData([null, [buf.hy, buf.hz], ...STATES.map((_, k) => [buf.cy[k], buf.cz[k]])],
@@ -208,6 +218,25 @@
       ctx.fillStyle = app.nearEdge ? "#ffd400" : (app.colours[L.state] || "#fff");
       ctx.fill(); ctx.strokeStyle = "#fff"; ctx.lineWidth = 2 * dpr; ctx.stroke();
     }
+    // while the robot is on its own: an arrow from the hand to the box middle (where the
+    // welder takes back), until the hand is there
+    if (L && L.hand && L.state === "extrapolating" && !app.nearMiddle) {
+      const [hx, hy] = boxToCanvas(L.hand[1], L.hand[2]);
+      const [mx2, my2] = boxToCanvas(app.box.center[1], app.box.center[2]);
+      const len = Math.hypot(mx2 - hx, my2 - hy);
+      if (len > 30 * dpr) {
+        const ux = (mx2 - hx) / len, uy = (my2 - hy) / len, r = 14 * dpr, head = 14 * dpr;
+        const ex = mx2 - ux * r, ey = my2 - uy * r;
+        ctx.strokeStyle = "#7CFC00"; ctx.fillStyle = "#7CFC00"; ctx.lineWidth = 3 * dpr;
+        ctx.beginPath(); ctx.moveTo(hx + ux * r, hy + uy * r); ctx.lineTo(ex, ey); ctx.stroke();
+        ctx.beginPath(); ctx.moveTo(ex + ux * head * 0.2, ey + uy * head * 0.2);
+        ctx.lineTo(ex - ux * head - uy * head * 0.5, ey - uy * head + ux * head * 0.5);
+        ctx.lineTo(ex - ux * head + uy * head * 0.5, ey - uy * head - ux * head * 0.5);
+        ctx.closePath(); ctx.fill();
+        ctx.beginPath(); ctx.arc(mx2, my2, r, 0, 7); ctx.stroke();
+        app.guide = { from: [hx, hy], to: [mx2, my2] };
+      } else app.guide = null;
+    } else app.guide = null;
     if (app.source === "pen") {
       const px = app.pen.u * w, py = app.pen.v * h;
       ctx.strokeStyle = app.pen.down ? "#7cf" : "#5a7d99"; ctx.lineWidth = 1.5 * dpr;
@@ -254,11 +283,19 @@
   // ---- incoming messages -------------------------------------------------------------------
   const fmt = (v, d = 1) => (v == null || !isFinite(v) ? "—" : Number(v).toFixed(d));
 
-  function showState(state) {
+  // Start-up is a state of the cell, not an alarm: the banner says what it waits for.
+  const PHASES = { "waiting-for-robot": "waiting for robot", "waiting-for-camera": "waiting for camera" };
+  function showState(state, phase) {
+    if (app.ended) return;
     const banner = $("state-banner");
-    banner.dataset.state = state || "";
-    banner.style.backgroundColor = app.stale ? "#333" : (app.colours[state] || "#333");
-    $("state").textContent = app.stale ? "no telemetry" : (state || "—");
+    const waiting = !app.stale && PHASES[phase];
+    banner.dataset.state = app.stale ? "" : (waiting ? phase : state || "");
+    banner.style.backgroundColor = app.stale || waiting ? "#333" : (app.colours[state] || "#333");
+    const held = !app.stale && !waiting && app.held;
+    if (held) banner.dataset.state = "held";
+    $("state").textContent = app.stale ? "no telemetry"
+      : (waiting || (held ? (app.held === "unattended" ? "held — unattended too long" : "held")
+        : state || "—"));
   }
 
   function showFit(fit) {
@@ -277,35 +314,57 @@
     el.textContent = `refused at ${fmt(refusal.t, 2)} s: ${refusal.message}`;
   }
 
-  let alarmCount = 0;
-  function addAlarm(a) {
-    alarmCount++;
-    const body = $("alarms");
-    // a repeat of a recent alarm (same kind and message) is counted in its row, moved up
-    const key = `${a.kind}\u0000${a.message}`;
-    let row = body.firstElementChild;
-    for (let k = 0; row && k < 8 && row.dataset.key !== key; k++) row = row.nextElementSibling;
-    if (row && row.dataset.key === key) {
-      row.dataset.count = String(Number(row.dataset.count) + 1);
-      row.children[0].textContent = fmt(a.t, 2);
-      row.children[2].textContent = `${a.message ?? ""} (×${row.dataset.count} since ` +
-        `${row.dataset.first} s)`;
-      body.prepend(row);
-      $("alarm-count").textContent = `(${alarmCount})`;
-      return;
+  // ---- alarms: the GUI server's list (one row per active condition, shared acks) -------
+  const SEV = { critical: "CRIT", warning: "WARN", advisory: "ADV" };
+  const COUNTER_WORDS = {
+    "acceleration-limit": "acceleration clamps", "velocity-limit": "velocity clamps",
+    "late-packets": "late-reply bursts",
+  };
+  function alarmRow(a, history) {
+    const tr = document.createElement("tr");
+    tr.dataset.kind = a.kind; tr.dataset.severity = a.severity;
+    tr.className = `sev-${a.severity}` + (a.acknowledged ? " acked" : " unacked");
+    const cells = [SEV[a.severity] || a.severity, a.kind, a.message, `×${a.count}`,
+      `first ${fmt(a.first_t, 1)} s`,
+      history ? `cleared ${fmt(a.cleared_t, 1)} s` : `last ${fmt(a.last_t, 1)} s`];
+    for (const text of cells) {
+      const td = document.createElement("td"); td.textContent = text; tr.appendChild(td);
     }
-    row = document.createElement("tr");
-    row.dataset.key = key; row.dataset.count = "1"; row.dataset.first = fmt(a.t, 2);
-    row.innerHTML = "<td></td><td></td><td></td>";
-    row.children[0].textContent = fmt(a.t, 2);
-    row.children[1].textContent = a.kind ?? "";
-    row.children[2].textContent = a.message ?? "";
-    body.prepend(row);
-    while (body.children.length > 200) body.lastChild.remove();
-    $("alarm-count").textContent = `(${alarmCount})`;
+    const td = document.createElement("td");
+    if (history) td.textContent = a.acknowledged ? "yes" : "no";
+    else if (a.acknowledged) td.textContent = "ack'd";
+    else {
+      const b = document.createElement("button");
+      b.className = "ack"; b.textContent = "ACK"; b.title = "acknowledge this alarm";
+      b.addEventListener("click", () => send({ type: "ack", kind: a.kind }));
+      td.appendChild(b);
+    }
+    tr.appendChild(td);
+    return tr;
+  }
+  function showAlarms(v) {
+    if (!v) return;
+    app.alarms = v;
+    const body = $("alarms");
+    body.replaceChildren(...v.active.map((a) => alarmRow(a, false)));
+    $("alarm-history").replaceChildren(...v.history.map((a) => alarmRow(a, true)));
+    $("history-count").textContent = `(${v.history.length})`;
+    const n = v.active.length, un = v.unacknowledged;
+    $("alarm-count").textContent = n ? `${n} active, ${un} unacknowledged` : "none active";
+    $("alarm-panel").classList.toggle("has-active", n > 0);
+    $("alarm-panel").classList.toggle("has-unacked", un > 0);
+    $("ack-all").hidden = un === 0;
+    const counters = Object.entries(v.counters || {})
+      .map(([k, c]) => `${c} ${COUNTER_WORDS[k] || k}`);
+    $("alarm-counters").textContent = counters.length
+      ? `routine (not alarms): ${counters.join(", ")}` : "";
   }
 
   function addEvent(e) {
+    if (e.kind === "hold" && e.details) {
+      if (e.details.action === "start") app.held = e.details.reason || "request";
+      else if (e.details.action === "release") app.held = null;
+    }
     const li = document.createElement("li");
     li.innerHTML = '<span class="t"></span> <span class="m"></span>';
     li.children[0].textContent = fmt(e.t, 2) + " s";
@@ -329,16 +388,29 @@
     for (const p of f.points) addPoint(p);
     trimBuffers();
     for (const e of f.events) addEvent(e);
-    for (const a of f.alarms) addAlarm(a);
     if (f.box) app.box = f.box;
     if (f.hand) { trail.push([f.hand[1], f.hand[2]]); if (trail.length > 90) trail.shift(); }
     app.nearEdge = !!f.near_edge;
     app.margin = f.margin_mm;
     app.merged = f.merged || 0;
-    showState(f.state);
+    showState(f.state, f.phase);
     showFit(f.fit);
     showRefusal(f.refusal);
     $("edge-warning").hidden = !app.nearEdge;
+    $("edge-warning").textContent = f.state === "extrapolating"
+      ? "⚠ EDGE — move back to the middle" : "⚠ EDGE — press the footswitch";
+    // the warning sits on the half of the box away from the hand, never over it
+    if (f.hand) {
+      const [, cy, cz] = app.box.center;
+      $("edge-warning").classList.toggle("low", f.hand[2] > cz);
+      const [, sy, sz] = app.box.size;
+      app.nearMiddle = Math.abs(f.hand[1] - cy) < 0.15 * sy && Math.abs(f.hand[2] - cz) < 0.15 * sz;
+    } else app.nearMiddle = false;
+    if (f.refusal && (!app.refusalShown || app.refusalShown.t !== f.refusal.t)) {
+      app.refusalShown = f.refusal;
+    }
+    showLights(f);
+    showElapsed(f);
     $("box-frame").classList.toggle("near-edge", app.nearEdge);
     $("margin").textContent = fmt(f.margin_mm, 1);
     $("hand-y").textContent = f.hand ? fmt(f.hand[1]) : "—";
@@ -353,17 +425,56 @@
     app.dirty = true;
   }
 
+  // ---- status lights: camera, robot link, service, with the numbers behind them ----------
+  const rate = { t: null, packets: null, hz: null };
+  function light(id, level, text) {
+    const el = $(id);
+    el.dataset.level = level;
+    el.querySelector("span").textContent = text;
+  }
+  function showLights(f) {
+    const L = f.link || {};
+    if (rate.t != null && f.t > rate.t + 0.5) {
+      rate.hz = (L.packets - rate.packets) / (f.t - rate.t);
+      rate.t = f.t; rate.packets = L.packets;
+    } else if (rate.t == null || f.t < rate.t) { rate.t = f.t; rate.packets = L.packets; }
+    const waitingCamera = f.phase === "waiting-for-camera";
+    light("light-camera", L.watchdog ? "bad" : (f.hand ? "ok" : (waitingCamera ? "warn" : "bad")),
+      L.watchdog ? "silent: the robot holds" : (f.hand ? "hand live" : "no hand pose"));
+    const hz = rate.hz == null ? "—" : fmt(rate.hz, 0);
+    light("light-robot", f.phase === "waiting-for-robot" ? "warn" : (L.late > 0 ? "warn" : "ok"),
+      `${hz} Hz · ${L.late ?? "—"} late · ${L.malformed ?? "—"} bad`);
+  }
+  function showElapsed(f) {
+    if (app.ended) return;
+    const detail = $("state-detail");
+    if (app.refusalShown && f.t - app.refusalShown.t < 6) {
+      detail.className = "state-detail refused";
+      detail.textContent = "REFUSED: " + app.refusalShown.message;
+      return;
+    }
+    detail.className = "state-detail";
+    if (f.state !== app.prevState) { app.stateSince = f.t; app.prevState = f.state; }
+    const since = app.stateSince == null ? 0 : f.t - app.stateSince;
+    if (f.state === "extrapolating" && !app.held) {
+      const ready = app.nearMiddle ? " · hand at the middle: ready to take back" : "";
+      detail.textContent = `robot on its own for ${fmt(since, 1)} s${ready}`;
+    } else detail.textContent = "";
+  }
+
   function onStatus(s) {
     const age = s.telemetry_age_s;
     app.stale = age == null || age > 1.0;
     const health = $("telemetry-health");
     health.classList.toggle("stale", app.stale);
+    light("light-service", app.stale ? "bad" : "ok", age == null ? "no telemetry yet"
+      : `telemetry ${fmt(age * 1000, 0)} ms old`);
     const dropped = Object.values(s.telemetry.dropped || {}).reduce((a, b) => a + b, 0);
     health.textContent = app.stale
       ? (age == null ? "waiting for telemetry…" : `telemetry lost ${fmt(age, 1)} s ago`)
       : `telemetry ok · ${s.telemetry.accepted} received, ${dropped} dropped`;
     if (s.pose_source && s.pose_source !== app.source) setSource(s.pose_source);
-    if (app.stale) showState(app.latest && app.latest.state);
+    if (app.stale) showState(app.latest && app.latest.state, app.latest && app.latest.phase);
   }
 
   function onHello(h) {
@@ -375,13 +486,34 @@
     if (changed || !plotYZ) remakePlots();
     clearBuffers();
     for (const p of h.history || []) addPoint(p);
-    $("alarms").innerHTML = ""; alarmCount = 0;
-    for (const a of h.alarms || []) addAlarm(a);
+    showAlarms(h.alarm_view);
     showFit(h.fit);
     showRefusal(h.refusal);
     setSource(h.pose_source || "welder-sim");
     if (h.latest) onFrame({ ...h.latest, points: [], events: [], alarms: [] });
     app.dirty = true;
+  }
+
+  // The session is over: say so, and where the report is (served by this page's server).
+  function onEnded(m) {
+    app.ended = m;
+    const banner = $("state-banner");
+    banner.dataset.state = "ended";
+    banner.style.backgroundColor = "#2d3a2d";
+    $("state").textContent = m.incomplete ? "session aborted" : "session ended";
+    const detail = $("state-detail");
+    detail.className = "state-detail ended";
+    detail.replaceChildren(document.createTextNode(
+      (m.incomplete ? `${m.incomplete} — incomplete report: ` : "report written: ")));
+    m.files.forEach((name, i) => {
+      if (i) detail.appendChild(document.createTextNode(" · "));
+      if (m.links) {
+        const a = document.createElement("a");
+        a.href = "/report/" + encodeURIComponent(name); a.target = "_blank"; a.textContent = name;
+        detail.appendChild(a);
+      } else detail.appendChild(document.createTextNode(name));
+    });
+    detail.appendChild(document.createTextNode(` (in ${m.folder})`));
   }
 
   function onFootswitchEcho() {
@@ -408,6 +540,8 @@
       else if (m.type === "status") onStatus(m);
       else if (m.type === "hello") onHello(m);
       else if (m.type === "footswitch") onFootswitchEcho(m);
+      else if (m.type === "alarms") showAlarms(m);
+      else if (m.type === "ended") onEnded(m);
     };
   }
   function send(message) {
@@ -423,6 +557,8 @@
     if (!e.repeat) press();
   });
   window.addEventListener("keyup", (e) => { if (footswitchCodes.has(e.code)) e.preventDefault(); });
+  $("hold").addEventListener("click", (e) => { e.preventDefault(); send({ type: "hold" }); });
+  $("ack-all").addEventListener("click", () => send({ type: "ack" }));
   $("sound").addEventListener("click", () => setSound(!sound.enabled));
   document.querySelectorAll(".src").forEach((b) => b.addEventListener("click", () => {
     send({ type: "source", source: b.dataset.source });
