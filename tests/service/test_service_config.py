@@ -17,6 +17,7 @@ from teleweld.service import (
     AuthConfig,
     ConfigError,
     LinkConfig,
+    LogConfig,
     MappingConfig,
     ProcessConfig,
     RobotLimits,
@@ -50,6 +51,7 @@ SECTIONS = {
     "box": InputBox,
     "auth": AuthConfig,
     "robot": RobotLimits,
+    "log": LogConfig,
 }
 NESTED = {"extrapolation", "limits"}
 
@@ -66,6 +68,7 @@ BAD_VALUES = {
     "box": ("warning_margin_mm", 1000.0),
     "auth": ("key_env", "not a name"),
     "robot": ("max_speed_mm_s", 0.0),
+    "log": ("queue_capacity", 3),
 }
 
 

@@ -59,6 +59,9 @@ class CycleInput:
         The robot's own count of late replies, if it reports one.
     link_clamped : str
         The link's correction limit that capped the last reply (``""`` when none).
+    log_error : str
+        Why the session log stopped writing (``""`` while it writes, or without a log):
+        the ``log-failed`` alarm condition.
     frames : list of (t_sender, t_read, pose)
         Pose frames: capture time on the sender's clock, read time on the caller's clock,
         6 finite floats (decoded by :func:`teleweld.wire.decode_pose`).
@@ -66,13 +69,14 @@ class CycleInput:
         Footswitch presses, already de-duplicated.
     """
 
-    __slots__ = ("frames", "link_clamped", "presses", "robot_late", "robot_pose", "t")
+    __slots__ = ("frames", "link_clamped", "log_error", "presses", "robot_late", "robot_pose", "t")
 
     def __init__(self) -> None:
         self.t = 0.0
         self.robot_pose: Sequence[float] | None = None
         self.robot_late: int | None = None
         self.link_clamped = ""
+        self.log_error = ""
         self.frames: list[tuple[float, float, Sequence[float]]] = []
         self.presses: list[tuple[str, float]] = []
 
@@ -207,6 +211,11 @@ class CellCycle:
     def t(self) -> float:
         """Cell time of the last cycle (s)."""
         return self.controller.t
+
+    @property
+    def filtered(self) -> FilterOutput:
+        """The input filter's output of the last cycle (position, velocity, status)."""
+        return self._filtered
 
     def raise_alarm(self, kind: AlarmKind, message: str) -> None:
         """Raise (or keep up) the condition ``kind`` at the current cell time."""
@@ -343,6 +352,11 @@ class CellCycle:
                 AlarmKind.CORRECTION_LIMIT,
                 f"the robot link's correction {cycle_input.link_clamped} limit capped the "
                 f"command; the robot no longer follows it exactly",
+            )
+        if cycle_input.log_error:
+            self.alarms.raise_alarm(
+                AlarmKind.LOG_FAILED,
+                f"the session log stopped: {cycle_input.log_error}; the cell goes on",
             )
 
     def _set_phase(self, phase: CellPhase, out: CycleOutput, why: str) -> None:

@@ -304,6 +304,34 @@ class ProcessConfig:
 
 
 @dataclass(frozen=True)
+class LogConfig:
+    """The session log (MCAP) the service writes as it runs (``[log]``, ``serve --log``).
+
+    Parameters
+    ----------
+    path : str
+        The ``.mcap`` file (replaced if it exists); ``""``: no log.
+    fsync : bool
+        ``os.fsync`` at every flush (about once a second): survives a power cut.
+    queue_capacity : int
+        Records the hand-over queue holds before it drops (and counts) them.
+    """
+
+    path: str = ""
+    fsync: bool = False
+    queue_capacity: int = 65536
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.path, str):
+            raise ValueError(f"path must be a file name (a string), got {self.path!r}")
+        if not isinstance(self.fsync, bool):
+            raise ValueError(f"fsync must be true or false, got {self.fsync!r}")
+        q = self.queue_capacity
+        if isinstance(q, bool) or not (isinstance(q, int) and 16 <= q <= 10**7):
+            raise ValueError(f"queue_capacity must be an integer in [16, 1e7], got {q!r}")
+
+
+@dataclass(frozen=True)
 class ServiceConfig:
     """Everything ``teleweld serve`` needs.
 
@@ -320,6 +348,8 @@ class ServiceConfig:
         configuration is built, so a missing key is found by ``--check`` too.
     robot : RobotLimits
         The robot's own limits, ceilings of the correction and motion limits.
+    log : LogConfig
+        The session log the service writes (``[log]``; off by default).
     source : str
         Where it was read from (``"built-in defaults"`` or the file).
     """
@@ -333,6 +363,7 @@ class ServiceConfig:
     box: InputBox = field(default_factory=InputBox)
     auth: AuthConfig = field(default_factory=AuthConfig)
     robot: RobotLimits = field(default_factory=RobotLimits)
+    log: LogConfig = field(default_factory=LogConfig)
     source: str = field(default="built-in defaults", compare=False)
 
     def __post_init__(self) -> None:
@@ -377,6 +408,7 @@ _SECTIONS = (
     "box",
     "auth",
     "robot",
+    "log",
 )
 _NESTED_CONTROLLER = ("extrapolation", "limits")
 
@@ -575,6 +607,7 @@ def parse_config(
     box = section("box", InputBox)
     auth = section("auth", AuthConfig)
     robot = section("robot", RobotLimits)
+    log = section("log", LogConfig)
     return ServiceConfig(
         link=link,
         rsi=rsi,
@@ -585,6 +618,7 @@ def parse_config(
         box=box,
         auth=auth,
         robot=robot,
+        log=log,
         source=source,
     )
 
@@ -685,6 +719,13 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"{config.robot.max_speed_mm_s * config.cycle_time:g} mm per cycle, "
         f"{config.robot.max_angular_speed_deg_s:g} deg/s, correction "
         f"±{config.robot.correction_limit_mm:g} mm / ±{config.robot.correction_limit_deg:g} deg",
+        "session log: "
+        + (
+            f"{config.log.path} (MCAP, written beside the loop"
+            + (", fsync at every flush)" if config.log.fsync else ")")
+            if config.log.path
+            else "off ([log] path or serve --log FILE)"
+        ),
     ]
     f = config.filter
     gate_low = [v - f.gate_margin_mm for v in f.gate_low_mm]

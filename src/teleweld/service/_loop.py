@@ -6,8 +6,9 @@ hand, and then serves: for every packet the :class:`~teleweld.service.RsiLink` r
 (newest wins, bad packets counted and answered with a hold or dropped), it drains the pose
 and footswitch sockets into the cycle's input (:class:`~teleweld.service.InputSockets`),
 runs one :meth:`CellCycle.update <teleweld.cell.CellCycle.update>`, replies, and only then
-journals the cycle and sends one ``telemetry`` datagram without blocking
-(:class:`~teleweld.service.CycleReporter`).
+journals the cycle, sends one ``telemetry`` datagram without blocking and hands the cycle's
+records to the session log (:class:`~teleweld.service.CycleReporter`; the log is written by
+a :class:`~teleweld.sessionlog.SessionLogSink`'s own thread, ``[log] path``).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from teleweld.service._config import ServiceConfig, cell_settings
 from teleweld.service._inputs import InputSockets
 from teleweld.service._rsilink import RsiLink
 from teleweld.service._telemetry import CycleReporter, TelemetrySender
+from teleweld.sessionlog import SessionLogSink, settings_json
 from teleweld.wire import AlarmKind, CellPhase
 
 __all__ = ["LatencyStats", "Service", "ServiceSummary", "run_service", "warm_up"]
@@ -127,6 +129,10 @@ class ServiceSummary:
         Formatting and sending one telemetry datagram (after the reply).
     addresses : dict of str to tuple
         The bound addresses (``rsi``, ``pose``, ``footswitch``).
+    log : dict
+        The session log: ``path``, ``failed``, ``error``, messages per topic (``counts``),
+        records ``dropped`` (full queue or failed writer) and ``rejected``, the queue's
+        ``high_water``; empty without a log.
     """
 
     stop_reason: str
@@ -157,6 +163,7 @@ class ServiceSummary:
     compute: LatencyStats
     telemetry_cost: LatencyStats
     addresses: dict[str, tuple[str, int]] = field(default_factory=dict)
+    log: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as plain, JSON-ready values."""
@@ -183,6 +190,18 @@ class ServiceSummary:
             f"reply latency {self.reply_latency.text()}",
             f"per-cycle compute {self.compute.text()}",
             f"telemetry cost {self.telemetry_cost.text()}",
+            *self._log_lines(),
+        ]
+
+    def _log_lines(self) -> list[str]:
+        log = self.log
+        if not log:
+            return []
+        if log["failed"]:
+            return [f"session log {log['path']}: FAILED ({log['error']})"]
+        return [
+            f"session log {log['path']}: {sum(log['counts'].values())} messages, "
+            f"{log['dropped']} dropped, {log['rejected']} rejected"
         ]
 
 
@@ -373,7 +392,8 @@ class Service:
         if self.config.process.gc_disable:
             gc.disable()
         timing = _Timing(self._capacity)
-        reporter = CycleReporter(self.config.box, self.telemetry)
+        sink = self._open_log(settings)
+        reporter = CycleReporter(self.config.box, self.telemetry, log=sink, cell=cycle)
         inputs = InputSockets(self.pose_sock, self.foot_sock)
         try:
             if on_ready is not None:
@@ -383,8 +403,12 @@ class Service:
             self._log_start()
             out, missing = self._serve(link, cycle, inputs, reporter, timing, end_ns)
             run_s = (time.perf_counter_ns() - epoch) / 1e9
+            if sink is not None:
+                sink.close()
             return self._summary(run_s, link, cycle, out, inputs, reporter, timing, missing)
         finally:
+            if sink is not None:
+                sink.close()  # idempotent: also after an exception
             cycle.close()
             sys.setswitchinterval(previous_interval)
             if gc_was_enabled:
@@ -422,6 +446,8 @@ class Service:
             inputs.drain(cycle_input, packet.t)
             cycle_input.t, cycle_input.robot_pose = packet.t, packet.pose
             cycle_input.robot_late, cycle_input.link_clamped = packet.late, clamped
+            cycle_input.log_error = reporter.log_error
+            reporter.take_inputs(cycle_input)
             cycle.update(cycle_input, out)
             t1 = perf()
             if out.phase is CellPhase.WAITING_FOR_ROBOT:
@@ -432,12 +458,31 @@ class Service:
                 clamped = link.reply(packet, out.correction)
             t2 = perf()
             timing.cycle(packet.t_recv_ns, t1, t2)
-            reporter.report(out, counters)
+            reporter.report(out, counters, cycle_input)
             timing.telemetry(perf() - t2)
             if gc_every and t2 - last_gc > gc_every:
                 gc.collect(0)
                 last_gc = perf()
         return out, missing
+
+    def _open_log(self, settings: CellSettings) -> SessionLogSink | None:
+        """The session log's sink, started (None without ``[log] path``); never raises."""
+        log = self.config.log
+        if not log.path:
+            return None
+        metadata = {
+            "writer": "teleweld serve",
+            "config": self.config.source,
+            "method": settings.controller.method,
+            "cycle_time_s": repr(settings.cycle_time),
+            "cell_settings": settings_json(settings),
+        }
+        sink = SessionLogSink.open(
+            log.path, capacity=log.queue_capacity, fsync=log.fsync, metadata=metadata
+        )
+        if sink.failed:
+            _log.error("session log: %s; the cell goes on without it", sink.error)
+        return sink
 
     def _gc_interval_ns(self) -> int:
         process = self.config.process
@@ -507,12 +552,28 @@ class Service:
             compute=timing.stats(timing.compute_ns, timing.n),
             telemetry_cost=timing.stats(timing.tele_ns, timing.n_tele),
             addresses=self.addresses,
+            log=_log_summary(reporter.log),
         )
         _log.info("service stopped (%s) after %.1f s", summary.stop_reason, run_s)
         return summary
 
 
 _NO_LINK = LinkCounters()
+
+
+def _log_summary(sink: SessionLogSink | None) -> dict[str, Any]:
+    if sink is None:
+        return {}
+    writer = sink.writer
+    return {
+        "path": writer.path,
+        "failed": sink.failed,
+        "error": sink.error,
+        "counts": dict(writer.counts),
+        "dropped": sink.dropped + writer.dropped,
+        "rejected": sink.rejected + writer.rejected,
+        "high_water": sink.high_water,
+    }
 
 
 class _Timing:

@@ -2,7 +2,12 @@
 
 :class:`CycleReporter` takes each cycle's :class:`~teleweld.cell.CycleOutput` after the
 reply is out: it logs and keeps (for the summary) the events and alarm changes, queues them
-for the ``telemetry`` datagram (:class:`teleweld.wire.TelemetryEncoder`) and sends one.
+for the ``telemetry`` datagram (:class:`teleweld.wire.TelemetryEncoder`) and sends one; with
+a session log it then hands the cycle's records to the log's
+:class:`~teleweld.sessionlog.SessionLogSink` (:class:`~teleweld.sessionlog.CellLogger`: a
+queue append per record, the encoding and the disk are the sink's thread's). A failed log
+becomes :attr:`CycleReporter.log_error`, which the loop puts into the next cycle's input:
+the ``log-failed`` alarm; the cell goes on.
 :class:`TelemetrySender` sends from a non-blocking socket: a full buffer or an unreachable
 GUI drops the datagram and counts it; the cycle never waits.
 """
@@ -13,7 +18,8 @@ import logging
 import socket
 from typing import Any
 
-from teleweld.cell import CycleOutput, LinkCounters
+from teleweld.cell import CellCycle, CycleInput, CycleOutput, LinkCounters
+from teleweld.sessionlog import CellLogger, HealthLevel, HealthStatus, SessionLogSink
 from teleweld.wire import BoxLike, TelemetryEncoder
 
 __all__ = ["CycleReporter", "TelemetrySender"]
@@ -31,16 +37,73 @@ class CycleReporter:
         The input box (sent in every datagram).
     sender : TelemetrySender or None
         Where telemetry goes; None: no telemetry (events and alarms are still kept).
+    log : SessionLogSink, optional
+        The session log; None: none.
+    cell : CellCycle, optional
+        The cell whose cycles are logged (needed with ``log``).
     """
 
-    def __init__(self, box: BoxLike, sender: TelemetrySender | None) -> None:
+    def __init__(
+        self,
+        box: BoxLike,
+        sender: TelemetrySender | None,
+        *,
+        log: SessionLogSink | None = None,
+        cell: CellCycle | None = None,
+    ) -> None:
+        if log is not None and cell is None:
+            raise ValueError("a session log needs the cell whose cycles it logs")
         self.encoder = TelemetryEncoder(box)
         self.sender = sender
         self.events: list[dict[str, Any]] = []
         self.alarms: list[dict[str, Any]] = []
+        self.log = log
+        self.cell = cell
+        self.logger = None if log is None else CellLogger(log, frame_source="udp")
+        self.log_error = ""
+        """Why the session log stopped ("" while it writes): the ``log-failed`` condition."""
 
-    def report(self, out: CycleOutput, link: LinkCounters) -> None:
-        """Journal this cycle's events and alarm changes; send its telemetry datagram."""
+    def take_inputs(self, cycle_input: CycleInput) -> None:
+        """Before the cycle runs: keep its frames and presses for the log (a list copy)."""
+        if self.logger is not None:
+            self.logger.take_inputs(cycle_input)
+
+    def report(
+        self, out: CycleOutput, link: LinkCounters, cycle_input: CycleInput | None = None
+    ) -> None:
+        """Journal this cycle's events and alarm changes; send its telemetry; log the cycle."""
+        self._journal(out)
+        sender = self.sender
+        if sender is not None:
+            self._send(sender, out, link)
+        log = self.log
+        if log is None or cycle_input is None:
+            return
+        if log.failed:
+            self.log_error = log.error or "failed"
+            return
+        self.logger.record(cycle_input, out, self.cell, link, self._log_health)  # type: ignore[union-attr]
+
+    def _log_health(self) -> list[HealthStatus]:
+        log = self.log
+        assert log is not None
+        writer = log.writer
+        lost = log.dropped + log.rejected + writer.rejected + writer.dropped
+        return [
+            HealthStatus(
+                name="teleweld: session log",
+                level=HealthLevel.WARN if lost else HealthLevel.OK,
+                message=f"{writer.path}: {log.queued} queued, {lost} records lost",
+                values={
+                    "queued": str(log.queued),
+                    "high_water": str(log.high_water),
+                    "dropped": str(log.dropped),
+                    "rejected": str(log.rejected + writer.rejected),
+                },
+            )
+        ]
+
+    def _journal(self, out: CycleOutput) -> None:
         encoder = self.encoder
         for event in out.events:
             kind = event.kind.value
@@ -63,9 +126,9 @@ class CycleReporter:
                 _log.warning("t=%.3f s alarm %s: %s", alarm.t, kind, alarm.message)
             else:
                 _log.info("t=%.3f s alarm %s cleared (%d times)", alarm.t, kind, alarm.count)
-        sender = self.sender
-        if sender is None:
-            return
+
+    def _send(self, sender: TelemetrySender, out: CycleOutput, link: LinkCounters) -> None:
+        encoder = self.encoder
         hand = out.hand
         sender.send(
             encoder.encode(

@@ -18,8 +18,20 @@ the filter (``/diagnostics``) and the seam as a 3-D line. Standard ROS 2 message
   truncated one; :func:`export_csv` writes CSV tables per topic;
   :func:`inputs_per_cycle` says which recorded frames and presses each logged cycle took
   in, which is what a replay feeds through the cell cycle again.
+- :class:`CellLogger` writes a :class:`~teleweld.cell.CellCycle`'s cycles (inputs, outputs,
+  events, fits, health) to a writer or a sink: the service, ``teleweld session`` and
+  ``teleweld replay`` log through it; :func:`settings_json` / :func:`settings_from_json`
+  store the cell's settings in the log and :func:`settings_with` applies overrides.
 """
 
+from teleweld.sessionlog._cell import DIAGNOSTICS_INTERVAL_S, CellLogger
+from teleweld.sessionlog._config import (
+    SETTINGS_KEY,
+    SETTINGS_SECTIONS,
+    settings_from_json,
+    settings_json,
+    settings_with,
+)
 from teleweld.sessionlog._convert import (
     abc_from_quaternions,
     angular_velocity_from_abc_rates,
@@ -54,11 +66,15 @@ __all__ = [
     "CUSTOM_TYPES",
     "DEFAULT_CHUNK_SIZE",
     "DEFAULT_FLUSH_INTERVAL_S",
+    "DIAGNOSTICS_INTERVAL_S",
     "INPUT_FRAME",
     "ROBOT_FRAME",
+    "SETTINGS_KEY",
+    "SETTINGS_SECTIONS",
     "STANDARD_TYPES",
     "STATE_CODES",
     "TOPICS",
+    "CellLogger",
     "CycleInputs",
     "Cycles",
     "Frames",
@@ -80,4 +96,7 @@ __all__ = [
     "quaternion_from_abc",
     "read_session",
     "schema_text",
+    "settings_from_json",
+    "settings_json",
+    "settings_with",
 ]

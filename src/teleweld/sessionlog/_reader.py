@@ -121,6 +121,9 @@ class Cycles:
         none was logged.
     compute_us : ndarray, shape (N,)
         Time the cell spent on each cycle (µs); NaN where not measured.
+    input_t : ndarray, shape (N,)
+        The time each cycle's input carried (s), exactly as the cell saw it; NaN where the
+        writer did not give it.
     """
 
     t: np.ndarray
@@ -133,6 +136,7 @@ class Cycles:
     command_velocity: np.ndarray
     hand_velocity: np.ndarray
     compute_us: np.ndarray
+    input_t: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -384,6 +388,7 @@ def _cycles(by_topic: Mapping[str, list[Any]]) -> Cycles:
         command_velocity=joined("/teleweld/command/velocity"),
         hand_velocity=joined("/teleweld/hand/filtered/velocity"),
         compute_us=np.array([m.compute_us for m in states], dtype=float),
+        input_t=np.array([getattr(m, "input_t", np.nan) for m in states], dtype=float),
     )
 
 

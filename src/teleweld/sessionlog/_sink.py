@@ -253,6 +253,7 @@ class SessionLogSink:
         command_velocity: Sequence[float] | None = None,
         hand_velocity: Sequence[float] | None = None,
         compute_us: float | None = None,
+        input_t: float | None = None,
     ) -> None:
         """Queue :meth:`SessionLogWriter.write_cycle` (arrays are copied now)."""
         self._put(
@@ -267,6 +268,7 @@ class SessionLogSink:
             command_velocity=_copy(command_velocity),
             hand_velocity=_copy(hand_velocity),
             compute_us=compute_us,
+            input_t=input_t,
         )
 
     @_never_raises
@@ -317,3 +319,8 @@ class SessionLogSink:
     def write_diagnostics(self, t: float, statuses: Iterable[HealthStatus]) -> None:
         """Queue :meth:`SessionLogWriter.write_diagnostics`."""
         self._put(SessionLogWriter.write_diagnostics, t, tuple(statuses))
+
+    @_never_raises
+    def write_metadata(self, name: str, values: Mapping[str, str]) -> None:
+        """Queue :meth:`SessionLogWriter.write_metadata`."""
+        self._put(SessionLogWriter.write_metadata, name, dict(values))

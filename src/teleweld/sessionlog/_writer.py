@@ -375,6 +375,7 @@ class SessionLogWriter:
         command_velocity: Sequence[float] | None = None,
         hand_velocity: Sequence[float] | None = None,
         compute_us: float | None = None,
+        input_t: float | None = None,
     ) -> None:
         """What one robot cycle sent and saw.
 
@@ -403,6 +404,9 @@ class SessionLogWriter:
             angular velocity vector in rad/s).
         compute_us : float, optional
             Time the cell spent on this cycle (µs).
+        input_t : float, optional
+            The time the cycle's input carried (s, the service clock), stored exactly as a
+            float64 (the stamps are whole nanoseconds): a replay feeds this very value.
         """
         state = str(state)
         self._write(
@@ -422,6 +426,7 @@ class SessionLogWriter:
                 "margin_mm": _nan_if_none(margin_mm),
                 "near_edge": bool(near_edge),
                 "compute_us": _nan_if_none(compute_us),
+                "input_t": _nan_if_none(input_t),
             },
         )
         if hand is not None:
@@ -610,6 +615,29 @@ class SessionLogWriter:
                 ],
             },
         )
+
+    def write_metadata(self, name: str, values: Mapping[str, str]) -> None:
+        """An MCAP metadata record ``name`` (e.g. the robot's start pose once it is known).
+
+        Never raises: a failure of the disk fails the writer, a bad value counts as rejected.
+
+        Parameters
+        ----------
+        name : str
+            The record's name (``teleweld.…``).
+        values : mapping of str to str
+            Its content.
+        """
+        if self._ros2 is None:
+            self.dropped += 1
+            return
+        try:
+            self._ros2.add_metadata(str(name), {str(k): str(v) for k, v in values.items()})
+        except OSError as exc:
+            self._fail(f"cannot write {self.path}: {exc.strerror or exc}")
+        except Exception as exc:  # a value that cannot be written: count it, go on
+            self.rejected += 1
+            self.last_rejection = f"write_metadata {name!r}: {exc!r}"
 
     # -- file ------------------------------------------------------------------------------
 

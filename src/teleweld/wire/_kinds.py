@@ -74,6 +74,8 @@ class AlarmKind(StrEnum):
     """The GUI server saw the link's late count rise (derived from telemetry)."""
     MALFORMED_PACKETS = "malformed-packets"
     """The GUI server saw the link's malformed count rise (derived from telemetry)."""
+    LOG_FAILED = "log-failed"
+    """The session log cannot be written (full disk, unwritable path): the cell goes on."""
 
 
 class Severity(StrEnum):
@@ -98,5 +100,6 @@ ALARM_SEVERITY: dict[AlarmKind, Severity] = {
     AlarmKind.CORRECTION_LIMIT: Severity.WARNING,
     AlarmKind.LATE_PACKETS: Severity.ADVISORY,
     AlarmKind.MALFORMED_PACKETS: Severity.ADVISORY,
+    AlarmKind.LOG_FAILED: Severity.WARNING,
 }
 """The severity of each alarm kind."""
