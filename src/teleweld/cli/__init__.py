@@ -10,6 +10,7 @@ from teleweld.cli import (
     _extrapolate,  # noqa: F401  (registers the command)
     _gui,  # noqa: F401
     _pose_sim,  # noqa: F401
+    _replay,  # noqa: F401
     _robot_sim,  # noqa: F401
     _serve,  # noqa: F401
     _session,  # noqa: F401

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -26,7 +27,8 @@ _HELP = (
     "KUKA RSI <Rob> packet (UDP, default port 49152) it reads the pose source (49153) and the "
     "footswitch (49154), steps the input filter and the handover controller once, answers "
     "with the <Sen> correction (IPOC echoed) and sends one telemetry datagram to the GUI "
-    "(127.0.0.1:49155). Runs until SIGINT/SIGTERM or --duration, then prints a summary. "
+    "(127.0.0.1:49155). With --log (or [log] path) it writes the session log (MCAP) beside "
+    "the loop. Runs until SIGINT/SIGTERM or --duration, then prints a summary. "
     "--check validates the configuration and prints what it would do."
 )
 
@@ -47,12 +49,22 @@ def serve(
     summary_json: Annotated[
         Path | None, typer.Option("--summary-json", help="Also write the summary as JSON here.")
     ] = None,
+    log: Annotated[
+        Path | None,
+        typer.Option(
+            "--log", help="Write the session log (MCAP) to this file (overrides [log] path)."
+        ),
+    ] = None,
 ) -> None:
     """Run the service (see the help text above)."""
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         fail(f"--duration {duration:g} must be a finite number of seconds > 0")
     try:
         settings = load_config(config) if config is not None else ServiceConfig()
+        if log is not None:
+            settings = dataclasses.replace(
+                settings, log=dataclasses.replace(settings.log, path=str(log))
+            )
         lines = describe_config(settings)
     except (ConfigError, RsiConfigError) as exc:
         fail(str(exc))

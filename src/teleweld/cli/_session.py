@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -20,6 +20,7 @@ from teleweld.session import (
     SessionResult,
     SessionWelder,
     plot_session,
+    reach_report,
     run_cell_session,
     simulate_welder_session,
     write_session_csv,
@@ -56,9 +57,104 @@ def _describe(result: SessionResult) -> str:
     return "\n".join(lines)
 
 
+def reach_text(reach: dict[str, Any]) -> str:
+    """One line on the reach report of :func:`teleweld.session.reach_report`."""
+    if reach["reachable"] is None:
+        return f"reach ({reach['robot']}): not checked: {reach['error']}"
+    head = f"reach ({reach['robot']}): " + (
+        "the commanded path stays within reach"
+        if reach["reachable"]
+        else f"would stop at t={reach['stop_t_s']:.2f} s ({reach['stop_reason']})"
+    )
+    if reach["min_manipulability"] is None:
+        return head
+    return (
+        f"{head}; min manipulability {reach['min_manipulability']:.3f}, joint-limit margin "
+        f"{reach['min_limit_margin_deg']:.1f} deg ({reach['min_limit_margin_axis']})"
+    )
+
+
+def _recording_session(
+    input_csv: Path, press: list[float] | None, params: ControllerParams, writer: Any
+) -> tuple[SessionResult, str]:
+    dt = params.extrapolation.sample_time
+    presses = sorted(press or [])
+    if not presses:
+        fail("--input needs at least one --press time")
+    try:
+        rec = read_recording(input_csv)
+    except (RecordingError, ValueError) as exc:
+        fail(str(exc))
+    late = [p for p in presses if not rec.t[0] < p <= rec.t[-1]]
+    if late:
+        fail(f"--press {late[0]:g} s is outside the recording ({rec.t[0]:g} to {rec.t[-1]:g} s)")
+    finite = np.flatnonzero(np.all(np.isfinite(rec.poses), axis=1))
+    if finite.size == 0:
+        fail(f"{input_csv}: no row with 6 finite numbers to start from")
+    settings = CellSettings(
+        controller=params, start_pose=tuple(float(v) for v in rec.poses[finite[0]])
+    )
+    n_cycles = int(np.floor((rec.t[-1] - rec.t[0]) / dt + 1e-9)) + 1
+    result = run_cell_session(
+        rec.t - rec.t[0],
+        rec.poses,
+        [p - rec.t[0] for p in presses],
+        settings,
+        n_cycles,
+        log=writer,
+    )
+    return result, f"{input_csv.name}: session"
+
+
+def _welder_session(
+    pattern: str,
+    extrapolate_at: float,
+    resume_at: float,
+    duration: float | None,
+    seed: int,
+    wobble: float,
+    camera: bool,
+    params: ControllerParams,
+    writer: Any,
+) -> tuple[SessionResult, str]:
+    if pattern not in PATTERNS:
+        fail(f"--pattern must be one of {', '.join(PATTERNS)}, got {pattern!r}")
+    if not 0 < extrapolate_at < resume_at:
+        fail(
+            f"--extrapolate-at ({extrapolate_at:g} s) must be positive and before "
+            f"--resume-at ({resume_at:g} s)"
+        )
+    total = duration if duration is not None else resume_at + 20.0
+    if not total > resume_at:
+        fail(f"--duration ({total:g} s) must be longer than --resume-at ({resume_at:g} s)")
+    try:
+        welder = SessionWelder(
+            pattern=pattern,
+            duration_s=total,
+            handover_times=(extrapolate_at,),
+            wobble_mm=wobble,
+            seed=seed,
+        )
+        result = simulate_welder_session(
+            welder,
+            (extrapolate_at, resume_at),
+            params,
+            camera=DEFAULT_CAMERA if camera else None,
+            log=writer,
+        )
+    except ValueError as exc:
+        fail(str(exc))
+    return result, f"{pattern} session (method {params.method}, seed {seed})"
+
+
 @app.command()
 def session(
-    output: Annotated[Path, typer.Option("--output", "-o", help="Session CSV to write.")],
+    output: Annotated[
+        Path,
+        typer.Option(
+            "--output", "-o", help="Session CSV to write, or a session log if it ends in .mcap."
+        ),
+    ],
     pattern: Annotated[str, typer.Option(help=f"Pattern: {', '.join(PATTERNS)}.")] = (
         "christmas-tree"
     ),
@@ -85,11 +181,16 @@ def session(
         Path | None, typer.Option(help="Draw a figure like the paper's Fig. 8.")
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+    log: Annotated[
+        Path | None, typer.Option("--log", help="Also write the session log (MCAP) here.")
+    ] = None,
 ) -> None:
     """Simulate a welding session: weld, hand over, reposition, take over again.
 
     The synthetic welder (or a recording with --input and --press) drives the handover
-    controller cycle by cycle. Writes the commanded trajectory with the state per sample.
+    controller cycle by cycle. Writes the commanded trajectory with the state per sample
+    (CSV), or with -o FILE.mcap or --log FILE the session log (MCAP: every frame, press,
+    cycle, event and fit; `teleweld replay` and `teleweld export` read it).
     """
     if method not in METHODS:
         fail(f"--method {method!r} is unknown; choose one of {', '.join(sorted(METHODS))}")
@@ -100,67 +201,42 @@ def session(
         )
     if press and list(press) != sorted(press):
         fail(f"--press times must increase, got {', '.join(f'{p:g}' for p in press)}")
+    mcap = output.suffix.lower() == ".mcap"
+    if mcap and log is not None:
+        fail(f"-o {output} is already the session log; --log is for a CSV -o")
+    log_path = output if mcap else log
     ensure_writable(output)
+    ensure_writable(log)
     ensure_writable(plot)
     params = ControllerParams(extrapolation=ExtrapolationParams(), method=method)
-    dt = params.extrapolation.sample_time
-    if input_csv is not None:
-        presses = sorted(press or [])
-        if not presses:
-            fail("--input needs at least one --press time")
-        try:
-            rec = read_recording(input_csv)
-        except (RecordingError, ValueError) as exc:
-            fail(str(exc))
-        late = [p for p in presses if not rec.t[0] < p <= rec.t[-1]]
-        if late:
-            fail(
-                f"--press {late[0]:g} s is outside the recording ({rec.t[0]:g} to {rec.t[-1]:g} s)"
+    writer = None
+    if log_path is not None:
+        from teleweld.sessionlog import SessionLogWriter
+
+        writer = SessionLogWriter.open(log_path, metadata={"writer": "teleweld session"})
+        if writer.failed:
+            fail(str(writer.error))
+    try:
+        if input_csv is not None:
+            result, title = _recording_session(input_csv, press, params, writer)
+        else:
+            result, title = _welder_session(
+                pattern, extrapolate_at, resume_at, duration, seed, wobble, camera, params, writer
             )
-        finite = np.flatnonzero(np.all(np.isfinite(rec.poses), axis=1))
-        if finite.size == 0:
-            fail(f"{input_csv}: no row with 6 finite numbers to start from")
-        settings = CellSettings(
-            controller=params, start_pose=tuple(float(v) for v in rec.poses[finite[0]])
-        )
-        n_cycles = int(np.floor((rec.t[-1] - rec.t[0]) / dt + 1e-9)) + 1
-        result = run_cell_session(
-            rec.t - rec.t[0], rec.poses, [p - rec.t[0] for p in presses], settings, n_cycles
-        )
-        title = f"{input_csv.name}: session"
-    else:
-        if pattern not in PATTERNS:
-            fail(f"--pattern must be one of {', '.join(PATTERNS)}, got {pattern!r}")
-        if not 0 < extrapolate_at < resume_at:
-            fail(
-                f"--extrapolate-at ({extrapolate_at:g} s) must be positive and before "
-                f"--resume-at ({resume_at:g} s)"
-            )
-        total = duration if duration is not None else resume_at + 20.0
-        if not total > resume_at:
-            fail(f"--duration ({total:g} s) must be longer than --resume-at ({resume_at:g} s)")
-        try:
-            welder = SessionWelder(
-                pattern=pattern,
-                duration_s=total,
-                handover_times=(extrapolate_at,),
-                wobble_mm=wobble,
-                seed=seed,
-            )
-            result = simulate_welder_session(
-                welder,
-                (extrapolate_at, resume_at),
-                params,
-                camera=DEFAULT_CAMERA if camera else None,
-            )
-        except ValueError as exc:
-            fail(str(exc))
-        title = f"{pattern} session (method {method}, seed {seed})"
-    write_session_csv(result, output)
+    finally:
+        if writer is not None:
+            writer.close()
+    if writer is not None and writer.failed:
+        fail(f"the session ran but its log could not be written: {writer.error}")
+    if not mcap:
+        write_session_csv(result, output)
     if plot is not None:
         plot_session(result, plot, title=title)
+    summary = result.summary()
+    summary["reach"] = reach_report(result.command, result.sample_time)
     if as_json:
-        typer.echo(json.dumps(result.summary()))
+        typer.echo(json.dumps(summary))
     else:
         typer.echo(f"{title}: wrote {result.t.size} cycles to {output}")
         typer.echo(_describe(result))
+        typer.echo(f"  {reach_text(summary['reach'])}")

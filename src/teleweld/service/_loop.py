@@ -34,7 +34,7 @@ from teleweld.service._config import ServiceConfig, cell_settings
 from teleweld.service._inputs import InputSockets
 from teleweld.service._rsilink import RsiLink
 from teleweld.service._telemetry import CycleReporter, TelemetrySender
-from teleweld.sessionlog import SessionLogSink, settings_json
+from teleweld.sessionlog import CellLogger, SessionLogSink
 from teleweld.wire import AlarmKind, CellPhase
 
 __all__ = ["LatencyStats", "Service", "ServiceSummary", "run_service", "warm_up"]
@@ -470,18 +470,14 @@ class Service:
         log = self.config.log
         if not log.path:
             return None
-        metadata = {
-            "writer": "teleweld serve",
-            "config": self.config.source,
-            "method": settings.controller.method,
-            "cycle_time_s": repr(settings.cycle_time),
-            "cell_settings": settings_json(settings),
-        }
+        metadata = {"writer": "teleweld serve", "config": self.config.source}
         sink = SessionLogSink.open(
             log.path, capacity=log.queue_capacity, fsync=log.fsync, metadata=metadata
         )
         if sink.failed:
             _log.error("session log: %s; the cell goes on without it", sink.error)
+        else:
+            CellLogger(sink).write_settings(settings, writer="teleweld serve")
         return sink
 
     def _gc_interval_ns(self) -> int:

@@ -253,6 +253,7 @@ def run_cell_session(
     n_cycles: int,
     *,
     weld: SyntheticWeld | None = None,
+    log: Any = None,
 ) -> SessionResult:
     """Drive a :class:`~teleweld.cell.CellCycle` -- the service's own cycle -- offline.
 
@@ -275,6 +276,9 @@ def run_cell_session(
         How many cycles to run.
     weld : SyntheticWeld, optional
         Kept in the result for scoring against ground truth.
+    log : SessionLogWriter or SessionLogSink, optional
+        Also write the session log: the settings, then every cycle through
+        :class:`~teleweld.sessionlog.CellLogger`, the same records as the service's.
 
     Returns
     -------
@@ -296,6 +300,12 @@ def run_cell_session(
     hand = np.full((n_cycles, 6), np.nan)
     pending = sorted(float(p) for p in presses)
     finite = np.all(np.isfinite(frame_poses), axis=1)
+    logger = None
+    if log is not None:
+        from teleweld.sessionlog import CellLogger
+
+        logger = CellLogger(log, frame_source="session")
+        logger.write_settings(settings, writer="teleweld session")
     i = j = 0
     try:
         for k in range(n_cycles):
@@ -308,7 +318,11 @@ def run_cell_session(
                 cycle_input.add_press("session", t)
                 j += 1
             cycle_input.t, cycle_input.robot_pose = t, settings.start_pose
+            if logger is not None:
+                logger.take_inputs(cycle_input)
             cycle.update(cycle_input, out)
+            if logger is not None:
+                logger.record(cycle_input, out, cycle)
             velocity = cycle.controller.limiter.velocity
             trace.record(k, out.command, velocity, out.state.value, out.compute_ns)
             if out.hand is not None:
@@ -377,6 +391,7 @@ def simulate_welder_session(
     params: ControllerParams | None = None,
     *,
     camera: CameraModel | None = DEFAULT_CAMERA,
+    log: Any = None,
 ) -> SessionResult:
     """The paper's experiment offline: welder → camera → the service's cell cycle.
 
@@ -393,6 +408,9 @@ def simulate_welder_session(
         Controller parameters.
     camera : CameraModel or None
         The camera; None sends the 250 Hz hand motion itself, one frame per cycle.
+    log : SessionLogWriter or SessionLogSink, optional
+        Also write the session log (with the welder in its ``teleweld.welder`` metadata,
+        so that a report or a replay can score against the ground truth).
 
     Returns
     -------
@@ -407,4 +425,10 @@ def simulate_welder_session(
         frames = camera_frames(weld, camera, seed=welder.seed + 1)
         frame_t, frame_poses = frames.t, frames.poses
     settings = CellSettings(controller=params, start_pose=tuple(float(v) for v in weld.truth[0]))
-    return run_cell_session(frame_t, frame_poses, presses, settings, weld.t.size, weld=weld)
+    if log is not None:
+        from teleweld.session._fromlog import WELDER_METADATA, welder_metadata
+
+        log.write_metadata(WELDER_METADATA, welder_metadata(welder))
+    return run_cell_session(
+        frame_t, frame_poses, presses, settings, weld.t.size, weld=weld, log=log
+    )

@@ -24,7 +24,7 @@ the filter (``/diagnostics``) and the seam as a 3-D line. Standard ROS 2 message
   store the cell's settings in the log and :func:`settings_with` applies overrides.
 """
 
-from teleweld.sessionlog._cell import DIAGNOSTICS_INTERVAL_S, CellLogger
+from teleweld.sessionlog._cell import CELL_METADATA, DIAGNOSTICS_INTERVAL_S, CellLogger
 from teleweld.sessionlog._config import (
     SETTINGS_KEY,
     SETTINGS_SECTIONS,
@@ -63,6 +63,7 @@ from teleweld.sessionlog._writer import (
 )
 
 __all__ = [
+    "CELL_METADATA",
     "CUSTOM_TYPES",
     "DEFAULT_CHUNK_SIZE",
     "DEFAULT_FLUSH_INTERVAL_S",

@@ -29,7 +29,10 @@ from typing import Any
 
 from teleweld.sessionlog._records import HealthLevel, HealthStatus
 
-__all__ = ["DIAGNOSTICS_INTERVAL_S", "CellLogger"]
+__all__ = ["CELL_METADATA", "DIAGNOSTICS_INTERVAL_S", "CellLogger"]
+
+CELL_METADATA = "teleweld.cell"
+"""Name of the metadata record with the cell's settings (what a replay rebuilds)."""
 
 DIAGNOSTICS_INTERVAL_S = 1.0
 """Cell time between two ``/diagnostics`` messages."""
@@ -78,6 +81,28 @@ class CellLogger:
         self._frame_seq = 0
         self._press_seq = 0
         self._start_written = False
+
+    def write_settings(self, settings: Any, **facts: str) -> None:
+        """Store the cell's settings (metadata ``teleweld.cell``), once, before the cycles.
+
+        Parameters
+        ----------
+        settings : CellSettings
+            The settings the cell runs with.
+        **facts : str
+            More to store beside them (``writer="teleweld serve"``, ...).
+        """
+        from teleweld.sessionlog._config import SETTINGS_KEY, settings_json
+
+        self.log.write_metadata(
+            CELL_METADATA,
+            {
+                SETTINGS_KEY: settings_json(settings),
+                "method": str(settings.controller.method),
+                "cycle_time_s": repr(float(settings.cycle_time)),
+                **{k: str(v) for k, v in facts.items()},
+            },
+        )
 
     def take_inputs(self, cycle_input: Any) -> None:
         """Keep the frames and presses of the cycle about to run (call before ``update``)."""
