@@ -45,10 +45,17 @@ def test_headless_demo_runs_the_cell_and_writes_the_report(tmp_path):
     assert robot_cycles == pytest.approx(DURATION / 0.004, abs=2)
     assert executed.t.size == robot_cycles
     assert np.allclose(np.diff(executed.t), 0.004)
-    # one telemetry row per answered cycle; any lost datagram is counted and filled
-    telemetry = summary["telemetry"]
-    assert session.t.size == telemetry["received"] + telemetry["missing_cycles"]
+    # the report is made from the session log the service wrote: one row per cycle the
+    # service counted itself, a log closed cleanly, nothing dropped
     assert session.t.size == summary["service"]["cycles"]
+    assert summary["log"]["counts"]["/teleweld/state"] == summary["service"]["cycles"]
+    assert not summary["log"]["truncated"]
+    assert summary["service"]["log"]["dropped"] == 0 and not summary["service"]["log"]["failed"]
+    assert (
+        summary["log"]["counts"]["/teleweld/camera/frame"] == summary["service"]["pose"]["received"]
+    )
+    assert summary["reach"]["robot"] == "KUKA KR 6 R900 sixx"
+    assert summary["reach"]["reachable"] is True  # a 5 s weave in front of the robot
     assert np.allclose(np.diff(session.t), 0.004)
     assert [s["state"] for s in summary["sections"]] == ["tracking"]
     assert (out / "session.png").stat().st_size > 10_000

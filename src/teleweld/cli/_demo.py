@@ -3,14 +3,14 @@
 Processes: the service (``teleweld serve``), the KUKA RSI robot simulator and the synthetic
 welder's pose simulator (50 Hz camera), each in its own process (:class:`teleweld.service.
 Cell`); in this process the GUI server (http://127.0.0.1:8000), which also relays the
-welder's poses and presses so that the page can switch the cell to the pen. The telemetry
-is recorded and becomes the report in ``out/demo/``.
+welder's poses and presses so that the page can switch the cell to the pen. The service
+writes ``session.mcap`` into the output folder as it runs, and the report there is made
+from it (:mod:`teleweld.cli._demo_report`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import logging
 import math
 import time
@@ -18,10 +18,10 @@ import webbrowser
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
 
 from teleweld.cli._app import app, fail
+from teleweld.cli._demo_report import LOG_NAME, write_demo_report
 from teleweld.motion import PATTERNS
 
 __all__ = ["demo", "demo_presses"]
@@ -66,22 +66,6 @@ def demo_presses(duration: float) -> tuple[float, ...]:
     if second < first + 2.0:
         return (first,)
     return (round(first, 3), round(second, 3))
-
-
-def _plain(value: Any) -> Any:
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return _plain(dataclasses.asdict(value))
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return None  # arrays (trajectories, latencies) go to CSV files, not the summary
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _robot_start_pose() -> tuple[float, ...]:
@@ -162,6 +146,7 @@ def demo(
     presses = demo_presses(duration)
     # Every UDP port of the cell is ephemeral, so a demo never collides with anything.
     config = service.ServiceConfig().with_ports(rsi_port=0, pose_port=0, footswitch_port=0)
+    config = dataclasses.replace(config, log=service.LogConfig(path=str(output_dir / LOG_NAME)))
     gui, recorder, telemetry_port, pose_options = _start_page(
         headless, gui_host, gui_port, gui_token, config.box
     )
@@ -210,8 +195,8 @@ def demo(
         pen_used = gui is not None and gui.app.state.poses.forwarded["pen"] > 0
         if gui is not None:
             gui.stop()
-        messages = recorder.stop()
-    _report(output_dir, messages, result, config, presses, pattern, seed, duration, pen_used)
+        recorder.stop()
+    write_demo_report(output_dir, result, config, presses, pattern, seed, duration, pen_used)
     if interrupted or result is None:
         raise typer.Exit(code=1)
 
@@ -252,103 +237,3 @@ def _start_page(
         "footswitch_port": state.footswitch_relay_address[1],
     }
     return gui, recorder, state.telemetry_address[1], options
-
-
-def _hand_in_robot_frame(session: Any) -> Any:
-    """The session with the hand shifted by the offset at which tracking started.
-
-    The hand lives in the input box's frame and the robot in its own, hundreds of mm apart;
-    the controller starts tracking relative to where the robot stands, so the hand plus
-    that first offset is where the robot would be had it followed the hand all along
-    (the offline session starts the robot at the hand, so its figure needs no shift).
-    """
-    both = np.flatnonzero(np.all(np.isfinite(session.hand[:, :3]), axis=1))
-    if both.size == 0:
-        return session
-    hand = session.hand.copy()
-    hand[:, :3] += session.command[both[0], :3] - session.hand[both[0], :3]
-    return dataclasses.replace(session, hand=hand)
-
-
-def _report(
-    output_dir: Path,
-    messages: list[dict[str, Any]],
-    result: Any,
-    config: Any,
-    presses: tuple[float, ...],
-    pattern: str,
-    seed: int,
-    duration: float,
-    pen_used: bool,
-) -> None:
-    """Write session.csv, session.png, executed.csv and summary.json; print the gist."""
-    from teleweld.cli._session import _describe
-    from teleweld.gui import session_from_telemetry
-    from teleweld.recording import write_recording
-    from teleweld.session import SessionWelder, plot_session, write_session_csv
-
-    dt = config.cycle_time
-    weld = None
-    if not pen_used:  # the welder's ground truth, as the pose simulator computed it
-        weld = SessionWelder(
-            pattern=pattern,
-            duration_s=duration + 1.0,
-            handover_times=presses[0::2],
-            seed=seed,
-            box=config.box,
-        ).weld(dt)
-    try:
-        recorded = session_from_telemetry(messages, dt, weld=weld)
-    except ValueError as exc:
-        fail(f"no report: {exc}")
-    session = recorded.result
-    output_dir.mkdir(parents=True, exist_ok=True)
-    (output_dir / "executed.csv").unlink(missing_ok=True)  # from an earlier run
-    write_session_csv(session, output_dir / "session.csv")
-    plot_session(
-        _hand_in_robot_frame(session),
-        output_dir / "session.png",
-        title=f"{pattern} seam in real time (teleweld demo, method "
-        f"{config.controller.method}): tracking → extrapolation → back",
-    )
-    summary = session.summary()
-    summary.pop("compute_us", None)
-    summary["alarms"] = recorded.alarms
-    summary["telemetry"] = {
-        "received": recorded.received,
-        "missing_cycles": recorded.missing,
-        "first_cycle": recorded.first_cycle,
-    }
-    summary["presses_scheduled_s"] = list(presses)
-    summary["pen_used"] = pen_used
-    if result is not None:
-        robot = result.robot
-        if robot is not None and len(robot.t):
-            write_recording(
-                output_dir / "executed.csv",
-                robot.t,
-                robot.poses,
-                comments=["teleweld demo: the robot simulator's commanded pose per packet"],
-            )
-        summary["service"] = _plain(result.service)
-        summary["robot"] = _plain(robot)
-        summary["pose_source"] = _plain(result.pose_source)
-    (output_dir / "summary.json").write_text(json.dumps(_plain(summary), indent=2) + "\n")
-    typer.echo(
-        f"demo: {recorded.received} cycles of telemetry ({session.t[-1]:.1f} s), "
-        f"{recorded.missing} missing"
-    )
-    lines = _describe(session).split("\n")[:-1]  # the last line is the offline compute time
-    typer.echo("\n".join(lines) if lines else "  no handover")
-    if result is not None:
-        compute = result.service.compute
-        robot = result.robot
-        typer.echo(
-            f"  service cycle: {compute.text()}; robot: "
-            f"{robot.on_time if robot else 0} on time, {robot.late if robot else 0} late; "
-            f"{len(recorded.alarms)} alarms"
-        )
-    files = ["session.csv", "session.png", "summary.json"]
-    if (output_dir / "executed.csv").exists():
-        files.insert(2, "executed.csv")
-    typer.echo(f"report: {output_dir}/{', '.join(files)}")

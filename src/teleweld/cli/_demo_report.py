@@ -1,0 +1,164 @@
+"""The demo's report, made from the session log the service wrote: one source of truth.
+
+``session.mcap`` (written by the service beside its loop) is read back
+(:func:`teleweld.sessionlog.read_session`) and becomes ``session.png`` (like the paper's
+Fig. 8), ``summary.json`` (switches, sections with the shape error against the synthetic
+welder's ground truth, fits, refusals, alarms, the reach of the KR 6 R900 sixx, and what
+the processes counted) and the CSV tables of ``teleweld export`` (``session.csv``,
+``cycles.csv``, ``frames.csv``, ...), plus ``executed.csv`` (the robot simulator's poses).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import typer
+
+from teleweld.cli._app import fail
+
+__all__ = ["LOG_NAME", "write_demo_report"]
+
+LOG_NAME = "session.mcap"
+"""The session log's name in the demo's output folder."""
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return _plain(dataclasses.asdict(value))
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return None  # arrays (trajectories, latencies) go to CSV files, not the summary
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _hand_in_robot_frame(session: Any) -> Any:
+    """The session with the hand shifted by the offset at which tracking started.
+
+    The hand lives in the input box's frame and the robot in its own, hundreds of mm apart;
+    the controller starts tracking relative to where the robot stands, so the hand plus
+    that first offset is where the robot would be had it followed the hand all along.
+    """
+    both = np.flatnonzero(np.all(np.isfinite(session.hand[:, :3]), axis=1))
+    if both.size == 0:
+        return session
+    hand = session.hand.copy()
+    hand[:, :3] += session.command[both[0], :3] - session.hand[both[0], :3]
+    return dataclasses.replace(session, hand=hand)
+
+
+def _summary(session: Any, log: Any, result: Any, extra: dict[str, Any]) -> dict[str, Any]:
+    from teleweld.session import reach_report
+
+    summary = session.summary()
+    summary.pop("compute_us", None)
+    summary["reach"] = reach_report(session.command, session.sample_time)
+    summary["log"] = {
+        "path": log.path,
+        "truncated": log.truncated,
+        "problem": log.problem,
+        "counts": log.counts,
+    }
+    summary.update(extra)
+    if result is not None:
+        summary["service"] = _plain(result.service)
+        summary["robot"] = _plain(result.robot)
+        summary["pose_source"] = _plain(result.pose_source)
+    return summary
+
+
+def write_demo_report(
+    output_dir: Path,
+    result: Any,
+    config: Any,
+    presses: tuple[float, ...],
+    pattern: str,
+    seed: int,
+    duration: float,
+    pen_used: bool,
+) -> None:
+    """Write the report of a demo from its ``session.mcap``; print the gist.
+
+    Parameters
+    ----------
+    output_dir : Path
+        The demo's output folder (holds ``session.mcap``).
+    result : CellResult or None
+        What the processes reported (None if the cell failed).
+    config : ServiceConfig
+        The service's configuration.
+    presses : tuple of float
+        The scheduled presses (s).
+    pattern : str
+        The welder's pattern.
+    seed : int
+        The welder's seed.
+    duration : float
+        The demo's length (s).
+    pen_used : bool
+        Whether the page's pen drove the cell (then there is no ground truth).
+    """
+    from teleweld.cli._session import _describe, reach_text
+    from teleweld.recording import write_recording
+    from teleweld.session import SessionWelder, plot_session, session_from_log
+    from teleweld.sessionlog import SessionLogError, export_csv, read_session
+
+    log_path = output_dir / LOG_NAME
+    try:
+        log = read_session(log_path)
+        weld = None
+        if not pen_used:  # the welder's ground truth, as the pose simulator computed it
+            weld = SessionWelder(
+                pattern=pattern,
+                duration_s=duration + 1.0,
+                handover_times=presses[0::2],
+                seed=seed,
+                box=config.box,
+            ).weld(config.cycle_time)
+        session = session_from_log(log, weld=weld)
+    except (SessionLogError, ValueError) as exc:
+        fail(f"no report: {exc}")
+    (output_dir / "executed.csv").unlink(missing_ok=True)  # from an earlier run
+    files = [LOG_NAME, *(p.name for p in export_csv(log, output_dir))]
+    plot_session(
+        _hand_in_robot_frame(session),
+        output_dir / "session.png",
+        title=f"{pattern} seam in real time (teleweld demo, method "
+        f"{config.controller.method}): tracking → extrapolation → back",
+    )
+    extra = {"presses_scheduled_s": list(presses), "pen_used": pen_used}
+    summary = _summary(session, log, result, extra)
+    if result is not None and result.robot is not None and len(result.robot.t):
+        write_recording(
+            output_dir / "executed.csv",
+            result.robot.t,
+            result.robot.poses,
+            comments=["teleweld demo: the robot simulator's commanded pose per packet"],
+        )
+        files.append("executed.csv")
+    (output_dir / "summary.json").write_text(json.dumps(_plain(summary), indent=2) + "\n")
+    files += ["session.png", "summary.json"]
+    truncated = f" (truncated: {log.problem})" if log.truncated else ""
+    typer.echo(f"demo: {session.t.size} cycles in {log_path} ({session.t[-1]:.1f} s){truncated}")
+    lines = _describe(session).split("\n")[:-1]  # the last line is the offline compute time
+    typer.echo("\n".join(lines) if lines else "  no handover")
+    typer.echo(f"  {reach_text(summary['reach'])}")
+    if result is not None:
+        compute, robot = result.service.compute, result.robot
+        typer.echo(
+            f"  service cycle: {compute.text()}; robot: "
+            f"{robot.on_time if robot else 0} on time, {robot.late if robot else 0} late; "
+            f"{len(summary['alarms'])} alarms"
+        )
+    typer.echo(f"report: {output_dir}/{', '.join(files)}")
