@@ -1,0 +1,135 @@
+"""The service writes its session log beside the loop: what it took in, cycle by cycle.
+
+The service runs in a thread of the test; the test plays the robot packet by packet (the
+robot simulator formats the packets) and the pose source datagram by datagram, so the truth
+is what the test sent and what the robot got back: every frame in the log is the frame sent
+(bit for bit, with the cycle that took it in), and every logged command is the correction
+the robot received plus the start pose. A log that cannot be written (a full disk: /dev/full;
+a folder that is a file) raises the ``log-failed`` alarm and the robot is still answered.
+"""
+
+import contextlib
+import json
+import socket
+import threading
+
+import numpy as np
+import pytest
+
+from teleweld.robot import DEFAULT_START_POSE, RobotSimulator, parse_sen_reply
+from teleweld.service import Service, parse_config
+from teleweld.sessionlog import inputs_per_cycle, read_session
+from teleweld.wire import encode_footswitch, encode_pose
+
+START = np.array(DEFAULT_START_POSE)
+AXES = ("X", "Y", "Z", "A", "B", "C")
+N_PACKETS = 300
+
+
+def make_config(log_path):
+    return parse_config(
+        {
+            "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
+            "extrapolation": {"fit_window_s": 2.0},
+            "controller": {"fit_worker": "thread"},  # no worker process in-process
+            "log": {"path": str(log_path)},
+        },
+        source="test",
+    )
+
+
+@contextlib.contextmanager
+def running(config):
+    service = Service(config)
+    result = {}
+    ready = threading.Event()
+
+    def run():
+        result["summary"] = service.run(on_ready=lambda addresses: ready.set())
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    assert ready.wait(60), "the service did not come up"
+    robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    robot.settimeout(5.0)
+    try:
+        yield service, robot, result
+    finally:
+        service.stop()
+        thread.join(20)
+        robot.close()
+        service.close()
+
+
+def play(service, robot, rng):
+    """Frames every 5th packet, two presses; returns what was sent and what came back."""
+    formatter = RobotSimulator(port=service.addresses["rsi"][1])
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    frames, presses, corrections = [], [], []
+    for k in range(N_PACKETS):
+        if k % 5 == 0:
+            pose = np.array([150.0, 0.0, 0.0, 0.0, 15.0, 0.0]) + rng.normal(0.0, 0.3, 6)
+            datagram = encode_pose(k, 0.004 * k + rng.uniform(0, 1e-3), pose.tolist())
+            sender.sendto(datagram, service.addresses["pose"])
+            sent = json.loads(datagram)  # what is on the wire (rounded by the encoder)
+            frames.append((k + 1, sent["t"], sent["pose"]))
+        if k in (150, 220):
+            sender.sendto(encode_footswitch(k, "pedal"), service.addresses["footswitch"])
+            presses.append(k + 1)
+        robot.sendto(formatter.rob_packet(4 * k, DEFAULT_START_POSE, 0), service.addresses["rsi"])
+        reply = parse_sen_reply(robot.recv(65536))
+        assert reply.ipoc == 4 * k
+        corrections.append([float(reply.values[f"RKorr.{a}"]) for a in AXES])
+    sender.close()
+    return frames, presses, np.array(corrections)
+
+
+def test_the_log_holds_every_frame_press_and_command_the_cell_had(tmp_path):
+    path = tmp_path / "session.mcap"
+    with running(make_config(path)) as (service, robot, result):
+        frames, presses, corrections = play(service, robot, np.random.default_rng(3))
+    summary = result["summary"]
+    assert summary.log["path"] == str(path) and not summary.log["failed"]
+    assert summary.log["dropped"] == 0 and summary.log["rejected"] == 0
+    log = read_session(path)
+    assert not log.truncated
+    # every frame, bit for bit as sent, with the (1-based) cycle that took it in
+    assert log.frames.t.size == len(frames)
+    np.testing.assert_array_equal(log.frames.cycle, [c for c, _, _ in frames])
+    np.testing.assert_array_equal(log.frames.sender_time, [t for _, t, _ in frames])
+    np.testing.assert_array_equal(log.frames.poses, np.array([p for _, _, p in frames]))
+    np.testing.assert_array_equal(log.presses.cycle, presses)
+    # one row per packet answered by a cycle, numbered 1..N, at the cell's 4 ms time base
+    assert log.cycles.t.size == N_PACKETS == summary.cycles
+    np.testing.assert_array_equal(log.cycles.cycle, np.arange(1, N_PACKETS + 1))
+    np.testing.assert_allclose(log.cycles.t, 0.004 * np.arange(1, N_PACKETS + 1), atol=1e-9)
+    # the command the robot got (the reply's correction, at the RSI's 4 decimals)
+    np.testing.assert_allclose(log.cycles.command - START, corrections, atol=6e-5)
+    inputs = inputs_per_cycle(log)
+    assert inputs.by == "cycle" and inputs.unused_frames == 0
+    assert log.metadata["teleweld.start"]["cycle"] == "1"
+    assert log.counts["/diagnostics"] >= 1
+    names = {s.name for d in log.diagnostics for s in d.statuses}
+    assert {"teleweld: robot link", "teleweld: input filter", "teleweld: session log"} <= names
+
+
+@pytest.mark.parametrize("where", ["/dev/full", "folder-is-a-file"])
+def test_a_log_that_cannot_be_written_raises_an_alarm_and_the_cell_goes_on(tmp_path, where):
+    if where == "/dev/full":
+        path = "/dev/full"
+        if not __import__("os").path.exists(path):
+            pytest.skip("no /dev/full on this system")
+    else:
+        (tmp_path / "file").write_text("not a folder")
+        path = tmp_path / "file" / "session.mcap"
+    with running(make_config(path)) as (service, robot, result):
+        frames, _, corrections = play(service, robot, np.random.default_rng(4))
+    summary = result["summary"]
+    assert summary.log["failed"] and summary.log["error"]
+    assert [a["kind"] for a in summary.alarms].count("log-failed") == 1  # one condition
+    assert summary.alarms[0]["severity"] == "warning"
+    # the robot was answered every cycle and the cell followed the hand
+    assert summary.replies == N_PACKETS and summary.cycles == N_PACKETS
+    assert summary.pose["accepted"] == len(frames)
+    assert np.all(np.isfinite(corrections))
+    assert summary.phase == "running"
