@@ -14,6 +14,12 @@ process; the ratio says what the service costs over answering at all.
 
     python benchmarks/bench_soak.py --minutes 10
     python benchmarks/bench_soak.py --minutes 2 --hog     # with a CPU hog on the other core
+    python benchmarks/bench_soak.py --minutes 2 --log-compare   # session log off, then on
+
+``--log-compare`` runs the soak twice in one run, the session log (MCAP) off and then on,
+and prints late replies, compute and reply p99 of both, the hand-over cost after the reply,
+the log's size per minute and what writing it costs (re-encoding the log's own records
+through ``SessionLogWriter``, CPU seconds per minute of session).
 """
 
 from __future__ import annotations
@@ -69,7 +75,15 @@ def main() -> None:
     parser.add_argument(
         "--realtime", type=int, default=0, help="SCHED_FIFO priority of the service (0: none)"
     )
+    parser.add_argument(
+        "--log-compare",
+        action="store_true",
+        help="soak with the session log off, then on (each --minutes), and compare",
+    )
     args = parser.parse_args()
+    if args.log_compare:
+        log_compare(args.minutes, args.json)
+        return
     duration = args.minutes * 60.0
     logging.basicConfig(level=logging.ERROR)
 
@@ -188,6 +202,119 @@ def main() -> None:
                 indent=2,
                 default=str,
             )
+
+
+def _soak_with_log(minutes: float, log_path: str) -> tuple:
+    """One soak (defaults, the robot low enough for a long seam); the log on if a path."""
+    from teleweld.robot import DEFAULT_START_POSE
+
+    duration = minutes * 60.0
+    config = parse_config(
+        {
+            "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
+            "limits": {"workspace_min": [-1000.0, -1000.0, -1000.0], "workspace_max": [1000.0] * 3},
+            "log": {"path": log_path},
+        },
+        source="bench_soak --log-compare",
+    )
+    presses, t = [], 20.0
+    while t + 15.0 < duration:
+        presses += [t, t + 12.0]
+        t += 30.0
+    start = (*DEFAULT_START_POSE[:2], 400.0, *DEFAULT_START_POSE[3:])
+    result = run_cell(
+        config,
+        duration,
+        presses=tuple(presses),
+        log_level=logging.ERROR,
+        robot_options={"max_late": 10**9, "start_pose": start},
+    )
+    return result.robot, result.service
+
+
+def _write_cost(path: str) -> tuple[float, float]:
+    """CPU seconds to encode and write the log's own cycles and frames again, and its span."""
+    import os
+    import tempfile
+
+    from teleweld.sessionlog import SessionLogWriter, read_session
+
+    log = read_session(path)
+    c, f = log.cycles, log.frames
+    handle, scratch = tempfile.mkstemp(suffix=".mcap")
+    os.close(handle)
+    started = time.process_time()
+    with SessionLogWriter.open(scratch) as writer:
+        j = 0
+        for i in range(c.t.size):
+            while j < f.t.size and f.cycle[j] <= c.cycle[i]:
+                writer.write_frame(f.t[j], f.poses[j], sender_time=f.sender_time[j], seq=j)
+                j += 1
+            hand = c.hand[i] if np.all(np.isfinite(c.hand[i])) else None
+            writer.write_cycle(
+                c.t[i],
+                cycle=int(c.cycle[i]),
+                state=str(c.state[i]),
+                command=c.command[i],
+                hand=hand,
+                margin_mm=c.margin_mm[i],
+                command_velocity=c.command_velocity[i],
+                hand_velocity=None if hand is None else c.hand_velocity[i],
+                compute_us=c.compute_us[i],
+                input_t=c.input_t[i],
+            )
+    cpu = time.process_time() - started
+    os.unlink(scratch)
+    return cpu, float(c.t[-1] - c.t[0]) if c.t.size > 1 else 0.0
+
+
+def log_compare(minutes: float, json_path: str | None) -> None:
+    """The soak with the session log off and on, in one run (see the module docstring)."""
+    import os
+    import tempfile
+
+    logging.basicConfig(level=logging.ERROR)
+    folder = tempfile.mkdtemp(prefix="bench-soak-log-")
+    log_path = os.path.join(folder, "session.mcap")
+    figures = {}
+    for name, path in (("off", ""), ("on", log_path)):
+        print(f"soak {minutes:g} min, session log {name}", flush=True)
+        robot, service = _soak_with_log(minutes, path)
+        figures[name] = {
+            "late": robot.late,
+            "robot_p99_us": float(np.percentile(robot.latencies_ns, 99) / 1e3),
+            "compute_p50_us": service.compute.p50_us,
+            "compute_p99_us": service.compute.p99_us,
+            "reply_p99_us": service.reply_latency.p99_us,
+            "after_reply_p50_us": service.telemetry_cost.p50_us,
+            "after_reply_p99_us": service.telemetry_cost.p99_us,
+            "cycles": service.cycles,
+            "log": service.log,
+        }
+    size = os.path.getsize(log_path)
+    cpu, span = _write_cost(log_path)
+    on, off = figures["on"], figures["off"]
+    per_min = size / (span / 60.0) / 1e6 if span else float("nan")
+    figures["log_mb_per_min"] = per_min
+    figures["write_cpu_s_per_min"] = cpu / (span / 60.0) if span else float("nan")
+    for key in ("late", "robot_p99_us", "compute_p50_us", "compute_p99_us", "reply_p99_us",
+                "after_reply_p50_us", "after_reply_p99_us"):  # fmt: skip
+        print(f"  {key:<20} off {off[key]:>10.1f}   on {on[key]:>10.1f}")
+    log = on["log"]
+    print(
+        f"  log: {size / 1e6:.1f} MB for {span:.0f} s = {per_min:.2f} MB/min; "
+        f"{sum(log['counts'].values())} messages, dropped {log['dropped']}, rejected "
+        f"{log['rejected']}, queue high water {log['high_water']}, failed {log['failed']}"
+    )
+    print(
+        f"  write cost (encode + compress + write, one thread): {cpu:.1f} CPU s for "
+        f"{span:.0f} s of session = {100 * cpu / span:.1f} % of a core"
+    )
+    if json_path:
+        with open(json_path, "w") as handle:
+            json.dump(figures, handle, indent=2, default=str)
+    os.unlink(log_path)
+    os.rmdir(folder)
 
 
 if __name__ == "__main__":
