@@ -133,3 +133,61 @@ def test_a_log_that_cannot_be_written_raises_an_alarm_and_the_cell_goes_on(tmp_p
     assert summary.pose["accepted"] == len(frames)
     assert np.all(np.isfinite(corrections))
     assert summary.phase == "running"
+
+
+def test_serve_log_option_sets_the_path_and_check_says_so(tmp_path):
+    from typer.testing import CliRunner
+
+    from teleweld.cli import app
+
+    path = tmp_path / "s.mcap"
+    run = CliRunner().invoke(app, ["serve", "--check", "--log", str(path)])
+    assert run.exit_code == 0, run.output
+    assert f"session log: {path} (MCAP" in run.output
+    run = CliRunner().invoke(app, ["serve", "--check"])
+    assert "session log: off" in run.output
+    assert not path.exists()  # --check writes nothing
+
+
+def test_a_sigkilled_service_leaves_a_log_that_reads_and_replays_to_its_last_flush(tmp_path):
+    import os
+    import signal
+    import time
+
+    from teleweld.service import Cell, CellError
+    from teleweld.session import recorded_settings, replay_session
+
+    path = tmp_path / "killed.mcap"
+    config = parse_config(
+        {
+            "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
+            "extrapolation": {"fit_window_s": 2.0},
+            "log": {"path": str(path)},
+        },
+        source="test",
+    )
+    cell = Cell(config, duration=30.0, pattern="line", robot_options={"max_late": 10**9})
+    with cell:
+        # wait for cycles in the file (the first chunks flushed), never for a set time
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if path.exists() and path.stat().st_size > 50_000:
+                break
+            time.sleep(0.1)
+        os.kill(cell.service.process.pid, signal.SIGKILL)
+        with contextlib.suppress(CellError):
+            cell.wait()
+    log = read_session(path)
+    assert log.truncated and log.problem  # no footer: read up to the last complete chunk
+    n = log.cycles.t.size
+    assert n > 0
+    np.testing.assert_array_equal(log.cycles.cycle, np.arange(1, n + 1))  # a clean prefix
+    assert np.all(np.isfinite(log.cycles.command))
+    # a chunk may end between a cycle's frames and the cycle itself
+    assert log.frames.t.size > 0 and log.frames.cycle.max() <= n + 1
+    # what it holds is enough to replay it: the same commands, bit for bit
+    run = replay_session(log, recorded_settings(log), tmp_path / "replay.mcap")
+    assert run.cycles == n
+    np.testing.assert_array_equal(
+        read_session(tmp_path / "replay.mcap").cycles.command, log.cycles.command
+    )
