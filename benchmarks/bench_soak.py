@@ -16,7 +16,8 @@ process; the ratio says what the service costs over answering at all.
     python benchmarks/bench_soak.py --minutes 2 --hog     # with a CPU hog on the other core
     python benchmarks/bench_soak.py --minutes 2 --log-compare   # session log off, then on
 
-``--log-compare`` runs the soak twice in one run, the session log (MCAP) off and then on,
+``--log-compare`` runs the soak in one run with the session log (MCAP) off and on, in
+``--repeats`` interleaved pairs (off, on, off, on: the spread between pairs is the noise),
 and prints late replies, compute and reply p99 of both, the hand-over cost after the reply,
 the log's size per minute and what writing it costs (re-encoding the log's own records
 through ``SessionLogWriter``, CPU seconds per minute of session).
@@ -80,9 +81,12 @@ def main() -> None:
         action="store_true",
         help="soak with the session log off, then on (each --minutes), and compare",
     )
+    parser.add_argument(
+        "--repeats", type=int, default=2, help="with --log-compare: off/on pairs (default 2)"
+    )
     args = parser.parse_args()
     if args.log_compare:
-        log_compare(args.minutes, args.json)
+        log_compare(args.minutes, args.json, args.repeats)
         return
     duration = args.minutes * 60.0
     logging.basicConfig(level=logging.ERROR)
@@ -268,7 +272,7 @@ def _write_cost(path: str) -> tuple[float, float]:
     return cpu, float(c.t[-1] - c.t[0]) if c.t.size > 1 else 0.0
 
 
-def log_compare(minutes: float, json_path: str | None) -> None:
+def log_compare(minutes: float, json_path: str | None, repeats: int = 2) -> None:
     """The soak with the session log off and on, in one run (see the module docstring)."""
     import os
     import tempfile
@@ -276,31 +280,36 @@ def log_compare(minutes: float, json_path: str | None) -> None:
     logging.basicConfig(level=logging.ERROR)
     folder = tempfile.mkdtemp(prefix="bench-soak-log-")
     log_path = os.path.join(folder, "session.mcap")
-    figures = {}
-    for name, path in (("off", ""), ("on", log_path)):
-        print(f"soak {minutes:g} min, session log {name}", flush=True)
-        robot, service = _soak_with_log(minutes, path)
-        figures[name] = {
-            "late": robot.late,
-            "robot_p99_us": float(np.percentile(robot.latencies_ns, 99) / 1e3),
-            "compute_p50_us": service.compute.p50_us,
-            "compute_p99_us": service.compute.p99_us,
-            "reply_p99_us": service.reply_latency.p99_us,
-            "after_reply_p50_us": service.telemetry_cost.p50_us,
-            "after_reply_p99_us": service.telemetry_cost.p99_us,
-            "cycles": service.cycles,
-            "log": service.log,
-        }
+    runs: dict[str, list[dict]] = {"off": [], "on": []}
+    for repeat in range(repeats):  # interleaved, so a change of the machine's load shows
+        for name, path in (("off", ""), ("on", log_path)):
+            print(f"soak {minutes:g} min, session log {name} ({repeat + 1}/{repeats})", flush=True)
+            robot, service = _soak_with_log(minutes, path)
+            runs[name].append(
+                {
+                    "late": robot.late,
+                    "robot_p99_us": float(np.percentile(robot.latencies_ns, 99) / 1e3),
+                    "compute_p50_us": service.compute.p50_us,
+                    "compute_p99_us": service.compute.p99_us,
+                    "reply_p99_us": service.reply_latency.p99_us,
+                    "after_reply_p50_us": service.telemetry_cost.p50_us,
+                    "after_reply_p99_us": service.telemetry_cost.p99_us,
+                    "cycles": service.cycles,
+                    "log": service.log,
+                }
+            )
+    figures: dict = {"runs": runs}
     size = os.path.getsize(log_path)
     cpu, span = _write_cost(log_path)
-    on, off = figures["on"], figures["off"]
     per_min = size / (span / 60.0) / 1e6 if span else float("nan")
     figures["log_mb_per_min"] = per_min
     figures["write_cpu_s_per_min"] = cpu / (span / 60.0) if span else float("nan")
     for key in ("late", "robot_p99_us", "compute_p50_us", "compute_p99_us", "reply_p99_us",
                 "after_reply_p50_us", "after_reply_p99_us"):  # fmt: skip
-        print(f"  {key:<20} off {off[key]:>10.1f}   on {on[key]:>10.1f}")
-    log = on["log"]
+        off = " ".join(f"{r[key]:>8.1f}" for r in runs["off"])
+        on = " ".join(f"{r[key]:>8.1f}" for r in runs["on"])
+        print(f"  {key:<20} off {off}   on {on}")
+    log = runs["on"][-1]["log"]
     print(
         f"  log: {size / 1e6:.1f} MB for {span:.0f} s = {per_min:.2f} MB/min; "
         f"{sum(log['counts'].values())} messages, dropped {log['dropped']}, rejected "
