@@ -83,6 +83,8 @@ class AlarmKind(StrEnum):
     """The fit worker process died and was restarted (a fit pending then was refused)."""
     UNATTENDED_LIMIT = "unattended-limit"
     """The robot extrapolated unattended for its configured limit: it slows to a standstill."""
+    LOG_FAILED = "log-failed"
+    """The session log cannot be written (full disk, unwritable path): the cell goes on."""
 
 
 class Severity(StrEnum):
@@ -109,5 +111,6 @@ ALARM_SEVERITY: dict[AlarmKind, Severity] = {
     AlarmKind.MALFORMED_PACKETS: Severity.ADVISORY,
     AlarmKind.FIT_WORKER: Severity.WARNING,
     AlarmKind.UNATTENDED_LIMIT: Severity.CRITICAL,
+    AlarmKind.LOG_FAILED: Severity.WARNING,
 }
 """The severity of each alarm kind."""
