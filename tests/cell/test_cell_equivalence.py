@@ -47,6 +47,7 @@ def config():
             # the fit's timing is no input; the paper's method continues a 2 s window (the
             # default method refuses one as too short to confirm a period by prediction)
             "controller": {"fit_worker": "inline", "method": "paper"},
+            "rsi": {"handshake_packets": 1},  # the first packet is a cycle, as offline
         },
         source="test",
     )
@@ -73,7 +74,8 @@ def robot_client(service: Service, frame_t, frame_poses) -> np.ndarray:
             j += 1
         time.sleep(max(0.0, next_send - time.perf_counter()))
         ipoc = 1000 + 4 * (k - 1)
-        robot.sendto(formatter.rob_packet(ipoc, DEFAULT_START_POSE, 0), addresses["rsi"])
+        at = DEFAULT_START_POSE if k == 1 else np.add(DEFAULT_START_POSE, corrections[k - 2])
+        robot.sendto(formatter.rob_packet(ipoc, at, 0), addresses["rsi"])  # where it is
         reply = parse_sen_reply(robot.recv(65536))
         assert reply.ipoc == ipoc  # lock-step: one reply per packet, in order
         corrections[k - 1] = [float(reply.values[f"RKorr.{a}"]) for a in AXES]

@@ -23,14 +23,15 @@ from teleweld.service._loop import _Timing
 DT = 0.004
 N = 400
 NO_POSE = 3  # the first packets carry no pose
-LATE_AT = 250  # the packet whose Delay reaches the limit (100)
+LATE_AT = 250  # the packet whose Delay reaches the limit (100), rising by one per packet
 SPEED = 10.0  # mm/s of the hand in y
 
 
 def record_session(path) -> list:
     server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     server.bind(("127.0.0.1", 0))
-    link = RsiLink(server, default_rsi_config())
+    now = [0]  # the link's clock: the robot's packets arrive 4 ms apart
+    link = RsiLink(server, default_rsi_config(), handshake=1, clock=lambda: now[0])
     robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     robot.settimeout(5.0)
     formatter = RobotSimulator(port=server.getsockname()[1])
@@ -40,7 +41,8 @@ def record_session(path) -> list:
         if k < NO_POSE:
             data = f'<Rob Type="KUKA"><IPOC>{ipoc}</IPOC></Rob>'.encode()
         else:
-            data = formatter.rob_packet(ipoc, DEFAULT_START_POSE, 100 if k >= LATE_AT else 0)
+            data = formatter.rob_packet(ipoc, DEFAULT_START_POSE, _delay(k))
+        now[0] += 4_000_000
         robot.sendto(data, server.getsockname())
         packet = link.receive(5.0)
         assert packet is not None
@@ -51,6 +53,10 @@ def record_session(path) -> list:
     server.close()
     assert write_packet_log(path, packets) == N
     return packets
+
+
+def _delay(k: int) -> int:
+    return min(max(k - (LATE_AT - 100), 0), 100)
 
 
 class HandScript:
@@ -66,9 +72,7 @@ def test_rsi_link_records_the_robots_clock_pose_and_late_count(tmp_path):
     packets = record_session(tmp_path / "robot.jsonl")
     assert [p.t for p in packets] == pytest.approx(DT * (1 + np.arange(N)))  # IPOC in ms
     assert [p.pose is None for p in packets] == [k < NO_POSE for k in range(N)]
-    assert [p.late for p in packets[NO_POSE:]] == [
-        100 if k >= LATE_AT else 0 for k in range(NO_POSE, N)
-    ]
+    assert [p.late for p in packets[NO_POSE:]] == [_delay(k) for k in range(NO_POSE, N)]
     assert len({p.sender for p in packets}) == 1  # the sender is kept with each packet
 
 

@@ -10,6 +10,7 @@ import json
 import math
 import socket
 import threading
+import time
 
 import numpy as np
 
@@ -29,6 +30,8 @@ def make_config(telemetry_port=None, **sections):
         link["telemetry_port"] = telemetry_port
     table = {
         "link": {**link, **sections.pop("link", {})},
+        # the first packet locks (the handshake has tests of its own)
+        "rsi": {"handshake_packets": 1, **sections.pop("rsi", {})},
         "extrapolation": {"fit_window_s": 2.0},
         "controller": {"fit_worker": "thread"},  # no worker process for in-process tests
     }
@@ -44,17 +47,33 @@ class RobotClient:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.settimeout(5.0)
         self.formatter = RobotSimulator(port=address[1])
+        self._first: tuple[int, float] | None = None
+        self.at = np.array(DEFAULT_START_POSE)  # where the robot is: start + last RKorr
 
-    def packet(self, ipoc, delay=0, pose=DEFAULT_START_POSE):
-        return self.formatter.rob_packet(ipoc, pose, delay)
+    def packet(self, ipoc, delay=0, pose=None):
+        return self.formatter.rob_packet(ipoc, self.at if pose is None else pose, delay)
 
     def send(self, data):
         self.sock.sendto(data, self.address)
 
     def reply(self):
-        return parse_sen_reply(self.sock.recv(65536))
+        reply = parse_sen_reply(self.sock.recv(65536))
+        if "RKorr.X" in reply.values:  # the robot moves to start + RKorr (absolute mode)
+            self.at = START + [float(reply.values[f"RKorr.{a}"]) for a in AXES]
+        return reply
+
+    def pace(self, ipoc):
+        """Send no earlier than a robot would: IPOC ms after the first packet."""
+        if self._first is None:
+            self._first = (ipoc, time.perf_counter())
+            return
+        due = self._first[1] + (ipoc - self._first[0]) / 1000.0
+        wait = due - time.perf_counter()
+        if 0 < wait < 1.0:
+            time.sleep(wait)
 
     def exchange(self, ipoc, delay=0):
+        self.pace(ipoc)
         self.send(self.packet(ipoc, delay))
         return self.reply()
 
@@ -108,17 +127,18 @@ def test_handshake_echoes_ipoc_and_holds_without_a_pose_source():
 
 def test_late_accounting_follows_the_robots_delay_count():
     with running(make_config()) as (client, _, result):
-        for k, delay in enumerate([0, 0, 3, 3, 5, 5]):
-            assert client.exchange(100 + 4 * k, delay).ipoc == 100 + 4 * k
+        # the robot counts at most one late reply per cycle: Delay +3 comes 3 cycles later
+        for ipoc, delay in [(100, 0), (104, 0), (116, 3), (120, 3), (128, 5), (132, 5)]:
+            assert client.exchange(ipoc, delay).ipoc == ipoc
         # A burst: every packet is either answered or superseded by a newer one.
-        for k in range(6, 12):
+        for k in range(9, 15):
             client.send(client.packet(100 + 4 * k, 5))
         answered = []
         client.sock.settimeout(1.0)
         with contextlib.suppress(TimeoutError):
             while True:
                 answered.append(client.reply().ipoc)
-        assert answered and answered[-1] == 100 + 4 * 11  # the newest is always answered
+        assert answered and answered[-1] == 100 + 4 * 14  # the newest is always answered
     summary = result["summary"]
     assert summary.robot_late == 5 and summary.late == 5
     assert summary.superseded == 6 - len(answered)
@@ -275,6 +295,9 @@ def test_telemetry_reports_every_cycle_without_blocking():
     assert [m["link"]["packets"] for m in messages] == list(range(1, 21))
     assert all(m["phase"] == "waiting-for-camera" for m in messages)
     assert all(m["alarms"] == [] for m in messages)  # waiting is not an alarm
-    assert [e["details"]["to"] for e in messages[0]["events"]] == ["waiting-for-camera"]
+    phases = [e["details"]["to"] for e in messages[0]["events"] if e["kind"] == "phase"]
+    assert phases == ["waiting-for-camera"]
+    robot = [e["message"] for e in messages[0]["events"] if e["kind"] == "robot"]
+    assert len(robot) == 1 and "robot locked at 127.0.0.1:" in robot[0]
     assert all(math.isclose(m["t"], 0.004 * m["cycle"]) for m in messages)
     assert result["summary"].telemetry["sent"] == 20

@@ -33,6 +33,7 @@ import numpy as np
 
 from teleweld.cell._alarms import AlarmBook, AlarmRecord
 from teleweld.cell._frameclock import FrameClock
+from teleweld.cell._link import LinkPacket
 from teleweld.cell._settings import CellSettings
 from teleweld.control import ControllerEvent, Footswitch, HandoverController
 from teleweld.filtering import FilterOutput, FilterStatus, PoseFilter
@@ -64,9 +65,26 @@ class CycleInput:
         6 finite floats (decoded by :func:`teleweld.wire.decode_pose`).
     presses : list of (source, t_read)
         Footswitch presses, already de-duplicated.
+    robot_session : int
+        The robot link's session (:attr:`LinkPacket.session`); a change after the first
+        restarts the cell from :attr:`robot_pose` with zero correction.
+    link_alarms : sequence of (AlarmKind, str)
+        Conditions the robot link sees this cycle (raised into the cell's alarm book).
+    link_events : sequence of (EventKind, str)
+        What the robot link reports once this cycle (an event each).
     """
 
-    __slots__ = ("frames", "link_clamped", "presses", "robot_late", "robot_pose", "t")
+    __slots__ = (
+        "frames",
+        "link_alarms",
+        "link_clamped",
+        "link_events",
+        "presses",
+        "robot_late",
+        "robot_pose",
+        "robot_session",
+        "t",
+    )
 
     def __init__(self) -> None:
         self.t = 0.0
@@ -75,6 +93,15 @@ class CycleInput:
         self.link_clamped = ""
         self.frames: list[tuple[float, float, Sequence[float]]] = []
         self.presses: list[tuple[str, float]] = []
+        self.robot_session = 0
+        self.link_alarms: Sequence[tuple[AlarmKind, str]] = ()
+        self.link_events: Sequence[tuple[EventKind, str]] = ()
+
+    def take_packet(self, packet: LinkPacket, clamped: str) -> None:
+        """The robot-facing inputs from one link packet (and the last reply's clamp)."""
+        self.t, self.robot_pose, self.robot_late = packet.t, packet.pose, packet.late
+        self.robot_session, self.link_clamped = packet.session, clamped
+        self.link_alarms, self.link_events = packet.alarms, packet.events
 
     def add_frame(self, t_sender: float, t_read: float, pose: Sequence[float]) -> None:
         """One pose frame (at most 64 per cycle are kept; the newest win)."""
@@ -157,9 +184,18 @@ class CycleOutput:
 class CellCounters:
     """What a cell took in, for the summary."""
 
-    __slots__ = ("frames", "frames_accepted", "frames_rejected", "presses", "presses_waiting")
+    __slots__ = (
+        "early",
+        "frames",
+        "frames_accepted",
+        "frames_rejected",
+        "presses",
+        "presses_waiting",
+    )
 
     def __init__(self) -> None:
+        self.early = 0
+        """Packets before the controller's next step was due (answered with the same correction)."""
         self.frames = 0
         self.frames_accepted = 0
         self.frames_rejected = 0
@@ -202,6 +238,9 @@ class CellCycle:
         self._box_low = [float(v) for v in s.box.low]
         self._box_high = [float(v) for v in s.box.high]
         self._warning = float(s.box.warning_margin_mm)
+        self._session = 0
+        self._next_due: float | None = None
+        self._events_out: list[ControllerEvent] = []
 
     @property
     def t(self) -> float:
@@ -216,6 +255,11 @@ class CellCycle:
         """Run one cycle: consume ``cycle_input`` (emptied), fill ``out`` (returned)."""
         started = time.perf_counter_ns()
         out.events.clear()
+        session = cycle_input.robot_session
+        if session != self._session:
+            if self._session and self.start_pose is not None:
+                self._restart(cycle_input, out)
+            self._session = session
         starts = self.start_pose is not None or self._can_start(cycle_input)
         t_cell = (self.controller.cycle + starts) * self.cycle_time
         self.alarms.tick(t_cell)
@@ -226,14 +270,18 @@ class CellCycle:
         if self.start_pose is None:
             self.counters.presses_waiting += len(cycle_input.presses)
             out.cycle, out.t, out.correction[:] = self.controller.cycle, t_cell, 0.0
-        else:
+            cycle_input.presses.clear()
+        elif self._due(cycle_input.t):
             self._step(cycle_input, hand, out)
+            cycle_input.presses.clear()
+        else:  # a packet before the controller's next step is due: the same correction
+            self.counters.early += 1
+        self._events_out = out.events
         self._link_alarms(cycle_input)
         self.alarms.expire()
         out.alarms[:] = self.alarms.changes
         out.phase = self.phase
         cycle_input.frames.clear()
-        cycle_input.presses.clear()
         out.compute_ns = time.perf_counter_ns() - started
         return out
 
@@ -244,6 +292,36 @@ class CellCycle:
         close_controller(self.controller)
 
     # -- one cycle, in pieces ---------------------------------------------------------------
+
+    def _due(self, t: float) -> bool:
+        """Whether the controller's next step is due at ``t`` (the link's measured clock).
+
+        The controller steps once per ``cycle_time`` of real time whatever the packet rate:
+        a packet more than half a cycle before the next step's time gets the same
+        correction again (a 2.76 ms sender cannot run the cell 1.45x fast); never more
+        than one step per packet; after a gap the schedule restarts at the packet (time
+        lost is not caught up by faster motion).
+        """
+        c = self.cycle_time
+        due = self._next_due
+        if due is not None and t < due - 0.5 * c:
+            return False
+        self._next_due = (t if due is None or t - due > c else due) + c
+        return True
+
+    def _restart(self, cycle_input: CycleInput, out: CycleOutput) -> None:
+        """The robot started a new session: from its reported pose, zero correction."""
+        pose = cycle_input.robot_pose
+        if pose is None:
+            self.start_pose = None  # wait for the robot to say where it is
+            self.phase = CellPhase.WAITING_FOR_ROBOT
+            return
+        start = np.asarray(pose, dtype=float)
+        self.start_pose = start
+        self.controller.restart(start)
+        out.command[:] = start
+        out.correction[:] = 0.0
+        self._next_due = None
 
     def _can_start(self, cycle_input: CycleInput) -> bool:
         return self._configured_start is not None or cycle_input.robot_pose is not None
@@ -331,6 +409,10 @@ class CellCycle:
             self.alarms.raise_alarm(kind, messages.get(kind, kind.value))
 
     def _link_alarms(self, cycle_input: CycleInput) -> None:
+        for kind, message in cycle_input.link_alarms:
+            self.alarms.raise_alarm(kind, message)
+        for kind, message in cycle_input.link_events:
+            self._events_out.append(ControllerEvent(self.alarms.t, kind, message, {}))
         late = cycle_input.robot_late
         if late is not None and late >= self.settings.max_late:
             self.alarms.raise_alarm(

@@ -36,6 +36,15 @@ class LinkPacket:
         The protocol's packet number (RSI: the IPOC).
     raw : object
         Whatever the link needs to reply (RSI: the parsed ``<Rob>``).
+    session : int
+        The robot session this packet belongs to (1 from the first locked packet on; 0 for
+        links without sessions). A change means the robot restarted: the link's correction
+        is zero again and the cell starts again from :attr:`pose`.
+    alarms : tuple of (AlarmKind, str)
+        Conditions the link sees at this packet (a new session, a robot cycle that differs
+        from the configured one, foreign senders), for the cell's alarm book.
+    events : tuple of (EventKind, str)
+        What happened once at this packet (the link locked to a robot).
     """
 
     t: float
@@ -45,6 +54,9 @@ class LinkPacket:
     sender: tuple[Any, ...]
     sequence: int
     raw: Any = None
+    session: int = 0
+    alarms: tuple[tuple[Any, str], ...] = ()
+    events: tuple[tuple[Any, str], ...] = ()
 
 
 @dataclass
@@ -71,6 +83,14 @@ class LinkCounters:
         Packets refused.
     malformed_reasons : dict of str to int
         Refused packets by reason.
+    foreign : int
+        Packets from other senders than the locked robot (never answered).
+    handshake : int
+        Packets of a would-be robot answered with zero correction before the lock.
+    sessions : int
+        New robot sessions after the first (restarts).
+    delay_refused : int
+        ``<Delay>`` values not believed (not a count that can follow the last one).
     """
 
     packets: int = 0
@@ -82,6 +102,10 @@ class LinkCounters:
     sequence_gaps: int = 0
     malformed: int = 0
     malformed_reasons: dict[str, int] = field(default_factory=dict)
+    foreign: int = 0
+    handshake: int = 0
+    sessions: int = 0
+    delay_refused: int = 0
 
     @property
     def late(self) -> int:
@@ -96,14 +120,15 @@ class LinkCounters:
 
 @runtime_checkable
 class RobotLink(Protocol):
-    """A robot behind a protocol: receive newest-wins, reply, hold, count."""
+    """A robot behind a protocol: receive the robot's newest packet, reply, hold, count."""
 
     def receive(self, timeout_s: float) -> LinkPacket | None:
         """The newest good packet, or None after ``timeout_s`` without one.
 
-        Older queued packets are superseded (their replies could only be late); bad packets
-        are counted in :meth:`counters` (and answered with a hold where the protocol
-        allows), never returned.
+        Only the robot the link serves counts: other senders' packets are counted as foreign
+        and never returned or answered. The robot's older queued packets are superseded
+        (their replies could only be late); bad packets are counted in :meth:`counters`
+        (and answered with a hold where the protocol allows), never returned.
         """
         ...
 

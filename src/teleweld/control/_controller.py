@@ -247,6 +247,23 @@ class HandoverController:
         self._transition: Transition | None = None
         self._j = 0
 
+    def restart(self, pose: np.ndarray) -> None:
+        """The robot restarted at ``pose``: track the hand from there, at rest.
+
+        Any extrapolation, hand-back or pending fit ends (the robot's new session starts
+        with zero correction, so nothing planned for the old one may continue); the next
+        valid hand pose anchors to ``pose``, so the hand moves the robot on from where it
+        stands instead of pulling it back to where it was.
+        """
+        self.limiter.reset(np.asarray(pose, dtype=float))
+        self.state = ControlState.TRACKING
+        self.model = None
+        self._transition = None
+        self._holding = None
+        self._pending = None
+        self._anchored = False
+        self._resume_k = -1
+
     @property
     def t(self) -> float:
         """Controller time of the last step (s)."""

@@ -139,6 +139,9 @@ class CorrectionLimiter:
                     "raise the step limit or the precision"
                 )
         self._offset = [0] * 6
+        self._low = [0] * 6
+        self._high = [0] * 6
+        self._unconfirmed = False
         self.reset(initial)
 
     def _floor_steps(self, value: float) -> int:
@@ -168,6 +171,20 @@ class CorrectionLimiter:
                 )
             steps.append(n)
         self._offset = steps
+        self._low, self._high = list(steps), list(steps)
+        self._unconfirmed = False
+
+    def keep_unconfirmed(self) -> None:
+        """The robot may not have applied the last offset(s): limit the next one against all.
+
+        Call before :meth:`limit` when the robot reports (or the link knows) that its last
+        reply was late or lost: the robot then still holds an earlier offset, and a step
+        limited only against the last one sent could be two steps at once. The next offset
+        is kept within ``±step`` of every offset sent since the last confirmed one (an
+        interval that is never empty: each offset sent obeyed the same rule). Without this
+        call, :meth:`limit` takes the last offset as confirmed.
+        """
+        self._unconfirmed = True
 
     @property
     def offset(self) -> tuple[float, ...]:
@@ -192,6 +209,10 @@ class CorrectionLimiter:
             raise ValueError(f"command must have 6 values (X Y Z A B C), got {len(command)}")
         scale = self._scale
         offset = self._offset
+        if self._unconfirmed:
+            low, high = self._low, self._high
+        else:
+            low, high = offset, offset
         clamped_total = clamped_step = held = False
         new = [0] * 6
         for i in range(6):
@@ -208,11 +229,17 @@ class CorrectionLimiter:
             elif target < -bound:
                 target, clamped_total = -bound, True
             step = self._step[i]
-            if target - previous > step:
-                target, clamped_step = previous + step, True
-            elif previous - target > step:
-                target, clamped_step = previous - step, True
+            if target - low[i] > step:
+                target, clamped_step = low[i] + step, True
+            if high[i] - target > step:
+                target, clamped_step = high[i] - step, True
             new[i] = target
+        if self._unconfirmed:
+            self._low = [min(a, b) for a, b in zip(low, new, strict=True)]
+            self._high = [max(a, b) for a, b in zip(high, new, strict=True)]
+        else:
+            self._low, self._high = new, new
+        self._unconfirmed = False
         self._offset = new
         return LimitedCorrection(
             offset=tuple(n / scale for n in new),

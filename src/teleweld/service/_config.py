@@ -57,6 +57,7 @@ from teleweld.robot import (
     RsiConfigError,
     RsiResponder,
     default_rsi_config,
+    find_correction,
     read_rsi_config,
 )
 from teleweld.service._safety import (
@@ -206,6 +207,19 @@ class RsiSettings:
     values : tuple of (tag, value) pairs
         Fixed values of the other RECEIVE tags of the reply (``DiO``, ``DEF_EStr``, ...);
         tags not given are sent with their type's default, and ``--check`` lists them.
+    robot_address : str
+        The robot's address, ``"host"`` or ``"host:port"``: only its packets are answered.
+        ``""`` (default): the first sender that completes the handshake.
+    handshake_packets : int
+        Consecutive well-formed packets with an advancing IPOC that lock an unconfigured
+        robot (1..100).
+    session_timeout_s : float
+        Robot silence (or an IPOC jump) longer than this starts a new session (0.01..10 s).
+    pose_tolerance_mm : float
+        A reported pose (RIst, else RSol) farther than this from where the last correction
+        put the robot starts a new session (mm, > 0).
+    joint_tolerance_deg : float
+        The same for a joint (``AK``) configuration's AIPos (deg, > 0).
     """
 
     config: str = BUILT_IN
@@ -215,8 +229,25 @@ class RsiSettings:
     correction_step: tuple[float, ...] = (1.0, 1.0, 1.0, 0.5, 0.5, 0.5)
     start_pose: str | tuple[float, ...] = FIRST_PACKET
     values: tuple[tuple[str, Any], ...] = ()
+    robot_address: str = ""
+    handshake_packets: int = 3
+    session_timeout_s: float = 0.25
+    pose_tolerance_mm: float = 20.0
+    joint_tolerance_deg: float = 10.0
 
     def __post_init__(self) -> None:
+        self.robot()  # checks the address
+        h = self.handshake_packets
+        if not (isinstance(h, int) and not isinstance(h, bool) and 1 <= h <= 100):
+            raise ValueError(f"handshake_packets must be an integer 1..100, got {h!r}")
+        for name, low, high in (
+            ("session_timeout_s", 0.01, 10.0),
+            ("pose_tolerance_mm", 1e-3, 1e4),
+            ("joint_tolerance_deg", 1e-3, 360.0),
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and low <= v <= high):
+                raise ValueError(f"{name} must be a number in [{low:g}, {high:g}], got {v!r}")
         if self.mode not in ("absolute", "relative"):
             raise ValueError(f"mode must be 'absolute' or 'relative', got {self.mode!r}")
         if not (isinstance(self.precision, int) and 1 <= self.precision <= 9):
@@ -236,6 +267,31 @@ class RsiSettings:
     def limits(self) -> CorrectionLimits:
         """The correction limits."""
         return CorrectionLimits(self.correction_total, self.correction_step)
+
+    def robot(self) -> tuple[str, int] | None:
+        """The configured robot address (port 0: any port of the host), or None."""
+        text = self.robot_address
+        if not isinstance(text, str):
+            raise ValueError(f"robot_address must be 'host' or 'host:port', got {text!r}")
+        text = text.strip()
+        if not text:
+            return None
+        host, sep, port = text.rpartition(":") if text.count(":") == 1 else (text, "", "")
+        if not sep:
+            host, port = text, "0"
+        if not host or not (port.isdigit() and int(port) <= 65535):
+            raise ValueError(f"robot_address must be 'host' or 'host:port', got {text!r}")
+        return host, int(port)
+
+    def session_options(self) -> dict[str, Any]:
+        """The robot-session keyword arguments of :class:`~teleweld.service.RsiLink`."""
+        return {
+            "robot": self.robot(),
+            "handshake": self.handshake_packets,
+            "session_timeout_s": float(self.session_timeout_s),
+            "pose_tolerance_mm": float(self.pose_tolerance_mm),
+            "joint_tolerance_deg": float(self.joint_tolerance_deg),
+        }
 
     def load(self) -> RsiConfig:
         """The robot's RSI configuration (raises :class:`RsiConfigError`)."""
@@ -499,6 +555,7 @@ def _rsi_section(table: Mapping[str, Any], source: str, base: Path | None) -> Rs
             mode=settings.mode,  # type: ignore[arg-type]
             precision=settings.precision,
             values=dict(settings.values),
+            correction=find_correction(rsi_config),
         )
     except (RsiConfigError, OSError) as exc:
         raise ConfigError(f"{source}: [rsi] config: {exc}") from None
@@ -640,12 +697,14 @@ def describe_config(config: ServiceConfig) -> list[str]:
     """What a service with this configuration would do, one line per fact (``--check``)."""
     link, rsi, c = config.link, config.rsi, config.controller
     rsi_config = rsi.load()
+    element = find_correction(rsi_config)
     responder = RsiResponder(
         rsi_config,
         limits=rsi.limits,
         mode=rsi.mode,  # type: ignore[arg-type]
         precision=rsi.precision,
         values=dict(rsi.values),
+        correction=element,
     )
     p = c.extrapolation
     start = rsi.start_pose if isinstance(rsi.start_pose, str) else _fmt(rsi.start_pose)
@@ -655,6 +714,8 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"reply Type={rsi_config.sentype!r}, mode {rsi.mode}, precision {rsi.precision}, "
         f"cycle {config.cycle_time * 1e3:g} ms, max packet {link.max_packet_bytes} bytes",
         f"RSI start pose: {start}",
+        _mode_line(element.kind, element.element),
+        _robot_line(rsi),
         f"correction limits: total {_fmt(rsi.correction_total)}, per cycle "
         f"{_fmt(rsi.correction_step)} (X Y Z mm, A B C deg)",
         "RSI reply elements defaulted: "
@@ -705,6 +766,32 @@ def describe_config(config: ServiceConfig) -> list[str]:
             f"motion limits allow per cycle ({per_cycle:g} mm): fast moves will be cut"
         )
     return lines
+
+
+def _mode_line(kind: str, element: str) -> str:
+    if kind == "joint":
+        return (
+            f"RSI correction mode: joint ({element} A1..A6 deg, found in the RECEIVE list): "
+            "Cartesian corrections are limited, then turned into joint corrections through "
+            "the KR 6 R900 kinematics from the robot's first AIPos of each session"
+        )
+    return f"RSI correction mode: Cartesian ({element} X Y Z mm, A B C deg)"
+
+
+def _robot_line(rsi: RsiSettings) -> str:
+    robot = rsi.robot()
+    session = (
+        f"new session after {rsi.session_timeout_s * 1e3:g} ms of silence, an IPOC reset or "
+        f"jump, or a pose {rsi.pose_tolerance_mm:g} mm ({rsi.joint_tolerance_deg:g} deg) "
+        "from the last command"
+    )
+    if robot is None:
+        return (
+            f"robot: the first sender of {rsi.handshake_packets} consecutive good packets "
+            f"(set [rsi] robot_address to name it); {session}"
+        )
+    port = "any port" if robot[1] == 0 else f"port {robot[1]}"
+    return f"robot: only {robot[0]} ({port}); {session}"
 
 
 def cell_settings(config: ServiceConfig) -> CellSettings:

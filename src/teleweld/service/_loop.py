@@ -127,6 +127,10 @@ class ServiceSummary:
         Formatting and sending one telemetry datagram (after the reply).
     addresses : dict of str to tuple
         The bound addresses (``rsi``, ``pose``, ``footswitch``).
+    robot : dict
+        The robot link's session facts: the locked robot, the correction element, sessions,
+        IPOC step, measured cycle (ms), foreign packets per sender, refused ``<Delay>``s,
+        handshake packets, packets before the controller's step was due (``early``).
     """
 
     stop_reason: str
@@ -157,6 +161,7 @@ class ServiceSummary:
     compute: LatencyStats
     telemetry_cost: LatencyStats
     addresses: dict[str, tuple[str, int]] = field(default_factory=dict)
+    robot: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as plain, JSON-ready values."""
@@ -173,6 +178,10 @@ class ServiceSummary:
             f"(holds {self.held}), late {self.late} (robot's Delay: {robot}; own: "
             f"{self.own_late}, superseded {self.superseded}), IPOC gaps {self.ipoc_gaps}",
             f"malformed {self.malformed}" + (f" ({reasons})" if reasons else ""),
+            f"robot {self.robot.get('robot')} ({self.robot.get('correction')}): sessions "
+            f"{self.robot.get('sessions')}, foreign packets {self.robot.get('foreign_total', 0)}, "
+            f"refused Delay {self.robot.get('delay_refused', 0)}, measured cycle "
+            f"{self.robot.get('cycle_ms')} ms",
             f"pose datagrams {self.pose['received']} (used {self.pose['accepted']}, malformed "
             f"{self.pose['malformed']}, refused by the filter {self.pose['rejected']}); "
             f"watchdog alarms {self.watchdog_alarms}",
@@ -362,6 +371,7 @@ class Service:
             precision=rsi.precision,
             values=dict(rsi.values),
             max_packet=self.config.link.max_packet_bytes,
+            **rsi.session_options(),
         )
         self.link = link
         cycle = CellCycle(settings)  # its fit worker, if any, starts now
@@ -420,8 +430,7 @@ class Service:
             if end_ns is not None and packet.t_recv_ns >= end_ns:
                 self._stop_reason = "duration"
             inputs.drain(cycle_input, packet.t)
-            cycle_input.t, cycle_input.robot_pose = packet.t, packet.pose
-            cycle_input.robot_late, cycle_input.link_clamped = packet.late, clamped
+            cycle_input.take_packet(packet, clamped)
             cycle.update(cycle_input, out)
             t1 = perf()
             if out.phase is CellPhase.WAITING_FOR_ROBOT:
@@ -507,6 +516,12 @@ class Service:
             compute=timing.stats(timing.compute_ns, timing.n),
             telemetry_cost=timing.stats(timing.tele_ns, timing.n_tele),
             addresses=self.addresses,
+            robot={
+                **link.describe(),
+                "foreign_total": counters.foreign,
+                "handshake": counters.handshake,
+                "early": cell.early,
+            },
         )
         _log.info("service stopped (%s) after %.1f s", summary.stop_reason, run_s)
         return summary

@@ -1,27 +1,43 @@
 """KUKA RSI behind the :class:`~teleweld.cell.RobotLink` protocol: socket, parse, reply, count.
 
-:class:`RsiLink` owns the RSI socket and everything RSI: it takes the newest ``<Rob>``
-packet if several are queued (each older one is still parsed and counted, as *superseded*
-and late, or as malformed), parses it with :func:`teleweld.robot.parse_robot_packet`
-(size-checked, ``<!`` refused before any XML parser sees it), keeps the IPOC bookkeeping
-(gaps, the robot's clock, the ``<Delay>`` count) and answers with the ``<Sen>`` reply that
-:class:`~teleweld.robot.RsiResponder` builds (correction limits applied, IPOC echoed).
+:class:`RsiLink` owns the RSI socket and everything RSI. Each :meth:`RsiLink.receive`
+drains the socket (non-blocking, at most 256 datagrams at a time so a flood cannot hold
+the loop) and answers **one robot**, the one :class:`RobotSession` locked to (a
+configured address, or the first sender that completes a handshake; each handshake
+packet is answered with a zero correction and does not reach the cell):
 
-Bad ``<Rob>`` packets, per reason code of :data:`teleweld.robot.REASONS`:
+* datagrams from anyone else are *foreign*: counted per sender, logged (at most once a
+  second per sender), never parsed, never answered, never superseding the robot's packet;
+* of the robot's datagrams, the newest well-formed one wins: it is parsed with
+  :func:`teleweld.robot.parse_robot_packet` (size-checked, ``<!`` refused before any XML
+  parser sees it); if it is bad, the one before it, and so on; the older ones are counted
+  as *superseded* (and late) without being parsed.
 
-* ``bad-value`` (well-formed, safe XML with a readable IPOC but a NaN or non-number pose,
-  axis or delay value): answered with a *hold* -- the last good correction (absolute mode)
-  or zero change (relative mode) -- so the robot does not count a late reply for a packet it
-  sent itself; the cell does not step (no new information arrived).
-* ``oversize``, ``unsafe``, ``encoding``, ``malformed``, ``wrong-root``, ``missing-ipoc``,
-  ``bad-ipoc``: dropped. Nothing in them -- the IPOC included -- can be trusted; echoing a
-  guessed IPOC could acknowledge a packet the robot never sent. The robot counts one late
-  reply, which is what it is for.
+Bad ``<Rob>`` packets from the robot, per reason code of :data:`teleweld.robot.REASONS`:
+``bad-value`` (a readable IPOC but a NaN or non-number value) is answered with a *hold*
+(the last correction in absolute mode, zero change in relative mode) when no good packet
+of the robot was queued with it; every other reason is dropped (nothing in it, the IPOC
+included, can be trusted).
 
-The robot's clock (:attr:`LinkPacket.t <teleweld.cell.LinkPacket.t>`) is the IPOC in ms,
-made monotonic: a step back or of more than a second advances it by one cycle instead.
-Each packet keeps its sender's address, so locking the link to one robot is a filter in
-:meth:`RsiLink.receive`.
+**Sessions and limits.** A new session (:class:`RobotSession`: IPOC reset or jump, robot
+silent; here also the robot's reported pose -- RIst, else RSol; AIPos for a joint
+configuration -- farther than a tolerance from where the last correction put it) starts
+from the robot's pose with zero correction; the packet carries the session number and an
+alarm. The per-cycle step limit holds per robot cycle against what the robot may hold:
+when its ``<Delay>`` rose (or, without ``<Delay>``, when the last reply went out late) the
+next correction stays within one step of every correction since the last confirmed one
+(:meth:`CorrectionLimiter.keep_unconfirmed <teleweld.robot.CorrectionLimiter.keep_unconfirmed>`),
+so a lost reply never makes the robot take two steps at once.
+
+**Time.** :attr:`LinkPacket.t <teleweld.cell.LinkPacket.t>` is the robot's IPOC time,
+never ahead of the link's measured clock (``perf_counter_ns``) by more than two cycles
+(:class:`RobotSession` explains how the two combine); the cell's controller steps at most
+once per packet and only when due on this time.
+
+**Joint mode.** When the robot's RECEIVE list has ``AK`` (:func:`teleweld.robot.find_correction`),
+the cell's Cartesian correction is limited as above and turned into ``<AK>`` joint
+corrections by a :class:`~teleweld.robot.JointCorrector` seeded from the session's first
+``AIPos``; the pose the cell sees is the forward kinematics of those joints.
 """
 
 from __future__ import annotations
@@ -32,10 +48,22 @@ import select
 import socket
 import time
 from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
 
 from teleweld.cell import LinkCounters, LinkPacket
-from teleweld.robot import RobotPacket, RsiConfig, RsiPacketError, RsiResponder, parse_robot_packet
-from teleweld.robot._limits import CorrectionLimits
+from teleweld.robot import (
+    RobotPacket,
+    RsiConfig,
+    RsiPacketError,
+    RsiResponder,
+    find_correction,
+    parse_robot_packet,
+)
+from teleweld.robot._limits import CorrectionLimiter, CorrectionLimits
+from teleweld.service._robotsession import RobotSession
+from teleweld.wire import AlarmKind, EventKind
 
 __all__ = ["RsiLink"]
 
@@ -43,8 +71,10 @@ _log = logging.getLogger("teleweld.service")
 
 _IPOC = re.compile(rb"<IPOC>\s*(\d{1,20})\s*</IPOC>", re.IGNORECASE)
 _RECV_BYTES = 65536
-_IPOC_STEP_MS = 4
-_MAX_IPOC_STEP_MS = 1000
+_MAX_DRAIN = 256
+_LOG_EVERY_NS = 1_000_000_000
+_CYCLE_CHECK_EVERY = 64
+_JOINT_TOTAL_DEG = 170.0
 
 
 class RsiLink:
@@ -53,13 +83,13 @@ class RsiLink:
     Parameters
     ----------
     sock : socket.socket
-        The bound RSI socket (its timeout is set per :meth:`receive`).
+        The bound RSI socket (made non-blocking here).
     config : RsiConfig
-        The robot's RSI configuration.
+        The robot's RSI configuration (Cartesian ``RKorr`` or joint ``AK``).
     cycle_time : float
-        The robot's cycle (s).
+        The robot's configured cycle (s).
     limits : CorrectionLimits, optional
-        Correction limits of the reply.
+        Correction limits of the reply (Cartesian, also in joint mode).
     mode : {"absolute", "relative"}
         Correction mode (see :class:`~teleweld.robot.RsiResponder`).
     precision : int
@@ -70,6 +100,19 @@ class RsiLink:
         Largest accepted ``<Rob>`` packet (bytes).
     clock : callable
         Monotonic clock in ns (``time.perf_counter_ns``).
+    robot : tuple of (str, int), optional
+        The robot's address (port 0: any port of that host); None: handshake.
+    handshake : int
+        Consecutive good packets that lock an unconfigured robot.
+    session_timeout_s : float
+        Robot silence (or IPOC jump) that starts a new session (s).
+    pose_tolerance_mm : float
+        A reported pose this far (mm, translation) from where the last correction put the
+        robot starts a new session.
+    joint_tolerance_deg : float
+        The same in joint mode (deg, any joint).
+    kinematics : RobotKinematics, optional
+        The robot's model for joint mode (default: the KR 6 R900 sixx without tool).
     """
 
     def __init__(
@@ -84,119 +127,342 @@ class RsiLink:
         values: dict[str, object] | None = None,
         max_packet: int = 4096,
         clock=time.perf_counter_ns,
+        robot: tuple[str, int] | None = None,
+        handshake: int = 3,
+        session_timeout_s: float = 0.25,
+        pose_tolerance_mm: float = 20.0,
+        joint_tolerance_deg: float = 10.0,
+        kinematics: Any = None,
     ) -> None:
         self.sock = sock
+        sock.setblocking(False)
+        self.correction = find_correction(config)
+        self.joint = self.correction.kind == "joint"
+        self._kinematics = kinematics
+        rsi_limits = limits
+        self._cart: CorrectionLimiter | None = None
+        if self.joint:
+            self._cart = CorrectionLimiter(limits, precision=precision)
+            rsi_limits = _joint_limits(cycle_time)
+            if kinematics is None:
+                from teleweld.robot import RobotKinematics
+
+                self._kinematics = RobotKinematics()
         self.responder = RsiResponder(
             config,
-            limits=limits,
-            mode=mode,
+            limits=rsi_limits,
+            mode=mode,  # type: ignore[arg-type]
             precision=precision,
             values=values,  # type: ignore[arg-type]
+            correction=self.correction,
+        )
+        self.session = RobotSession(
+            cycle_time=cycle_time, robot=robot, handshake=handshake, timeout_s=session_timeout_s
         )
         self._absolute = mode == "absolute"
         self._cycle_ns = round(cycle_time * 1e9)
         self._cycle_s = cycle_time
         self._max_packet = max_packet
         self._clock = clock
-        self._waiting = [sock]
+        self._poll = select.poll()
+        self._poll.register(sock, select.POLLIN)
         self._counters = LinkCounters()
-        self._last_ipoc: int | None = None
-        self._robot_t = 0.0
-        self._first_delay: int | None = None
-        self._last_delay: int | None = None
-        self._warned: set[str] = set()
+        self._pose_tol = pose_tolerance_mm
+        self._joint_tol = joint_tolerance_deg
+        self._origin: np.ndarray | None = None
+        self._corrector: Any = None
+        self._joint_pose: tuple[float, ...] | None = None
+        self._last_late = False
+        self._locking = False
+        self._logged: dict[str, int] = {}
+        self._foreign_seen = 0
+        self._foreign_last = ""
+        self._cycle_text = ""
         self._zeros = (0.0,) * 6
 
     def counters(self) -> LinkCounters:
         """The link's counters (one object, updated in place)."""
         return self._counters
 
+    # -- receive ------------------------------------------------------------------------------
+
     def receive(self, timeout_s: float) -> LinkPacket | None:
-        """The newest good ``<Rob>`` packet, or None after ``timeout_s`` without one."""
-        sock, counters, clock = self.sock, self._counters, self._clock
-        sock.settimeout(timeout_s)
-        try:
-            data, sender = sock.recvfrom(_RECV_BYTES)
-        except TimeoutError:
-            return None
-        except OSError as exc:  # e.g. ICMP errors surfacing on the socket
-            _log.debug("RSI socket: %s", exc)
-            return None
-        t_ns = clock()
-        counters.packets += 1
-        # A newer packet waiting makes this one's reply pointless (a zero-timeout select:
-        # recvfrom on a socket with a timeout would wait that timeout for nothing).
-        while select.select(self._waiting, (), (), 0.0)[0]:
+        """The locked robot's newest good ``<Rob>`` packet, or None after ``timeout_s``."""
+        clock = self._clock
+        deadline = clock() + round(timeout_s * 1e9)
+        wait_ms = timeout_s * 1e3
+        while True:
+            if not self._poll.poll(wait_ms):
+                if self.session.release_if_silent(clock()):
+                    _log.warning("the robot at %s is silent: its lock is released", self.robot)
+                return None
+            packet = self._take()
+            if packet is not None:
+                return packet
+            wait_ms = (deadline - clock()) / 1e6
+            if wait_ms <= 0:
+                return None
+
+    @property
+    def robot(self) -> tuple | None:
+        """The locked robot's address, or None."""
+        return self.session.locked
+
+    def _take(self) -> LinkPacket | None:
+        """Drain the socket; the robot's newest good packet as a LinkPacket, if any."""
+        sock, counters, clock, session = self.sock, self._counters, self._clock, self.session
+        mine: list[tuple[bytes, tuple, int, RobotPacket | None]] = []
+        for _ in range(_MAX_DRAIN):
             try:
-                newer, newer_sender = sock.recvfrom(_RECV_BYTES)
-            except OSError:
+                data, sender = sock.recvfrom(_RECV_BYTES)
+            except BlockingIOError:
                 break
-            counters.packets += 1
-            try:  # the skipped packet is still classified: bad ones count as malformed
-                parse_robot_packet(data, max_size=self._max_packet)
-            except RsiPacketError as exc:
-                counters.refuse(exc.reason)
-            else:
-                counters.superseded += 1
-                counters.own_late += 1
-            data, sender = newer, newer_sender
+            except OSError as exc:  # e.g. ICMP errors surfacing on the socket
+                _log.debug("RSI socket: %s", exc)
+                break
             t_ns = clock()
+            counters.packets += 1
+            who = session.classify(sender)
+            if who is None:
+                parsed = self._offer(data, sender, t_ns)
+                if parsed is None:
+                    continue
+                mine.append((data, sender, t_ns, parsed))
+            elif who:
+                mine.append((data, sender, t_ns, None))
+            else:
+                self._foreign(sender, t_ns)
+        return self._newest(mine) if mine else None
+
+    def _newest(
+        self, mine: list[tuple[bytes, tuple, int, RobotPacket | None]]
+    ) -> LinkPacket | None:
+        counters = self._counters
+        refused: tuple[RsiPacketError, bytes, tuple] | None = None
+        for i in range(len(mine) - 1, -1, -1):
+            data, sender, t_ns, parsed = mine[i]
+            if parsed is None:
+                try:
+                    parsed = parse_robot_packet(data, max_size=self._max_packet)
+                except RsiPacketError as exc:
+                    self._refused(exc, sender, t_ns)
+                    refused = refused or (exc, data, sender)
+                    continue
+            counters.superseded += i
+            counters.own_late += i
+            return self._accepted(parsed, sender, t_ns, fresh=mine[i][3] is not None)
+        if refused is not None and refused[0].reason == "bad-value":
+            self._hold_bad(refused[1], refused[2])
+        return None
+
+    def _offer(self, data: bytes, sender: tuple, t_ns: int) -> RobotPacket | None:
+        """A would-be robot's packet: the handshake; the packet itself once it locks."""
         try:
             packet = parse_robot_packet(data, max_size=self._max_packet)
         except RsiPacketError as exc:
-            self._refused(exc, data, sender)
+            self._refused(exc, sender, t_ns)
             return None
-        return self._accepted(packet, sender, t_ns)
+        if self.session.offer(sender, packet.ipoc, t_ns):
+            _log.info("%s", self.session.lock_text())
+            self._locking = True
+            return packet
+        self._counters.handshake += 1
+        self._send(self.responder.builder.build(packet.ipoc_text, self._zeros), sender)
+        return None
 
-    def _refused(self, exc: RsiPacketError, data: bytes, sender: tuple) -> None:
-        reason = exc.reason
-        self._counters.refuse(reason)
-        level = logging.DEBUG if reason in self._warned else logging.WARNING
-        self._warned.add(reason)
-        _log.log(level, "<Rob> packet from %s refused (%s)", sender, exc)
-        if reason != "bad-value":
+    def _foreign(self, sender: tuple, t_ns: int) -> None:
+        self._counters.foreign += 1
+        count = self.session.count_foreign(sender)
+        self._foreign_last = f"{sender[0]}:{sender[1]}"
+        self._rate_log(
+            self._foreign_last,
+            t_ns,
+            "<Rob> packet from %s refused: not the robot (%s); %d from it so far",
+            sender,
+            self.robot,
+            count,
+        )
+
+    def _rate_log(self, key: str, t_ns: int, message: str, *args: object) -> None:
+        last = self._logged.get(key)
+        if last is not None and t_ns - last < _LOG_EVERY_NS:
             return
+        if last is None and len(self._logged) >= 256:
+            self._logged.clear()
+        self._logged[key] = t_ns
+        _log.warning(message, *args)
+
+    def _refused(self, exc: RsiPacketError, sender: tuple, t_ns: int) -> None:
+        self._counters.refuse(exc.reason)
+        self._rate_log(
+            f"{exc.reason}@{sender}", t_ns, "<Rob> packet from %s refused (%s)", sender, exc
+        )
+
+    def _hold_bad(self, data: bytes, sender: tuple) -> None:
         found = _IPOC.findall(data)
         if len(found) == 1:
             hold = self.responder.last_wire if self._absolute else self._zeros
             self._send(self.responder.builder.build(found[0].decode(), hold), sender)
             self._counters.held += 1
 
-    def _accepted(self, packet: RobotPacket, sender: tuple, t_ns: int) -> LinkPacket:
-        counters = self._counters
-        ipoc, last = packet.ipoc, self._last_ipoc
-        if last is None:
-            self._robot_t = self._cycle_s
+    # -- one accepted packet ---------------------------------------------------------------------
+
+    def _accepted(
+        self, packet: RobotPacket, sender: tuple, t_ns: int, *, fresh: bool
+    ) -> LinkPacket:
+        counters, session = self._counters, self.session
+        locking, self._locking = self._locking, False
+        step = session.step if fresh else session.advance(packet.ipoc, t_ns)
+        if step.gap:
+            counters.sequence_gaps += 1
+        if locking:  # the lock's packet, or a newer one of the same robot queued with it
+            reason = step.new_session = "handshake"
         else:
-            step = ipoc - last
-            if step != _IPOC_STEP_MS:
-                counters.sequence_gaps += 1
-            ok = 0 < step <= _MAX_IPOC_STEP_MS
-            self._robot_t += step / 1000.0 if ok else self._cycle_s
-        self._last_ipoc = ipoc
-        delay = packet.delay
-        if delay is not None:
-            if self._first_delay is None:
-                self._first_delay = delay
-                counters.robot_late = 0
-            if self._last_delay is not None and delay > self._last_delay:
-                counters.robot_late = (counters.robot_late or 0) + delay - self._last_delay
-            self._last_delay = delay
-        pose = packet.rist if packet.rist is not None else packet.rsol
-        return LinkPacket(self._robot_t, t_ns, pose, delay, sender, ipoc, packet)
+            reason = step.new_session or self._far(packet)
+            if reason and not step.new_session:
+                session.renew(reason)
+        alarms: list[tuple[AlarmKind, str]] = []
+        events: list[tuple[EventKind, str]] = []
+        if reason:
+            self._new_session(packet)
+            if reason == "handshake":
+                events.append((EventKind.ROBOT, session.lock_text()))
+            else:
+                counters.sessions += 1
+                message = (
+                    f"new robot session: {reason}; starting again from the robot's pose with "
+                    "zero correction"
+                )
+                _log.warning("%s", message)
+                alarms.append((AlarmKind.ROBOT_RESTART, message))
+        self._late(packet, step.cycles, bool(reason), t_ns)
+        if session.session and counters.packets % _CYCLE_CHECK_EVERY == 0:
+            self._cycle_text = session.cycle_alarm()
+        if self._cycle_text:
+            alarms.append((AlarmKind.ROBOT_CYCLE, self._cycle_text))
+        if counters.foreign != self._foreign_seen:
+            self._foreign_seen = counters.foreign
+            alarms.append(
+                (
+                    AlarmKind.FOREIGN_PACKETS,
+                    f"{counters.foreign} <Rob> packets from other senders than the robot "
+                    f"(last {self._foreign_last}) refused, none answered",
+                )
+            )
+        pose = self._joint_pose if self.joint else (packet.rist or packet.rsol)
+        return LinkPacket(
+            step.t,
+            t_ns,
+            pose,
+            counters.robot_late,
+            sender,
+            packet.ipoc,
+            packet,
+            session.session,
+            tuple(alarms),
+            tuple(events),
+        )
+
+    def _far(self, packet: RobotPacket) -> str:
+        origin = self._origin
+        if origin is None:
+            return ""
+        if self.joint:
+            joints = packet.aipos
+            if joints is None:
+                return ""
+            held = np.asarray(self.responder.limiter.offset)
+            worst = float(np.max(np.abs(np.asarray(joints) - origin - held)))
+            if worst > self._joint_tol:
+                return f"its joints are {worst:.1f} deg from where the last correction put them"
+            return ""
+        pose = packet.rist or packet.rsol
+        if pose is None:
+            return ""
+        held = self.responder.limiter.offset
+        d = float(np.linalg.norm(np.subtract(pose[:3], origin[:3]) - held[:3]))
+        if d > self._pose_tol:
+            return f"its pose is {d:.1f} mm from where the last correction put it"
+        return ""
+
+    def _new_session(self, packet: RobotPacket) -> None:
+        """Zero correction from the robot's reported pose (joints, in joint mode)."""
+        self.responder.limiter.reset()
+        self.responder.last_wire = self._zeros
+        self.responder.last = None
+        self._last_late = False
+        if self._cart is not None:
+            self._cart.reset()
+        if self.joint:
+            from teleweld.robot import JointCorrector
+
+            joints = packet.aipos
+            if joints is None:
+                self._origin, self._corrector, self._joint_pose = None, None, None
+                return
+            self._corrector = JointCorrector(self._kinematics, joints, cycle_time=self._cycle_s)
+            self._joint_pose = tuple(float(v) for v in self._corrector.start_pose)
+            self._origin = np.asarray(joints, dtype=float)
+            return
+        pose = packet.rist or packet.rsol
+        self._origin = None if pose is None else np.asarray(pose, dtype=float)
+
+    def _late(self, packet: RobotPacket, cycles: int, new: bool, t_ns: int) -> None:
+        """The robot's Delay as a bounded counter; what it says about the last reply."""
+        counters = self._counters
+        increase = self.session.delay(packet.delay, cycles)
+        if increase is not None:
+            counters.robot_late = (counters.robot_late or 0) + increase
+        elif packet.delay is not None:
+            counters.delay_refused += 1
+            self._rate_log(
+                "delay",
+                t_ns,
+                "the robot's <Delay D=%r> refused: not a count of late replies that can "
+                "follow %r in %d cycle(s)",
+                packet.delay,
+                self.session.last_delay,
+                cycles,
+            )
+        if new:
+            return
+        unconfirmed = (
+            increase is None or increase > 0 if packet.delay is not None else self._last_late
+        )
+        if unconfirmed:
+            self.responder.limiter.keep_unconfirmed()
+            if self._cart is not None:
+                self._cart.keep_unconfirmed()
+
+    # -- reply ----------------------------------------------------------------------------------
 
     def reply(self, packet: LinkPacket, correction: Sequence[float]) -> str:
-        """Answer with the total correction; returns the RSI limit that capped it, or ``""``."""
+        """Answer with the total correction; returns the limit that capped it, or ``""``."""
         responder = self.responder
-        self._send(responder.respond(packet.raw, correction), packet.sender)
-        if self._clock() - packet.t_recv_ns > self._cycle_ns:
+        drive = ""
+        if self._cart is not None:
+            offset = self._cart.limit(correction)
+            corrector = self._corrector
+            if corrector is None:  # no AIPos from the robot: nothing to correct from
+                self.hold(packet)
+                return "joint start unknown"
+            joints = corrector.update(offset.offset)
+            if corrector.stop is not None:
+                drive = f"joint drive ({corrector.stop.reason})"
+            data = responder.respond(packet.raw, joints)
+            cart = offset
+        else:
+            data = responder.respond(packet.raw, correction)
+            cart = responder.last
+        self._send(data, packet.sender)
+        self._last_late = self._clock() - packet.t_recv_ns > self._cycle_ns
+        if self._last_late:
             self._counters.own_late += 1
-        limited = responder.last
-        if limited is None:
-            return ""
-        if limited.clamped_total:
+        if cart is not None and cart.clamped_total:
             return "total"
-        return "per-cycle step" if limited.clamped_step else ""
+        if cart is not None and cart.clamped_step:
+            return "per-cycle step"
+        return drive
 
     def hold(self, packet: LinkPacket) -> None:
         """Answer without a new correction: the last one (absolute) or zero change."""
@@ -211,3 +477,25 @@ class RsiLink:
             _log.debug("RSI reply not sent: %s", exc)
             return
         self._counters.replies += 1
+
+    def describe(self) -> dict[str, Any]:
+        """The robot link's session facts, for the service's summary."""
+        s = self.session
+        return {
+            "robot": None if s.locked is None else f"{s.locked[0]}:{s.locked[1]}",
+            "correction": f"{self.correction.element} ({self.correction.kind})",
+            "sessions": s.session,
+            "ipoc_step": s.ipoc_step,
+            "cycle_ms": None if s.cycle_estimate is None else round(s.cycle_estimate * 1e3, 4),
+            "foreign": dict(s.foreign),
+            "delay_refused": self._counters.delay_refused,
+        }
+
+
+def _joint_limits(cycle_time: float) -> CorrectionLimits:
+    """AK limits: each joint at most its rated speed per cycle, ±170 deg in total."""
+    from teleweld.robot import KR6_R900_SPEED_DEG_S
+
+    return CorrectionLimits(
+        total=_JOINT_TOTAL_DEG, step=tuple(v * cycle_time for v in KR6_R900_SPEED_DEG_S)
+    )

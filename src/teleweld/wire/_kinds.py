@@ -49,6 +49,8 @@ class EventKind(StrEnum):
     """An extrapolation was fitted and the robot now follows it; ``details`` holds its summary."""
     PHASE = "phase"
     """The cell's start-up phase changed (:class:`CellPhase`); ``details`` has from/to."""
+    ROBOT = "robot"
+    """The robot link locked to a robot (configured address or handshake); says who."""
 
 
 class AlarmKind(StrEnum):
@@ -74,6 +76,13 @@ class AlarmKind(StrEnum):
     """The GUI server saw the link's late count rise (derived from telemetry)."""
     MALFORMED_PACKETS = "malformed-packets"
     """The GUI server saw the link's malformed count rise (derived from telemetry)."""
+    ROBOT_RESTART = "robot-restart"
+    """A new robot session (IPOC reset or jump, robot silent, or its pose far from the last
+    command): the cell starts again from the robot's pose with zero correction."""
+    ROBOT_CYCLE = "robot-cycle"
+    """The robot's cycle (measured, or its IPOC step) differs from the configured one."""
+    FOREIGN_PACKETS = "foreign-packets"
+    """``<Rob>`` packets from other senders than the locked robot: counted, never answered."""
 
 
 class Severity(StrEnum):
@@ -98,5 +107,8 @@ ALARM_SEVERITY: dict[AlarmKind, Severity] = {
     AlarmKind.CORRECTION_LIMIT: Severity.WARNING,
     AlarmKind.LATE_PACKETS: Severity.ADVISORY,
     AlarmKind.MALFORMED_PACKETS: Severity.ADVISORY,
+    AlarmKind.ROBOT_RESTART: Severity.WARNING,
+    AlarmKind.ROBOT_CYCLE: Severity.WARNING,
+    AlarmKind.FOREIGN_PACKETS: Severity.WARNING,
 }
 """The severity of each alarm kind."""

@@ -1,0 +1,297 @@
+"""Who the robot is and which session it is in: lock, handshake, restarts, cycle, ``Delay``.
+
+Socket- and parser-free bookkeeping behind :class:`~teleweld.service.RsiLink`, on the
+caller's monotonic clock (ns):
+
+* **Lock.** The link serves one robot: the configured address (a host, and a port unless
+  it is 0), or the first sender whose ``handshake`` consecutive well-formed packets carry an
+  IPOC advancing by 1 to 1000 ms each. Anyone else is *foreign*: counted per sender (a
+  bounded table; the rest under ``"other"``), never answered.
+* **Session.** A locked robot starts a new session when its IPOC goes back or jumps by
+  more than ``timeout_s``, or it was silent for longer than ``timeout_s`` (the link adds a
+  third reason: its pose far from the last command). A silent robot that was not
+  configured by address loses its lock, so a restarted controller on a new port can lock
+  again.
+* **Time.** A packet's time is the robot's own (its IPOC: ms, or cycles of the configured
+  length when the IPOC counts cycles), **but never ahead of the measured clock**
+  (``perf_counter_ns`` at arrival) by more than two cycles: the offset ``arrival − robot
+  time`` may fall by at most 1 % of the elapsed time (latency varies from packet to packet;
+  a sender whose IPOC runs faster than real time shows as a falling trend, and from then
+  on real time rules). An honest robot's packets are thus exactly one cycle apart (the cell
+  is deterministic, replayable); a 2.76 ms sender claiming 4 ms gets real time, and the
+  cell's controller, which steps at most once per packet and only when its next step is
+  due on this time, moves no faster than its limits in mm/s. The robot's cycle is also
+  estimated from the clock over packets whose IPOC advanced by one step; one differing by
+  more than 20 % from the configured one is a condition the cell raises as an alarm naming
+  both. The IPOC's own step is learnt in the handshake: ``cycle_time`` in ms (KUKA), or 1
+  (a cycle counter, as FZI's simulator sends).
+* **Delay.** The robot's late count is believed only as a monotonic counter that grows by
+  at most the robot cycles elapsed since its previous packet; anything else is refused
+  and counted (one ``<Delay D="1e18">`` cannot make it look stopped).
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["RobotSession", "SessionStep"]
+
+_MAX_IPOC_STEP_MS = 1000
+_MAX_FOREIGN = 64
+_CYCLE_TOLERANCE = 0.2
+_CYCLE_MIN_SAMPLES = 64
+_CYCLE_ALPHA = 1.0 / 64.0
+
+
+class SessionStep:
+    """What one locked robot packet means (one object, overwritten per packet).
+
+    Attributes
+    ----------
+    t : float
+        The packet's time on the link's clock (s): measured, bounded, monotonic.
+    new_session : str
+        Why this packet starts a new session (``""`` when it does not).
+    cycles : int
+        Robot cycles since its previous packet (IPOC steps; >= 1).
+    gap : bool
+        The IPOC did not follow the previous one by one step.
+    """
+
+    __slots__ = ("cycles", "gap", "new_session", "t")
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.new_session = ""
+        self.cycles = 1
+        self.gap = False
+
+
+class RobotSession:
+    """Lock to one robot and follow its sessions (see the module's notes).
+
+    Parameters
+    ----------
+    cycle_time : float
+        The configured robot cycle (s).
+    robot : tuple of (str, int), optional
+        The robot's address; port 0 accepts any port of that host. None: the first
+        sender that completes the handshake.
+    handshake : int
+        Consecutive good packets that lock an unconfigured robot (>= 1).
+    timeout_s : float
+        Silence (or an IPOC jump) that starts a new session (s).
+    """
+
+    def __init__(
+        self,
+        *,
+        cycle_time: float = 0.004,
+        robot: tuple[str, int] | None = None,
+        handshake: int = 3,
+        timeout_s: float = 0.25,
+    ) -> None:
+        if not (isinstance(handshake, int) and handshake >= 1):
+            raise ValueError(f"handshake must be an integer >= 1, got {handshake!r}")
+        if not (math.isfinite(timeout_s) and timeout_s > 0):
+            raise ValueError(f"timeout_s must be finite and > 0, got {timeout_s!r}")
+        self.cycle_time = cycle_time
+        self.configured = robot
+        self.handshake = 1 if robot is not None else handshake
+        self.timeout_ns = round(timeout_s * 1e9)
+        self.locked: tuple | None = None
+        self.session = 0
+        self.ipoc_step: int | None = None
+        self.foreign: dict[str, int] = {}
+        self.cycle_estimate: float | None = None
+        self.step = SessionStep()
+        self._cycle_ns = cycle_time * 1e9
+        self._candidates: dict[tuple, tuple[int, int, list[int]]] = {}
+        self._last_ipoc = 0
+        self._last_ns = 0
+        self._t = 0.0
+        self._samples = 0
+        self._last_delay: int | None = None
+        self._ipoc_ns = self._robot_ns = 0
+        self._floor = 0
+        self._slack_ns = round(2 * self._cycle_ns)
+
+    # -- who --------------------------------------------------------------------------------
+
+    def classify(self, sender: tuple) -> bool | None:
+        """True: the locked robot; False: foreign; None: may take part in the handshake."""
+        if self.locked is not None:
+            return sender == self.locked
+        robot = self.configured
+        if robot is None:
+            return None
+        if sender[0] == robot[0] and robot[1] in (0, sender[1]):
+            return None
+        return False
+
+    def count_foreign(self, sender: tuple) -> int:
+        """Count one foreign packet; returns that sender's count so far."""
+        key = f"{sender[0]}:{sender[1]}"
+        table = self.foreign
+        if key not in table and len(table) >= _MAX_FOREIGN:
+            key = "other"
+        count = table.get(key, 0) + 1
+        table[key] = count
+        return count
+
+    @property
+    def foreign_packets(self) -> int:
+        """Foreign packets counted so far."""
+        return sum(self.foreign.values())
+
+    def offer(self, sender: tuple, ipoc: int, t_ns: int) -> bool:
+        """One good packet from a would-be robot; True when it completes the handshake."""
+        count, last, steps = self._candidates.get(sender, (0, -1, []))
+        step = ipoc - last
+        if count and 0 < step <= _MAX_IPOC_STEP_MS:
+            count, steps = count + 1, [*steps, step]
+        else:
+            count, steps = 1, []
+        if count < self.handshake:
+            if sender not in self._candidates and len(self._candidates) >= _MAX_FOREIGN:
+                self._candidates.clear()
+            self._candidates[sender] = (count, ipoc, steps)
+            return False
+        self._candidates.clear()
+        self.locked = sender
+        self.ipoc_step = min(steps) if steps else None
+        self._start(ipoc, t_ns)
+        self.step.new_session = "handshake"
+        return True
+
+    def lock_text(self) -> str:
+        """The lock event's words: who, and what its IPOC counts."""
+        host, port = self.locked[0], self.locked[1]  # type: ignore[index]
+        how = (
+            "configured address"
+            if self.configured is not None
+            else (f"handshake of {self.handshake} packets")
+        )
+        step = self.ipoc_step
+        if step is None:
+            ipoc = "IPOC step not yet known"
+        elif step == 1:
+            ipoc = "IPOC +1 per packet (a cycle counter, as FZI's kuka_rsi_driver simulator sends)"
+        else:
+            ipoc = f"IPOC +{step} per packet"
+        return f"robot locked at {host}:{port} ({how}); {ipoc}"
+
+    # -- a locked packet ----------------------------------------------------------------------
+
+    def _start(self, ipoc: int, t_ns: int) -> None:
+        self.session += 1
+        self._last_ipoc, self._last_ns = ipoc, t_ns
+        self._last_delay = None
+        self._ipoc_ns = self._robot_ns = 0
+        self._floor = t_ns
+        step = self.step
+        step.t = self._t = self._t + self.cycle_time
+        step.cycles, step.gap = 1, False
+
+    def advance(self, ipoc: int, t_ns: int) -> SessionStep:
+        """The time and session meaning of the locked robot's next good packet."""
+        step = self.step
+        step.new_session = ""
+        silent_ns = t_ns - self._last_ns
+        delta = ipoc - self._last_ipoc
+        known = self.ipoc_step
+        if known is None and 0 < delta <= _MAX_IPOC_STEP_MS:
+            known = self.ipoc_step = delta
+        unit = known or 1
+        # IPOC in ms (KUKA), or a cycle counter (step 1): the timeout in the IPOC's units
+        jump_limit = self.timeout_ns / 1e6 if unit > 1 else self.timeout_ns / self._cycle_ns
+        if silent_ns > self.timeout_ns:
+            reason = f"the robot was silent for {silent_ns / 1e6:.0f} ms"
+        elif delta <= 0:
+            reason = f"its IPOC went from {self._last_ipoc} to {ipoc} (a restart)"
+        elif delta > max(jump_limit, unit):
+            reason = f"its IPOC jumped by {delta} (from {self._last_ipoc} to {ipoc})"
+        else:
+            reason = ""
+        if reason:
+            self._start(ipoc, t_ns)
+            step.new_session = reason
+            return step
+        cycles = max(1, round(delta / unit))
+        step.cycles, step.gap = cycles, delta != unit
+        # the robot's time from its IPOC (ms, or cycles of the configured length) ...
+        if unit > 1:
+            self._ipoc_ns += delta * 1_000_000
+        else:
+            self._ipoc_ns += round(delta * self._cycle_ns)
+        # ... never ahead of the measured clock: e = arrival - robot time falls by at most
+        # 1 % of the elapsed time (latency varies; a clock running fast shows as a trend)
+        e = t_ns - self._ipoc_ns
+        floor = self._floor
+        floor = max(min(floor, e), floor - silent_ns // 100)
+        self._floor = floor
+        allowed = t_ns - floor + self._slack_ns
+        robot_ns = min(self._ipoc_ns, allowed)
+        t = self._t + max(0, robot_ns - self._robot_ns) / 1e9
+        self._robot_ns = max(self._robot_ns, robot_ns)
+        step.t = self._t = t
+        if not step.gap:
+            per = silent_ns / 1e9
+            est = self.cycle_estimate
+            self.cycle_estimate = per if est is None else est + _CYCLE_ALPHA * (per - est)
+            self._samples += 1
+        self._last_ipoc, self._last_ns = ipoc, t_ns
+        return step
+
+    def renew(self, reason: str) -> None:
+        """Start a new session at the packet just advanced (a reason the link found)."""
+        self.session += 1
+        self._last_delay = None
+        self.step.new_session = reason
+
+    @property
+    def last_delay(self) -> int | None:
+        """The robot's last believed ``<Delay>`` value."""
+        return self._last_delay
+
+    def release_if_silent(self, now_ns: int) -> bool:
+        """Unlock a robot that was not configured by address after ``timeout_s`` of silence."""
+        if self.locked is None or self.configured is not None:
+            return False
+        if now_ns - self._last_ns <= self.timeout_ns:
+            return False
+        self.locked = None
+        return True
+
+    def delay(self, value: int | None, cycles: int) -> int | None:
+        """The robot's late count's increase at this packet, or None (absent or refused)."""
+        if value is None:
+            return None
+        last = self._last_delay
+        if last is None or value < last:  # first, or the counter started again
+            self._last_delay = value
+            return 0
+        increase = value - last
+        if increase > cycles:
+            return None
+        self._last_delay = value
+        return increase
+
+    def cycle_alarm(self) -> str:
+        """Why the robot's cycle differs from the configured one (``""`` when it does not)."""
+        c_ms = self.cycle_time * 1e3
+        step = self.ipoc_step
+        if step is not None and step > 1 and abs(step - c_ms) > _CYCLE_TOLERANCE * c_ms:
+            return (
+                f"the robot's IPOC advances {step} ms per packet, the configured cycle is "
+                f"{c_ms:g} ms (KUKA: IPO_FAST 4 ms, IPO 12 ms)"
+            )
+        est = self.cycle_estimate
+        if est is None or self._samples < _CYCLE_MIN_SAMPLES:
+            return ""
+        if abs(est - self.cycle_time) <= _CYCLE_TOLERANCE * self.cycle_time:
+            return ""
+        return (
+            f"the robot sends every {est * 1e3:.2f} ms, the configured cycle is {c_ms:g} ms "
+            "(KUKA: IPO_FAST 4 ms, IPO 12 ms): motion runs on the measured clock"
+        )
