@@ -182,7 +182,7 @@ class CorrectionLimiter:
         limited only against the last one sent could be two steps at once. The next offset
         is kept within ``±step`` of every offset sent since the last confirmed one (an
         interval that is never empty: each offset sent obeyed the same rule). Without this
-        call, :meth:`limit` takes the last offset as confirmed.
+        call, :meth:`limit` takes the previous offset as the one the robot holds.
         """
         self._unconfirmed = True
 
@@ -234,11 +234,10 @@ class CorrectionLimiter:
             if high[i] - target > step:
                 target, clamped_step = high[i] - step, True
             new[i] = target
-        if self._unconfirmed:
-            self._low = [min(a, b) for a, b in zip(low, new, strict=True)]
-            self._high = [max(a, b) for a, b in zip(high, new, strict=True)]
-        else:
-            self._low, self._high = new, new
+        # what the robot may hold at the next cycle: the last confirmed offset (the previous
+        # one, if the caller did not say otherwise) or any offset sent since
+        self._low = [min(a, b) for a, b in zip(low, new, strict=True)]
+        self._high = [max(a, b) for a, b in zip(high, new, strict=True)]
         self._unconfirmed = False
         self._offset = new
         return LimitedCorrection(

@@ -1,0 +1,312 @@
+"""Issue 12's robot-side attacks on ``teleweld serve``, over real loopback UDP.
+
+An independent robot (:class:`Robot`: the standard library's XML, not teleweld's parser or
+formatter) sends ``<Rob>`` on its own schedule, applies each reply that arrives before its
+next packet (absolute RKorr: it stands at its session's start + RKorr), counts a late
+reply in ``<Delay>`` otherwise, and records where it stood every cycle. Hostile senders
+(:class:`Stranger`) run beside it. Every attack returns plain numbers, so the same file
+runs against any version of the service::
+
+    PYTHONPATH=<checkout>/src python tests/service/robot_attacks.py
+
+prints one line per attack (the before/after table of the robot-side work is made so).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import sys
+import threading
+import time
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+START = np.array([445.0, 0.0, 900.0, 0.0, 90.0, 0.0])
+AXES = "XYZABC"
+STEP_MM = 1.0  # serve's default per-cycle correction step (X Y Z)
+
+
+def rob(ipoc: int, pose, delay: int | str = 0) -> bytes:
+    """A KUKA ``<Rob>`` packet (ROS-I / KUKA example layout)."""
+    root = ET.Element("Rob", {"Type": "KUKA"})
+    attrs = {a: f"{v:.4f}" if isinstance(v, float) and math.isfinite(v) else str(v)
+             for a, v in zip(AXES, pose, strict=True)}  # fmt: skip
+    ET.SubElement(root, "RIst", attrs)
+    ET.SubElement(root, "RSol", attrs)
+    ET.SubElement(root, "Delay", {"D": str(delay)})
+    ET.SubElement(root, "IPOC").text = str(ipoc)
+    return ET.tostring(root)
+
+
+def rkorr(data: bytes) -> tuple[int, np.ndarray] | None:
+    """IPOC and RKorr of a ``<Sen>`` reply (None if it has no RKorr)."""
+    root = ET.fromstring(data)
+    element = root.find("RKorr")
+    if element is None:
+        return None
+    return int(root.find("IPOC").text), np.array([float(element.get(a)) for a in AXES])
+
+
+class Robot(threading.Thread):
+    """A 4 ms robot that moves to start + RKorr when the reply comes in time."""
+
+    def __init__(self, address, cycles, *, period=0.004, ipoc_step=4, restart_at=None,
+                 drop_every=0, delay_at=None, junk_behind=False):  # fmt: skip
+        super().__init__(daemon=True)
+        self.address, self.cycles, self.period, self.ipoc_step = address, cycles, period, ipoc_step
+        self.restart_at, self.drop_every = restart_at, drop_every
+        self.delay_at = delay_at
+        self.junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if junk_behind else None
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.setblocking(False)
+        self.positions: list[np.ndarray] = []
+        self.sent_at: list[float] = []
+        self.replies = self.on_time = self.late = self.foreign_replies = 0
+        self.first_restart_correction: np.ndarray | None = None
+
+    def run(self) -> None:
+        origin, applied, delay, ipoc = START.copy(), np.zeros(6), 0, 1000
+        waiting = None
+        t0 = time.perf_counter()
+        for k in range(self.cycles):
+            wait = t0 + k * self.period - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            got = self._collect(waiting)
+            if waiting is not None:
+                if got is None or (self.drop_every and k % self.drop_every == 0):
+                    delay += 1
+                    self.late += 1
+                else:
+                    applied = got
+                    self.on_time += 1
+                    if self.first_restart_correction is None and self.restart_at is not None:
+                        if k == self.restart_at + 1:
+                            self.first_restart_correction = got.copy()
+            if self.restart_at is not None and k == self.restart_at:
+                origin, applied, delay, ipoc = origin + applied, np.zeros(6), 0, 0
+            pos = origin + applied
+            self.positions.append(pos.copy())
+            d = delay
+            if self.delay_at is not None and k == self.delay_at:
+                d = "1000000000000000000"
+            self.sock.sendto(rob(ipoc, pos, d), self.address)
+            if self.junk is not None:  # one junk byte queued right behind the robot's packet
+                self.junk.sendto(b"\x00", self.address)
+            self.sent_at.append(time.perf_counter())
+            waiting = ipoc
+            ipoc += self.ipoc_step
+        self.sock.close()
+        if self.junk is not None:
+            self.junk.close()
+
+    def _collect(self, waiting):
+        found = None
+        while True:
+            try:
+                data = self.sock.recv(65536)
+            except BlockingIOError:
+                return found
+            self.replies += 1
+            parsed = rkorr(data)
+            if parsed is not None and parsed[0] == waiting:
+                found = parsed[1]
+
+    def max_step(self) -> float:
+        """Largest per-cycle move in x, y, z (mm) of the robot, across everything."""
+        p = np.array(self.positions)[:, :3]
+        return float(np.abs(np.diff(p, axis=0)).max())
+
+    def speed(self) -> float:
+        """Largest speed (mm/s) over 0.25 s windows of wall time."""
+        p = np.array(self.positions)[:, :3]
+        t = np.array(self.sent_at)
+        n = max(2, round(0.25 / self.period))
+        d = np.linalg.norm(p[n:] - p[:-n], axis=1) / (t[n:] - t[:-n])
+        return float(d.max())
+
+
+class Stranger(threading.Thread):
+    """Another sender: well-formed <Rob> (random pose) or junk, at a rate; counts replies."""
+
+    def __init__(self, address, rate_hz, *, junk=False, pose=None, count=None):
+        super().__init__(daemon=True)
+        self.address, self.period, self.junk = address, 1.0 / rate_hz, junk
+        self.pose, self.count = pose, count
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.setblocking(False)
+        self.stop_flag = threading.Event()
+        self.replies = self.sent = 0
+
+    def send_one(self) -> None:
+        rng = np.random.default_rng(self.sent)
+        if self.junk:
+            data = b"\x00"
+        else:
+            pose = self.pose if self.pose is not None else START + rng.uniform(-50, 50, 6)
+            data = rob(7 + 4 * self.sent, pose)
+        self.sock.sendto(data, self.address)
+        self.sent += 1
+
+    def run(self) -> None:
+        t0 = time.perf_counter()
+        while not self.stop_flag.is_set() and (self.count is None or self.sent < self.count):
+            wait = t0 + self.sent * self.period - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            self.send_one()
+            self.drain()
+        time.sleep(0.05)
+        self.drain()
+
+    def drain(self) -> None:
+        while True:
+            try:
+                self.sock.recv(65536)
+            except BlockingIOError:
+                return
+            self.replies += 1
+
+
+class Hand(threading.Thread):
+    """A pose source at 50 Hz: y = 60 sin(2 pi t / 1.5) mm (peak 251 mm/s)."""
+
+    def __init__(self, address, amplitude=60.0):
+        super().__init__(daemon=True)
+        from teleweld.wire import encode_pose
+
+        self.encode, self.address, self.amplitude = encode_pose, address, amplitude
+        self.stop_flag = threading.Event()
+
+    def run(self) -> None:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        t0, k = time.perf_counter(), 0
+        while not self.stop_flag.is_set():
+            t = 0.02 * k
+            wait = t0 + t - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            y = self.amplitude * math.sin(2 * math.pi * t / 1.5)
+            sock.sendto(self.encode(k, t, (150.0, y, 0.0, 0.0, 15.0, 0.0), "hand"), self.address)
+            k += 1
+        sock.close()
+
+
+def serve(**rsi):
+    """A running Service (in a thread); returns (service, result dict, thread)."""
+    from teleweld.service import Service, parse_config
+
+    table = {
+        "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
+        "extrapolation": {"fit_window_s": 2.0},
+        "controller": {"fit_worker": "thread"},
+    }
+    if rsi:
+        table["rsi"] = rsi
+    service = Service(parse_config(table, source="attack"))
+    result: dict = {}
+    ready = threading.Event()
+
+    def run():
+        result["summary"] = service.run(on_ready=lambda _: ready.set())
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    assert ready.wait(60), "the service did not come up"
+    return service, result, thread
+
+
+def attack(robot_kwargs, strangers=(), *, hand=True, before_robot=(), rsi=None, amplitude=60.0):
+    """Run one attack; returns (robot, strangers, summary)."""
+    service, result, thread = serve(**(rsi or {}))
+    address = service.addresses["rsi"]
+    feeder = Hand(service.addresses["pose"], amplitude) if hand else None
+    try:
+        if feeder is not None:
+            feeder.start()
+            time.sleep(0.2)
+        for stranger_kwargs in before_robot:
+            s = Stranger(address, 1000.0, **stranger_kwargs)
+            s.send_one()
+            time.sleep(0.01)
+            s.drain()
+        robot = Robot(address, **robot_kwargs)
+        others = [Stranger(address, rate, **kw) for rate, kw in strangers]
+        robot.start()
+        time.sleep(0.3)
+        for s in others:
+            s.start()
+        robot.join(60)
+        for s in others:
+            s.stop_flag.set()
+            s.join(5)
+    finally:
+        if feeder is not None:
+            feeder.stop_flag.set()
+        service.stop()
+        thread.join(30)
+        service.close()
+    return robot, others, result["summary"]
+
+
+def alarm_kinds(summary) -> list[str]:
+    return sorted({a["kind"] for a in summary.alarms})
+
+
+def run_all() -> dict[str, dict]:
+    """Every attack; the numbers each one is judged by."""
+    out: dict[str, dict] = {}
+    robot, (s,), summary = attack({"cycles": 750}, [(2000.0, {})])
+    out["stranger at 2 kHz"] = {
+        "robot max step mm": robot.max_step(), "stranger replies": s.replies,
+        "stranger sent": s.sent, "robot on time": robot.on_time, "robot late": robot.late,
+    }  # fmt: skip
+    robot, _, summary = attack({"cycles": 250}, before_robot=[{"pose": (1e308,) * 6}])
+    start = summary.start_pose
+    out["stranger first (RIst 1e308)"] = {
+        "start pose x": None if start is None else start[0],
+        "robot max step mm": robot.max_step(), "robot on time": robot.on_time,
+    }  # fmt: skip
+    robot, _, summary = attack({"cycles": 300, "junk_behind": True})
+    out["junk queued behind each packet"] = {
+        "robot on time": robot.on_time, "robot late": robot.late, "packets": 300,
+    }  # fmt: skip
+    robot, (s,), summary = attack({"cycles": 1250}, [(1000.0, {"junk": True})])
+    out["junk at 1000/s"] = {
+        "robot on time": robot.on_time, "robot late": robot.late, "packets": 1250,
+    }  # fmt: skip
+    robot, _, summary = attack({"cycles": 500, "restart_at": 250})
+    first = robot.first_restart_correction
+    out["robot restart (IPOC 0)"] = {
+        "first reply |RKorr| mm": None if first is None else float(np.abs(first[:3]).max()),
+        "robot max step mm": robot.max_step(), "alarms": alarm_kinds(summary),
+    }  # fmt: skip
+    robot, _, summary = attack({"cycles": 250, "delay_at": 100})
+    out["Delay=1e18"] = {
+        "late-limit alarm": "late-limit" in alarm_kinds(summary),
+        "summary late": summary.late,
+    }  # fmt: skip
+    robot, _, summary = attack({"cycles": 1100, "period": 0.00276}, amplitude=100.0)
+    out["2.76 ms sender (hand 419 mm/s)"] = {
+        "robot speed mm/s": robot.speed(), "alarms": alarm_kinds(summary),
+    }  # fmt: skip
+    robot, _, summary = attack({"cycles": 250, "ipoc_step": 1})
+    out["IPOC +1"] = {
+        "ipoc gaps": summary.ipoc_gaps, "alarms": alarm_kinds(summary),
+        "events": sorted({e["kind"] for e in summary.events}),
+    }  # fmt: skip
+    robot, _, summary = attack({"cycles": 500, "drop_every": 7})
+    out["lost reply every 7th cycle"] = {"robot max step mm": robot.max_step()}
+    return out
+
+
+if __name__ == "__main__":
+    results = run_all()
+    for name, values in results.items():
+        print(f"{name}: {json.dumps(values, default=str)}")
+    sys.exit(0)

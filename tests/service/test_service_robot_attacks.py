@@ -1,0 +1,98 @@
+"""Issue 12's robot-side attacks against the running service, over real loopback sockets.
+
+The robot (:mod:`robot_attacks`) is independent of teleweld's RSI code: it formats and
+reads XML with the standard library, moves to start + RKorr only when the reply arrives
+before its next packet, counts late replies in ``<Delay>``, and records where it stood
+every cycle. The truths are the protocol's: the robot never moves more than the per-cycle
+step (1 mm, serve's default) in any cycle, strangers get nothing, and the counts add up.
+Counts, not timing: nothing here depends on how fast the machine is, except where a
+measured rate decides which truth applies (said so at the assert).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import robot_attacks as ra
+
+STEP = ra.STEP_MM + 1e-9
+
+
+def test_a_2khz_stranger_gets_nothing_and_never_moves_the_robot():
+    robot, (stranger,), summary = ra.attack({"cycles": 750}, [(2000.0, {})])
+    assert stranger.sent > 100 and stranger.replies == 0
+    assert robot.max_step() <= STEP
+    assert summary.robot["foreign_total"] == stranger.sent
+    assert robot.on_time > 0
+    # every robot packet was answered or superseded by the robot's own newer one
+    assert robot.replies + summary.superseded >= robot.cycles - 1
+
+
+def test_a_strangers_packet_before_the_robots_first_does_not_set_the_start_pose():
+    robot, _, summary = ra.attack({"cycles": 250}, before_robot=[{"pose": (1e308,) * 6}])
+    assert summary.start_pose is not None
+    np.testing.assert_allclose(summary.start_pose, ra.START, atol=1e-9)
+    assert robot.max_step() <= STEP
+
+
+@pytest.mark.parametrize("kind", ["behind each packet", "1000 per second"])
+def test_junk_never_drops_the_robots_reply(kind):
+    if kind == "behind each packet":
+        robot, _, summary = ra.attack({"cycles": 300, "junk_behind": True})
+        junk = robot.cycles
+    else:
+        robot, (stranger,), summary = ra.attack({"cycles": 1250}, [(1000.0, {"junk": True})])
+        junk = stranger.sent
+    # before the lock (3 packets) junk is a would-be robot's packet: refused as malformed;
+    # after it, foreign: counted, never parsed
+    assert summary.robot["foreign_total"] + summary.malformed == junk
+    assert summary.malformed <= 3 or kind == "1000 per second"
+    assert summary.malformed_reasons.keys() <= {"malformed"}
+    assert robot.replies + summary.superseded >= robot.cycles - 1
+    assert robot.max_step() <= STEP
+
+
+def test_a_robot_restart_starts_from_its_pose_with_zero_correction():
+    robot, _, summary = ra.attack({"cycles": 500, "restart_at": 250})
+    assert robot.first_restart_correction is not None
+    assert np.abs(robot.first_restart_correction[:3]).max() <= STEP
+    assert robot.max_step() <= STEP
+    restarts = [a for a in summary.alarms if a["kind"] == "robot-restart"]
+    assert len(restarts) == 1 and "IPOC went from" in restarts[0]["message"]
+
+
+def test_one_absurd_delay_does_not_latch_a_stop():
+    _, _, summary = ra.attack({"cycles": 250, "delay_at": 100})
+    assert "late-limit" not in ra.alarm_kinds(summary)
+    assert summary.robot["delay_refused"] >= 1
+
+
+def test_a_fast_sender_does_not_run_the_cell_fast():
+    robot, _, summary = ra.attack({"cycles": 1100, "period": 0.00276}, amplitude=100.0)
+    # the hand asks for 419 mm/s; the motion limit is 250 mm/s of real time (the 0.25 s
+    # window holds 62 or 63 controller steps of 4 ms: 5 % of quantisation)
+    assert robot.speed() <= 250.0 * 1.05
+    achieved = float(np.mean(np.diff(robot.sent_at)))
+    if achieved < 0.0032:  # the machine did send faster than 4 ms: the cycle is named
+        cycle = [a for a in summary.alarms if a["kind"] == "robot-cycle"]
+        assert cycle and "configured cycle is 4 ms" in cycle[0]["message"]
+
+
+def test_an_ipoc_counting_cycles_is_named_and_not_a_gap():
+    robot, _, summary = ra.attack({"cycles": 250, "ipoc_step": 1})
+    locked = [e for e in summary.events if e["kind"] == "robot"]
+    assert len(locked) == 1 and "IPOC +1 per packet" in locked[0]["message"]
+    assert "robot-cycle" not in ra.alarm_kinds(summary)
+    assert summary.ipoc_gaps <= summary.superseded  # only packets skipped as superseded
+    assert robot.max_step() <= STEP
+
+
+def test_after_a_lost_reply_the_robot_never_takes_two_steps():
+    robot, _, _ = ra.attack({"cycles": 500, "drop_every": 7})
+    assert robot.late >= 500 // 7 - 1
+    assert robot.max_step() <= STEP

@@ -1,0 +1,143 @@
+"""The robot session's bookkeeping on a fake clock, and the limiter's lost-reply rule.
+
+Truths by construction: packets whose arrival times and IPOCs are given, so the lock, the
+sessions, the Delay rule and the time each packet gets follow from the rules' own words
+(docs in :mod:`teleweld.service._robotsession`), and every offset the limiter lets out is
+checked against every offset the robot may hold.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from teleweld.robot import CorrectionLimiter, CorrectionLimits
+from teleweld.service._robotsession import RobotSession
+
+MS = 1_000_000
+ROBOT, OTHER = ("127.0.0.1", 5000), ("127.0.0.1", 6000)
+
+
+def locked(**kwargs) -> RobotSession:
+    session = RobotSession(**kwargs)
+    for k in range(3):
+        done = session.offer(ROBOT, 100 + 4 * k, 4 * k * MS)
+    assert done
+    return session
+
+
+def test_handshake_needs_consecutive_advancing_packets_of_one_sender():
+    session = RobotSession()
+    assert session.classify(OTHER) is None and session.classify(ROBOT) is None
+    assert not session.offer(OTHER, 7, 0)
+    assert not session.offer(ROBOT, 100, 1 * MS)
+    assert not session.offer(ROBOT, 100, 2 * MS)  # IPOC did not advance: starts again
+    assert not session.offer(OTHER, 3, 3 * MS)  # IPOC went back: starts again
+    assert not session.offer(ROBOT, 104, 4 * MS)
+    assert session.offer(ROBOT, 108, 8 * MS)
+    assert session.locked == ROBOT and session.ipoc_step == 4 and session.session == 1
+    assert session.classify(ROBOT) is True and session.classify(OTHER) is False
+    assert "robot locked at 127.0.0.1:5000" in session.lock_text()
+
+
+def test_a_configured_robot_locks_on_its_first_packet_and_nobody_else_can():
+    session = RobotSession(robot=("127.0.0.1", 0))
+    assert session.classify(("127.0.0.2", 5000)) is False
+    assert session.classify(ROBOT) is None
+    assert session.offer(ROBOT, 0, 0)
+
+
+def test_the_foreign_table_is_bounded():
+    session = locked()
+    for port in range(1000):
+        session.count_foreign(("10.0.0.1", port))
+    assert len(session.foreign) == 65 and session.foreign["other"] == 1000 - 64
+    assert session.foreign_packets == 1000
+
+
+def test_an_honest_robot_gets_its_own_clock_exactly():
+    session = locked()
+    times = []
+    for k in range(3, 500):
+        jitter = MS if k % 2 else -MS // 2  # arrival jitter of +1 / -0.5 ms
+        times.append(session.advance(100 + 4 * k, 4 * k * MS + jitter).t)
+    assert times == pytest.approx(0.004 * (1 + np.arange(1, 498)))
+
+
+def test_a_fast_sender_gets_real_time():
+    session = locked()
+    for k in range(3, 2000):  # every 2.76 ms, claiming 4 ms
+        step = session.advance(100 + 4 * k, round(8 * MS + (k - 2) * 2.76 * MS))
+    wall = (1997 * 2.76) / 1e3
+    # the offset may fall by 1 % of the elapsed time, plus two cycles of slack
+    assert step.t <= 0.004 + wall * 1.01 + 0.008 + 1e-9
+    assert "the robot sends every 2.76 ms, the configured cycle is 4 ms" in session.cycle_alarm()
+
+
+@pytest.mark.parametrize(
+    ("ipoc", "t_ns", "why"),
+    [
+        (0, 12 * MS, "IPOC went from 108 to 0"),
+        (108 + 400, 12 * MS, "IPOC jumped by 400"),
+        (112, 400 * MS, "silent for 392 ms"),
+    ],
+)
+def test_a_new_session_and_why(ipoc, t_ns, why):
+    session = locked()
+    step = session.advance(ipoc, t_ns)
+    assert why in step.new_session and session.session == 2
+
+
+def test_delay_is_a_bounded_monotonic_counter():
+    session = locked()
+    assert session.delay(5, 1) == 0  # the first value is the baseline
+    assert session.delay(6, 1) == 1
+    assert session.delay(10**18, 1) is None  # more late replies than cycles: refused
+    assert session.delay(8, 2) == 2  # still counted from 6
+    assert session.delay(0, 1) == 0  # the counter started again: new baseline
+    assert session.last_delay == 0
+
+
+def test_ipoc_counting_cycles_is_not_a_gap():
+    session = RobotSession()
+    for k in range(3):
+        session.offer(ROBOT, k, 4 * k * MS)
+    assert session.ipoc_step == 1 and "IPOC +1 per packet" in session.lock_text()
+    steps = [session.advance(k, 4 * k * MS) for k in range(3, 50)]
+    assert not any(s.gap for s in steps) and steps[-1].t == pytest.approx(0.004 * 48)
+    assert session.cycle_alarm() == ""
+
+
+def test_an_ipo_robot_against_an_ipo_fast_configuration_is_named():
+    session = RobotSession()
+    for k in range(3):
+        session.offer(ROBOT, 12 * k, 12 * k * MS)
+    assert "IPOC advances 12 ms per packet, the configured cycle is 4 ms" in (session.cycle_alarm())
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-50, 50, allow_nan=False), st.booleans()), min_size=1, max_size=60)
+)
+def test_a_limited_offset_is_one_step_from_whatever_the_robot_may_hold(commands):
+    limiter = CorrectionLimiter(CorrectionLimits(total=20.0, step=1.0))
+    held = {0}  # offsets (grid units) the robot may stand at: confirmed + unconfirmed since
+    confirmed = 0
+    last = 0
+    for value, lost in commands:
+        if lost:
+            limiter.keep_unconfirmed()
+            held |= {last}
+        else:
+            confirmed, held = last, {last}
+        new = limiter.limit([value, 0, 0, 0, 0, 0]).steps[0]
+        assert all(abs(new - h) <= 10_000 for h in held | {confirmed})
+        last = new
+
+
+def test_without_lost_replies_the_limiter_is_unchanged():
+    limiter = CorrectionLimiter(CorrectionLimits(total=5.0, step=1.0))
+    got = [limiter.limit([v, 0, 0, 0, 0, 0]).offset[0] for v in (3.0, 3.0, -3.0, -3.0)]
+    assert got == [1.0, 2.0, 1.0, 0.0]
