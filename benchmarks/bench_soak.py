@@ -14,6 +14,12 @@ process; the ratio says what the service costs over answering at all.
 
     python benchmarks/bench_soak.py --minutes 10
     python benchmarks/bench_soak.py --minutes 2 --hog     # with a CPU hog on the other core
+    python benchmarks/bench_soak.py --minutes 1 --against /tmp/base/src   # before/after
+
+``--against SRC`` first runs the same soak with ``PYTHONPATH=SRC`` (another checkout's
+``src``, e.g. a ``git worktree`` of an earlier commit) in a child process, then this
+tree's, and prints the service's per-cycle compute and reply latency of both side by side
+with their ratio (the same machine, the same session, one after the other).
 """
 
 from __future__ import annotations
@@ -22,9 +28,11 @@ import argparse
 import json
 import logging
 import multiprocessing
+import os
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -69,7 +77,11 @@ def main() -> None:
     parser.add_argument(
         "--realtime", type=int, default=0, help="SCHED_FIFO priority of the service (0: none)"
     )
+    parser.add_argument("--against", help="also run another checkout's src first (before)")
     args = parser.parse_args()
+    if args.against:
+        compare(args)
+        return
     duration = args.minutes * 60.0
     logging.basicConfig(level=logging.ERROR)
 
@@ -188,6 +200,39 @@ def main() -> None:
                 indent=2,
                 default=str,
             )
+
+
+def _figures(path: str) -> dict[str, float]:
+    with open(path) as handle:
+        s = json.load(handle)["service"]
+    return {
+        "compute p50": s["compute"]["p50_us"],
+        "compute p99": s["compute"]["p99_us"],
+        "reply p50": s["reply_latency"]["p50_us"],
+        "reply p99": s["reply_latency"]["p99_us"],
+        "late": s["late"],
+    }
+
+
+def compare(args: argparse.Namespace) -> None:
+    """The soak of ``args.against`` (before), then of this tree (after), side by side."""
+    common = ["--minutes", str(args.minutes), "--baseline-s", str(args.baseline_s)]
+    if args.hog:
+        common.append("--hog")
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src")
+    figures = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, src in (("before", args.against), ("after", here)):
+            out = os.path.join(tmp, f"{name}.json")
+            env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
+            print(f"== {name}: {os.path.abspath(src)}", flush=True)
+            subprocess.run([sys.executable, __file__, *common, "--json", out], env=env, check=True)
+            figures[name] = _figures(out)
+    print("\n                     before      after   after/before")
+    for key in figures["before"]:
+        b, a = figures["before"][key], figures["after"][key]
+        ratio = a / b if b else float("nan")
+        print(f"{key:<16} {b:10.1f} {a:10.1f}   {ratio:6.2f}x")
 
 
 if __name__ == "__main__":

@@ -215,29 +215,33 @@ class CorrectionLimiter:
             low, high = offset, offset
         clamped_total = clamped_step = held = False
         new = [0] * 6
+        new_low = [0] * 6
+        new_high = [0] * 6
         for i in range(6):
             previous = offset[i]
             value = command[i]
+            lo, hi = low[i], high[i]
             if value != value or value in (math.inf, -math.inf):  # NaN or inf
                 held = True
-                new[i] = previous
-                continue
-            bound = self._total[i]
-            target = round(min(max(value * scale, -bound - 1.0), bound + 1.0))
-            if target > bound:
-                target, clamped_total = bound, True
-            elif target < -bound:
-                target, clamped_total = -bound, True
-            step = self._step[i]
-            if target - low[i] > step:
-                target, clamped_step = low[i] + step, True
-            if high[i] - target > step:
-                target, clamped_step = high[i] - step, True
+                target = previous
+            else:
+                bound = self._total[i]
+                target = round(min(max(value * scale, -bound - 1.0), bound + 1.0))
+                if target > bound:
+                    target, clamped_total = bound, True
+                elif target < -bound:
+                    target, clamped_total = -bound, True
+                step = self._step[i]
+                if target - lo > step:
+                    target, clamped_step = lo + step, True
+                if hi - target > step:
+                    target, clamped_step = hi - step, True
             new[i] = target
-        # what the robot may hold at the next cycle: the last confirmed offset (the previous
-        # one, if the caller did not say otherwise) or any offset sent since
-        self._low = [min(a, b) for a, b in zip(low, new, strict=True)]
-        self._high = [max(a, b) for a, b in zip(high, new, strict=True)]
+            # what the robot may hold at the next cycle: the last confirmed offset (the
+            # previous one, unless the caller said otherwise) or any offset sent since
+            new_low[i] = lo if lo < target else target
+            new_high[i] = hi if hi > target else target
+        self._low, self._high = new_low, new_high
         self._unconfirmed = False
         self._offset = new
         return LimitedCorrection(

@@ -43,14 +43,13 @@ corrections by a :class:`~teleweld.robot.JointCorrector` seeded from the session
 from __future__ import annotations
 
 import logging
+import math
 import re
 import select
 import socket
 import time
 from collections.abc import Sequence
 from typing import Any
-
-import numpy as np
 
 from teleweld.cell import LinkCounters, LinkPacket
 from teleweld.robot import (
@@ -169,7 +168,7 @@ class RsiLink:
         self._counters = LinkCounters()
         self._pose_tol = pose_tolerance_mm
         self._joint_tol = joint_tolerance_deg
-        self._origin: np.ndarray | None = None
+        self._origin: tuple[float, ...] | None = None
         self._corrector: Any = None
         self._joint_pose: tuple[float, ...] | None = None
         self._last_late = False
@@ -364,23 +363,27 @@ class RsiLink:
         )
 
     def _far(self, packet: RobotPacket) -> str:
+        """Why the robot is not where the last correction put it (``""``: it is)."""
         origin = self._origin
         if origin is None:
             return ""
+        held = self.responder.limiter.offset
         if self.joint:
             joints = packet.aipos
             if joints is None:
                 return ""
-            held = np.asarray(self.responder.limiter.offset)
-            worst = float(np.max(np.abs(np.asarray(joints) - origin - held)))
+            worst = max(abs(joints[i] - origin[i] - held[i]) for i in range(6))
             if worst > self._joint_tol:
                 return f"its joints are {worst:.1f} deg from where the last correction put them"
             return ""
         pose = packet.rist or packet.rsol
         if pose is None:
             return ""
-        held = self.responder.limiter.offset
-        d = float(np.linalg.norm(np.subtract(pose[:3], origin[:3]) - held[:3]))
+        d = math.hypot(
+            pose[0] - origin[0] - held[0],
+            pose[1] - origin[1] - held[1],
+            pose[2] - origin[2] - held[2],
+        )
         if d > self._pose_tol:
             return f"its pose is {d:.1f} mm from where the last correction put it"
         return ""
@@ -402,10 +405,10 @@ class RsiLink:
                 return
             self._corrector = JointCorrector(self._kinematics, joints, cycle_time=self._cycle_s)
             self._joint_pose = tuple(float(v) for v in self._corrector.start_pose)
-            self._origin = np.asarray(joints, dtype=float)
+            self._origin = tuple(float(v) for v in joints)
             return
         pose = packet.rist or packet.rsol
-        self._origin = None if pose is None else np.asarray(pose, dtype=float)
+        self._origin = None if pose is None else tuple(float(v) for v in pose)
 
     def _late(self, packet: RobotPacket, cycles: int, new: bool, t_ns: int) -> None:
         """The robot's Delay as a bounded counter; what it says about the last reply."""
