@@ -111,6 +111,8 @@ def main() -> None:
                 "telemetry_port": receiver.getsockname()[1],
             },
             "rsi": {"correction_total": [3000.0] * 3 + [15.0] * 3},
+            # a long seam: the stand-in robot's own correction limit is as wide
+            "robot": {"correction_limit_mm": 3000.0},
             "limits": {"workspace_min": [-5000.0] * 3, "workspace_max": [5000.0] * 3},
             "process": {"realtime_priority": args.realtime},
         },

@@ -636,6 +636,10 @@ class RsiResponder:
         self.last: LimitedCorrection | None = None
         self.last_wire: tuple[float, ...] = (0.0,) * 6
 
+    def reset_sent(self) -> None:
+        """Forget what was sent (a new robot session: relative mode counts from zero)."""
+        self._sent = (0,) * 6
+
     def respond(self, packet: RobotPacket, command: Sequence[float]) -> bytes:
         """The reply to one packet.
 

@@ -326,7 +326,7 @@ class RsiLink:
             self._new_session(packet)
             if reason == "handshake":
                 events.append((EventKind.ROBOT, session.lock_text()))
-            else:
+            if reason != "handshake" or session.session > 1:  # locked again after silence
                 counters.sessions += 1
                 message = (
                     f"new robot session: {reason}; starting again from the robot's pose with "
@@ -391,6 +391,7 @@ class RsiLink:
     def _new_session(self, packet: RobotPacket) -> None:
         """Zero correction from the robot's reported pose (joints, in joint mode)."""
         self.responder.limiter.reset()
+        self.responder.reset_sent()
         self.responder.last_wire = self._zeros
         self.responder.last = None
         self._last_late = False
