@@ -74,9 +74,10 @@ def test_one_absurd_delay_does_not_latch_a_stop():
 
 def test_a_fast_sender_does_not_run_the_cell_fast():
     robot, _, summary = ra.attack({"cycles": 1100, "period": 0.00276}, amplitude=100.0)
-    # the hand asks for 419 mm/s; the motion limit is 250 mm/s of real time (the 0.25 s
-    # window holds 62 or 63 controller steps of 4 ms: 5 % of quantisation)
-    assert robot.speed() <= 250.0 * 1.05
+    # the hand asks for 419 mm/s; the motion limit is 250 mm/s of the link's time, which
+    # may run ahead of real time by 1 % plus two cycles (8 ms of the 0.25 s window: 3.2 %),
+    # and the window may hold one 4 ms step more than its share (1.6 %): at most 5.8 %
+    assert robot.speed() <= 250.0 * 1.058
     achieved = float(np.mean(np.diff(robot.sent_at)))
     if achieved < 0.0032:  # the machine did send faster than 4 ms: the cycle is named
         cycle = [a for a in summary.alarms if a["kind"] == "robot-cycle"]
