@@ -174,13 +174,14 @@ class Stranger(threading.Thread):
 
 
 class Hand(threading.Thread):
-    """A pose source at 50 Hz: y = 60 sin(2 pi t / 1.5) mm (peak 251 mm/s)."""
+    """A pose source at 50 Hz: y = A sin(2 pi t / T) mm (default 60 mm, 1.5 s: 251 mm/s)."""
 
-    def __init__(self, address, amplitude=60.0):
+    def __init__(self, address, amplitude=60.0, period=1.5):
         super().__init__(daemon=True)
         from teleweld.wire import encode_pose
 
         self.encode, self.address, self.amplitude = encode_pose, address, amplitude
+        self.period = period
         self.stop_flag = threading.Event()
 
     def run(self) -> None:
@@ -191,7 +192,7 @@ class Hand(threading.Thread):
             wait = t0 + t - time.perf_counter()
             if wait > 0:
                 time.sleep(wait)
-            y = self.amplitude * math.sin(2 * math.pi * t / 1.5)
+            y = self.amplitude * math.sin(2 * math.pi * t / self.period)
             sock.sendto(self.encode(k, t, (150.0, y, 0.0, 0.0, 15.0, 0.0), "hand"), self.address)
             k += 1
         sock.close()
@@ -204,7 +205,8 @@ def serve(**rsi):
     table = {
         "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
         "extrapolation": {"fit_window_s": 2.0},
-        "controller": {"fit_worker": "thread"},
+        # the paper's method continues a 2 s window (the default refuses one as too short)
+        "controller": {"fit_worker": "thread", "method": "paper"},
     }
     if rsi:
         table["rsi"] = rsi
@@ -221,11 +223,26 @@ def serve(**rsi):
     return service, result, thread
 
 
-def attack(robot_kwargs, strangers=(), *, hand=True, before_robot=(), rsi=None, amplitude=60.0):
+def press(address, after_s: float, seq: int = 1) -> threading.Timer:
+    """The footswitch pressed once (sent three times, as the pedal does) after a delay."""
+    from teleweld.wire import encode_footswitch
+
+    def send():
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            for _ in range(3):
+                sock.sendto(encode_footswitch(seq, "pedal"), address)
+
+    timer = threading.Timer(after_s, send)
+    timer.daemon = True
+    return timer
+
+
+def attack(robot_kwargs, strangers=(), *, hand=True, before_robot=(), rsi=None, amplitude=60.0,
+           press_at=None, period=1.5):  # fmt: skip
     """Run one attack; returns (robot, strangers, summary)."""
     service, result, thread = serve(**(rsi or {}))
     address = service.addresses["rsi"]
-    feeder = Hand(service.addresses["pose"], amplitude) if hand else None
+    feeder = Hand(service.addresses["pose"], amplitude, period) if hand else None
     try:
         if feeder is not None:
             feeder.start()
@@ -237,6 +254,8 @@ def attack(robot_kwargs, strangers=(), *, hand=True, before_robot=(), rsi=None, 
             s.drain()
         robot = Robot(address, **robot_kwargs)
         others = [Stranger(address, rate, **kw) for rate, kw in strangers]
+        for seq, after in enumerate(press_at or (), start=1):
+            press(service.addresses["footswitch"], after, seq).start()
         robot.start()
         time.sleep(0.3)
         for s in others:
@@ -261,10 +280,14 @@ def alarm_kinds(summary) -> list[str]:
 def run_all() -> dict[str, dict]:
     """Every attack; the numbers each one is judged by."""
     out: dict[str, dict] = {}
-    robot, (s,), summary = attack({"cycles": 750}, [(2000.0, {})])
-    out["stranger at 2 kHz"] = {
+    robot, (s,), summary = attack(
+        {"cycles": 1250}, [(2000.0, {})], press_at=(2.6, 3.8), amplitude=20.0, period=0.6
+    )
+    out["stranger at 2 kHz (through a handover)"] = {
         "robot max step mm": robot.max_step(), "stranger replies": s.replies,
         "stranger sent": s.sent, "robot on time": robot.on_time, "robot late": robot.late,
+        "extrapolated": any(e["kind"] == "state" and "extrapolating" in e["message"]
+                            for e in summary.events),
     }  # fmt: skip
     robot, _, summary = attack({"cycles": 250}, before_robot=[{"pose": (1e308,) * 6}])
     start = summary.start_pose

@@ -24,7 +24,13 @@ STEP = ra.STEP_MM + 1e-9
 
 
 def test_a_2khz_stranger_gets_nothing_and_never_moves_the_robot():
-    robot, (stranger,), summary = ra.attack({"cycles": 750}, [(2000.0, {})])
+    # 5 s: tracking a 0.6 s weave, presses at 2.6 s (the 2 s window is full) and 3.8 s (a
+    # second chance if the machine's load made the first window unusable; or the hand-back)
+    robot, (stranger,), summary = ra.attack(
+        {"cycles": 1250}, [(2000.0, {})], press_at=(2.6, 3.8), amplitude=20.0, period=0.6
+    )
+    states = [e["message"] for e in summary.events if e["kind"] == "state"]
+    assert "tracking → extrapolating" in states, summary.events  # through the handover
     assert stranger.sent > 100 and stranger.replies == 0
     assert robot.max_step() <= STEP
     assert summary.robot["foreign_total"] == stranger.sent
