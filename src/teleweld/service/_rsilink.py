@@ -173,6 +173,7 @@ class RsiLink:
         self._joint_pose: tuple[float, ...] | None = None
         self._last_late = False
         self._locking = False
+        self._accepted_n = 0
         self._logged: dict[str, int] = {}
         self._foreign_seen = 0
         self._foreign_last = ""
@@ -335,7 +336,8 @@ class RsiLink:
                 _log.warning("%s", message)
                 alarms.append((AlarmKind.ROBOT_RESTART, message))
         self._late(packet, step.cycles, bool(reason), t_ns)
-        if session.session and counters.packets % _CYCLE_CHECK_EVERY == 0:
+        self._accepted_n += 1
+        if self._accepted_n % _CYCLE_CHECK_EVERY == 0:
             self._cycle_text = session.cycle_alarm()
         if self._cycle_text:
             alarms.append((AlarmKind.ROBOT_CYCLE, self._cycle_text))
