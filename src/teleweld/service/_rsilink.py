@@ -11,7 +11,8 @@ packet is answered with a zero correction and does not reach the cell):
 * of the robot's datagrams, the newest well-formed one wins: it is parsed with
   :func:`teleweld.robot.parse_robot_packet` (size-checked, ``<!`` refused before any XML
   parser sees it); if it is bad, the one before it, and so on; the older ones are counted
-  as *superseded* (and late) without being parsed.
+  as *superseded* (and late), or by their reason if bad (the four just before the answered
+  one are parsed for that; older ones of a burst are counted unparsed).
 
 Bad ``<Rob>`` packets from the robot, per reason code of :data:`teleweld.robot.REASONS`:
 ``bad-value`` (a readable IPOC but a NaN or non-number value) is answered with a *hold*
@@ -71,6 +72,7 @@ _log = logging.getLogger("teleweld.service")
 _IPOC = re.compile(rb"<IPOC>\s*(\d{1,20})\s*</IPOC>", re.IGNORECASE)
 _RECV_BYTES = 65536
 _MAX_DRAIN = 256
+_CLASSIFY_SKIPPED = 4
 _LOG_EVERY_NS = 1_000_000_000
 _CYCLE_CHECK_EVERY = 64
 _JOINT_TOTAL_DEG = 170.0
@@ -237,7 +239,6 @@ class RsiLink:
     def _newest(
         self, mine: list[tuple[bytes, tuple, int, RobotPacket | None]]
     ) -> LinkPacket | None:
-        counters = self._counters
         refused: tuple[RsiPacketError, bytes, tuple] | None = None
         for i in range(len(mine) - 1, -1, -1):
             data, sender, t_ns, parsed = mine[i]
@@ -248,12 +249,29 @@ class RsiLink:
                     self._refused(exc, sender, t_ns)
                     refused = refused or (exc, data, sender)
                     continue
-            counters.superseded += i
-            counters.own_late += i
+            self._skipped(mine, i)
             return self._accepted(parsed, sender, t_ns, fresh=mine[i][3] is not None)
         if refused is not None and refused[0].reason == "bad-value":
             self._hold_bad(refused[1], refused[2])
         return None
+
+    def _skipped(self, mine: list[tuple[bytes, tuple, int, RobotPacket | None]], i: int) -> None:
+        """The robot's packets older than the one answered: superseded, or refused.
+
+        The newest few are still parsed so a bad one is counted by its reason; beyond
+        that (a burst) they count as superseded unparsed, so a burst costs no parsing.
+        """
+        counters = self._counters
+        for j in range(i):
+            data, sender, t_ns, parsed = mine[j]
+            if parsed is None and j >= i - _CLASSIFY_SKIPPED:
+                try:
+                    parse_robot_packet(data, max_size=self._max_packet)
+                except RsiPacketError as exc:
+                    self._refused(exc, sender, t_ns)
+                    continue
+            counters.superseded += 1
+            counters.own_late += 1
 
     def _offer(self, data: bytes, sender: tuple, t_ns: int) -> RobotPacket | None:
         """A would-be robot's packet: the handshake; the packet itself once it locks."""
