@@ -21,6 +21,13 @@ process; the ratio says what the service costs over answering at all.
 and prints late replies, compute and reply p99 of both, the hand-over cost after the reply,
 the log's size per minute and what writing it costs (re-encoding the log's own records
 through ``SessionLogWriter``, CPU seconds per minute of session).
+
+    python benchmarks/bench_soak.py --minutes 1 --against /tmp/base/src   # before/after
+
+``--against SRC`` first runs the same soak with ``PYTHONPATH=SRC`` (another checkout's
+``src``, e.g. a ``git worktree`` of an earlier commit) in a child process, then this
+tree's, and prints the service's per-cycle compute and reply latency of both side by side
+with their ratio (the same machine, the same session, one after the other).
 """
 
 from __future__ import annotations
@@ -29,9 +36,11 @@ import argparse
 import json
 import logging
 import multiprocessing
+import os
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -84,9 +93,13 @@ def main() -> None:
     parser.add_argument(
         "--repeats", type=int, default=2, help="with --log-compare: off/on pairs (default 2)"
     )
+    parser.add_argument("--against", help="also run another checkout's src first (before)")
     args = parser.parse_args()
     if args.log_compare:
         log_compare(args.minutes, args.json, args.repeats)
+        return
+    if args.against:
+        compare(args)
         return
     duration = args.minutes * 60.0
     logging.basicConfig(level=logging.ERROR)
@@ -117,6 +130,8 @@ def main() -> None:
                 "telemetry_port": receiver.getsockname()[1],
             },
             "rsi": {"correction_total": [3000.0] * 3 + [15.0] * 3},
+            # a long seam: the stand-in robot's own correction limit is as wide
+            "robot": {"correction_limit_mm": 3000.0},
             "limits": {"workspace_min": [-5000.0] * 3, "workspace_max": [5000.0] * 3},
             "process": {"realtime_priority": args.realtime},
         },
@@ -324,6 +339,39 @@ def log_compare(minutes: float, json_path: str | None, repeats: int = 2) -> None
             json.dump(figures, handle, indent=2, default=str)
     os.unlink(log_path)
     os.rmdir(folder)
+
+
+def _figures(path: str) -> dict[str, float]:
+    with open(path) as handle:
+        s = json.load(handle)["service"]
+    return {
+        "compute p50": s["compute"]["p50_us"],
+        "compute p99": s["compute"]["p99_us"],
+        "reply p50": s["reply_latency"]["p50_us"],
+        "reply p99": s["reply_latency"]["p99_us"],
+        "late": s["late"],
+    }
+
+
+def compare(args: argparse.Namespace) -> None:
+    """The soak of ``args.against`` (before), then of this tree (after), side by side."""
+    common = ["--minutes", str(args.minutes), "--baseline-s", str(args.baseline_s)]
+    if args.hog:
+        common.append("--hog")
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src")
+    figures = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, src in (("before", args.against), ("after", here)):
+            out = os.path.join(tmp, f"{name}.json")
+            env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
+            print(f"== {name}: {os.path.abspath(src)}", flush=True)
+            subprocess.run([sys.executable, __file__, *common, "--json", out], env=env, check=True)
+            figures[name] = _figures(out)
+    print("\n                     before      after   after/before")
+    for key in figures["before"]:
+        b, a = figures["before"][key], figures["after"][key]
+        ratio = a / b if b else float("nan")
+        print(f"{key:<16} {b:10.1f} {a:10.1f}   {ratio:6.2f}x")
 
 
 if __name__ == "__main__":

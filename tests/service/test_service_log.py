@@ -34,6 +34,7 @@ def make_config(log_path):
             "extrapolation": {"fit_window_s": 2.0},
             "controller": {"fit_worker": "thread"},  # no worker process in-process
             "log": {"path": str(log_path)},
+            "rsi": {"handshake_packets": 1},  # the first packet is a cycle
         },
         source="test",
     )
@@ -63,7 +64,7 @@ def running(config):
 
 
 def play(service, robot, rng):
-    """Frames every 5th packet (after the first), two presses; returns what was sent and what came back."""
+    """Frames every 5th packet (after the first), two presses; what was sent and came back."""
     formatter = RobotSimulator(port=service.addresses["rsi"][1])
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     frames, presses, corrections = [], [], []

@@ -52,6 +52,8 @@ class EventKind(StrEnum):
     HOLD = "hold"
     """The robot is brought to a standstill, reached it, or was released (``details``:
     ``action`` start | standstill | release, ``reason`` request | unattended)."""
+    ROBOT = "robot"
+    """The robot link locked to a robot (configured address or handshake); says who."""
 
 
 class AlarmKind(StrEnum):
@@ -85,6 +87,13 @@ class AlarmKind(StrEnum):
     """The robot extrapolated unattended for its configured limit: it slows to a standstill."""
     LOG_FAILED = "log-failed"
     """The session log cannot be written (full disk, unwritable path): the cell goes on."""
+    ROBOT_RESTART = "robot-restart"
+    """A new robot session (IPOC reset or jump, robot silent, or its pose far from the last
+    command): the cell starts again from the robot's pose with zero correction."""
+    ROBOT_CYCLE = "robot-cycle"
+    """The robot's cycle (measured, or its IPOC step) differs from the configured one."""
+    FOREIGN_PACKETS = "foreign-packets"
+    """``<Rob>`` packets from other senders than the locked robot: counted, never answered."""
 
 
 class Severity(StrEnum):
@@ -112,5 +121,8 @@ ALARM_SEVERITY: dict[AlarmKind, Severity] = {
     AlarmKind.FIT_WORKER: Severity.WARNING,
     AlarmKind.UNATTENDED_LIMIT: Severity.CRITICAL,
     AlarmKind.LOG_FAILED: Severity.WARNING,
+    AlarmKind.ROBOT_RESTART: Severity.WARNING,
+    AlarmKind.ROBOT_CYCLE: Severity.WARNING,
+    AlarmKind.FOREIGN_PACKETS: Severity.WARNING,
 }
 """The severity of each alarm kind."""
