@@ -55,8 +55,10 @@ def test_headless_demo_runs_the_cell_and_writes_the_report(tmp_path):
     assert summary["log"]["counts"]["/teleweld/state"] == summary["service"]["cycles"]
     assert not summary["log"]["truncated"]
     assert summary["service"]["log"]["dropped"] == 0 and not summary["service"]["log"]["failed"]
-    assert (
-        summary["log"]["counts"]["/teleweld/camera/frame"] == summary["service"]["pose"]["received"]
+    pose = summary["service"]["pose"]  # every frame the cell took in: received, less the
+    # backlog queued before the robot's first packet (stale) and anything refused
+    assert summary["log"]["counts"]["/teleweld/camera/frame"] == (
+        pose["received"] - pose["stale"] - pose["refused"]
     )
     assert summary["reach"]["robot"] == "KUKA KR 6 R900 sixx"
     assert summary["reach"]["reachable"] is True  # a 5 s weave in front of the robot
