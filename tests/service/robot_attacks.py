@@ -54,11 +54,15 @@ class Robot(threading.Thread):
     """A 4 ms robot that moves to start + RKorr when the reply comes in time."""
 
     def __init__(self, address, cycles, *, period=0.004, ipoc_step=4, restart_at=None,
-                 drop_every=0, delay_at=None, junk_behind=False):  # fmt: skip
+                 drop_every=0, delay_at=None, junk_behind=False, pause_at=None,
+                 glitch_at=None, absurd_at=None):  # fmt: skip
         super().__init__(daemon=True)
         self.address, self.cycles, self.period, self.ipoc_step = address, cycles, period, ipoc_step
         self.restart_at, self.drop_every = restart_at, drop_every
         self.delay_at = delay_at
+        self.pause_at = pause_at  # silent for 0.3 s (under the 0.4 s late limit), no restart
+        self.glitch_at = glitch_at  # one packet reports its pose 30 mm off in y
+        self.absurd_at = absurd_at  # one packet reports RIst X = 1e20 (finite, absurd)
         self.junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if junk_behind else None
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
@@ -88,13 +92,26 @@ class Robot(threading.Thread):
                         if k == self.restart_at + 1:
                             self.first_restart_correction = got.copy()
             if self.restart_at is not None and k == self.restart_at:
+                # A KUKA controller restarting RSI is silent for longer than its late limit
+                # (100 x 4 ms) and then sends from IPOC 0, standing where it stopped.
+                time.sleep(0.6)
+                t0 += 0.6
                 origin, applied, delay, ipoc = origin + applied, np.zeros(6), 0, 0
+                waiting = None
+            if self.pause_at is not None and k == self.pause_at:
+                time.sleep(0.3)  # the robot still runs RSI: it keeps its correction
+                t0 += 0.3
             pos = origin + applied
             self.positions.append(pos.copy())
             d = delay
             if self.delay_at is not None and k == self.delay_at:
                 d = "1000000000000000000"
-            self.sock.sendto(rob(ipoc, pos, d), self.address)
+            reported = pos.copy()
+            if self.glitch_at is not None and k == self.glitch_at:
+                reported[1] += 30.0
+            if self.absurd_at is not None and k == self.absurd_at:
+                reported[0] = 1e20
+            self.sock.sendto(rob(ipoc, reported, d), self.address)
             if self.junk is not None:  # one junk byte queued right behind the robot's packet
                 self.junk.sendto(b"\x00", self.address)
             self.sent_at.append(time.perf_counter())

@@ -69,7 +69,8 @@ def test_a_robot_restart_starts_from_its_pose_with_zero_correction():
     assert np.abs(robot.first_restart_correction[:3]).max() <= STEP
     assert robot.max_step() <= STEP
     restarts = [a for a in summary.alarms if a["kind"] == "robot-restart"]
-    assert len(restarts) == 1 and "IPOC went from" in restarts[0]["message"]
+    # silent beyond its late limit, the robot lost its lock and locked again (a handshake)
+    assert len(restarts) == 1 and "new robot session" in restarts[0]["message"]
 
 
 def test_one_absurd_delay_does_not_latch_a_stop():
@@ -103,3 +104,21 @@ def test_after_a_lost_reply_the_robot_never_takes_two_steps():
     robot, _, _ = ra.attack({"cycles": 500, "drop_every": 7})
     assert robot.late >= 500 // 7 - 1
     assert robot.max_step() <= STEP
+
+
+@pytest.mark.parametrize("kind", ["pause_at", "glitch_at"])
+def test_a_robot_that_did_not_restart_keeps_its_correction(kind):
+    """A 0.3 s pause (under the robot's 0.4 s late limit) or one pose reported 30 mm off:
+    the robot still holds its correction, so answering zero would be the jump."""
+    robot, _, summary = ra.attack({"cycles": 750, kind: 400})
+    assert robot.max_step() <= STEP
+    assert "robot-restart" not in ra.alarm_kinds(summary)
+    if kind == "glitch_at":
+        assert "robot-pose" in ra.alarm_kinds(summary)
+
+
+def test_an_absurd_finite_pose_is_a_bad_value_and_the_service_goes_on():
+    """RIst X = 1e20 from the locked robot once: refused as bad-value, answered with a hold."""
+    robot, _, summary = ra.attack({"cycles": 500, "absurd_at": 250})
+    assert summary.malformed_reasons.get("bad-value", 0) >= 1
+    assert robot.on_time >= 400 and robot.max_step() <= STEP

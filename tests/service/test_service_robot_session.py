@@ -79,15 +79,29 @@ def test_a_fast_sender_gets_real_time():
 @pytest.mark.parametrize(
     ("ipoc", "t_ns", "why"),
     [
-        (0, 12 * MS, "IPOC went from 108 to 0"),
-        (108 + 400, 12 * MS, "IPOC jumped by 400"),
-        (112, 400 * MS, "silent for 392 ms"),
+        (112, 600 * MS, "silent for 592 ms"),
+        (0, 600 * MS, "IPOC went from 108 to 0"),
+        (108 + 4000, 600 * MS, "IPOC jumped by 4000"),
     ],
 )
-def test_a_new_session_and_why(ipoc, t_ns, why):
+def test_only_a_silence_beyond_the_robots_late_limit_starts_a_new_session(ipoc, t_ns, why):
+    """0.5 s > KUKA's 100 late replies x 4 ms: a robot that silent has stopped RSI."""
     session = locked()
     step = session.advance(ipoc, t_ns)
     assert why in step.new_session and session.session == 2
+
+
+@pytest.mark.parametrize(("ipoc", "t_ns"), [(0, 12 * MS), (108 + 4000, 12 * MS), (96, 12 * MS)])
+def test_an_ipoc_out_of_sequence_without_silence_continues_the_session(ipoc, t_ns):
+    """A robot still running RSI holds its correction: a new session (zero) would jump."""
+    session = locked()
+    before = session.step.t
+    step = session.advance(ipoc, t_ns)
+    assert step.new_session == "" and session.session == 1
+    assert session.out_of_sequence == 1
+    assert step.t == pytest.approx(before + 0.004)  # one cycle on, not the IPOC's jump
+    step = session.advance(ipoc + 4, t_ns + 4 * MS)  # and the robot goes on from there
+    assert step.new_session == "" and session.out_of_sequence == 1
 
 
 def test_delay_is_a_bounded_monotonic_counter():

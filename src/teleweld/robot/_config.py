@@ -429,6 +429,10 @@ def parse_rsi_config(text: str | bytes, *, source: str | None = None) -> RsiConf
     )
 
 
+MAX_RSI_CONFIG_BYTES = 1 << 20
+"""Largest RSI configuration file read (a real RSI_EthernetConfig.xml is a few KiB)."""
+
+
 def read_rsi_config(path: str | Path) -> RsiConfig:
     """Read an ``RSI_EthernetConfig.xml`` from a file.
 
@@ -449,11 +453,17 @@ def read_rsi_config(path: str | Path) -> RsiConfig:
     """
     name = str(path)
     try:
-        data = Path(path).read_bytes()
+        with Path(path).open("rb") as file:  # at most the cap: /dev/zero is no config
+            data = file.read(MAX_RSI_CONFIG_BYTES + 1)
     except FileNotFoundError:
         raise RsiConfigError("no such file", source=name) from None
     except OSError as exc:
         raise RsiConfigError(f"cannot read the file ({exc})", source=name) from None
+    if len(data) > MAX_RSI_CONFIG_BYTES:
+        raise RsiConfigError(
+            f"larger than {MAX_RSI_CONFIG_BYTES // 1024} KiB, not an RSI configuration",
+            source=name,
+        )
     return parse_rsi_config(data, source=name)
 
 

@@ -97,7 +97,8 @@ class RsiPacketError(ValueError):
         One of :data:`REASONS`: ``oversize``, ``unsafe`` (a ``<!`` declaration such as a
         DOCTYPE or entity), ``encoding`` (not UTF-8), ``malformed`` (not well-formed XML),
         ``wrong-root``, ``missing-ipoc``, ``bad-ipoc`` (not a non-negative integer),
-        ``bad-value`` (a pose, axis or delay value that is not a finite number).
+        ``bad-value`` (a pose, axis or delay value that is not a finite number, or a pose
+        or axis value beyond 1e6 mm or deg).
     """
 
     def __init__(self, reason: str, message: str):
@@ -228,6 +229,12 @@ def _finite(text: str | None, where: str) -> float:
     return value
 
 
+_MAX_AXIS_VALUE = 1e6
+"""Largest magnitude of a pose or axis value (mm or deg) a packet may carry: 1 km or
+2,800 turns, beyond any robot; a larger finite value (1e20, 1e308) is ``bad-value``, never a
+start pose or a command."""
+
+
 def _six(element: ET.Element, names: Sequence[str]) -> tuple[float, ...]:
     attrib = element.attrib
     try:
@@ -242,6 +249,14 @@ def _six(element: ET.Element, names: Sequence[str]) -> tuple[float, ...]:
     if len(values) != len(names) or not all(map(math.isfinite, values)):
         for name, text in zip(names, texts, strict=True):
             _finite(text, f"<{element.tag}> attribute {name}")
+    if max(map(abs, values)) > _MAX_AXIS_VALUE:
+        name, text = next((n, t) for n, t, v in zip(names, texts, values, strict=True)
+                          if abs(v) > _MAX_AXIS_VALUE)  # fmt: skip
+        raise RsiPacketError(
+            "bad-value",
+            f"<{element.tag}> attribute {name} is {text!r}; |value| must be <= "
+            f"{_MAX_AXIS_VALUE:g} (mm or deg)",
+        )
     return values
 
 

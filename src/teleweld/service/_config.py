@@ -216,10 +216,14 @@ class RsiSettings:
         Consecutive well-formed packets with an advancing IPOC that lock an unconfigured
         robot (1..100).
     session_timeout_s : float
-        Robot silence (or an IPOC jump) longer than this starts a new session (0.01..10 s).
+        Robot silence longer than this starts a new session from its pose with zero
+        correction (0.01..10 s). It must exceed the robot's own late limit (KUKA: 100 late
+        replies × 4 ms = 0.4 s): a robot silent for less still runs RSI with its last
+        correction, and zeroing it would be a jump. An IPOC out of sequence without such a
+        silence is counted, not a new session.
     pose_tolerance_mm : float
         A reported pose (RIst, else RSol) farther than this from where the last correction
-        put the robot starts a new session (mm, > 0).
+        put the robot raises the ``robot-pose`` alarm (mm, > 0).
     joint_tolerance_deg : float
         The same for a joint (``AK``) configuration's AIPos (deg, > 0).
     """
@@ -233,7 +237,7 @@ class RsiSettings:
     values: tuple[tuple[str, Any], ...] = ()
     robot_address: str = ""
     handshake_packets: int = 3
-    session_timeout_s: float = 0.25
+    session_timeout_s: float = 0.5
     pose_tolerance_mm: float = 20.0
     joint_tolerance_deg: float = 10.0
 
@@ -262,8 +266,13 @@ class RsiSettings:
                 raise ValueError(
                     f"start_pose must be 'first-packet' or 6 numbers, got {self.start_pose!r}"
                 )
-        elif len(self.start_pose) != 6 or not all(math.isfinite(v) for v in self.start_pose):
-            raise ValueError(f"start_pose must be 6 finite numbers, got {self.start_pose!r}")
+        elif len(self.start_pose) != 6 or not all(
+            math.isfinite(v) and abs(v) <= 1e6 for v in self.start_pose
+        ):
+            raise ValueError(
+                f"start_pose must be 6 finite numbers of at most 1e6 (mm, deg) in size, "
+                f"got {self.start_pose!r}"
+            )
 
     @property
     def limits(self) -> CorrectionLimits:
@@ -633,6 +642,8 @@ def parse_config(
             table: Mapping[str, Any] = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+        except RecursionError:
+            raise ConfigError(f"{source}: nested too deeply to be a configuration") from None
     else:
         table = text
     for name, value in table.items():
@@ -717,7 +728,10 @@ def load_config(path: str | Path) -> ServiceConfig:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    return parse_config(text, source=str(path), base_dir=path.parent)
+    try:
+        return parse_config(text, source=str(path), base_dir=path.parent)
+    except (OverflowError, RecursionError) as exc:  # e.g. 1e308 mm per cycle x a factor
+        raise ConfigError(f"{path}: a value is out of range ({exc})") from None
 
 
 def example_config_path() -> Path:
@@ -824,9 +838,9 @@ def _mode_line(kind: str, element: str) -> str:
 def _robot_line(rsi: RsiSettings) -> str:
     robot = rsi.robot()
     session = (
-        f"new session after {rsi.session_timeout_s * 1e3:g} ms of silence, an IPOC reset or "
-        f"jump, or a pose {rsi.pose_tolerance_mm:g} mm ({rsi.joint_tolerance_deg:g} deg) "
-        "from the last command"
+        f"new session after {rsi.session_timeout_s * 1e3:g} ms of silence (IPOCs out of "
+        f"sequence without it are counted); robot-pose alarm at {rsi.pose_tolerance_mm:g} mm "
+        f"({rsi.joint_tolerance_deg:g} deg) from the last command"
     )
     if robot is None:
         return (

@@ -7,11 +7,14 @@ caller's monotonic clock (ns):
   it is 0), or the first sender whose ``handshake`` consecutive well-formed packets carry an
   IPOC advancing by 1 to 1000 ms each. Anyone else is *foreign*: counted per sender (a
   bounded table; the rest under ``"other"``), never answered.
-* **Session.** A locked robot starts a new session when its IPOC goes back or jumps by
-  more than ``timeout_s``, or it was silent for longer than ``timeout_s`` (the link adds a
-  third reason: its pose far from the last command). A silent robot that was not
-  configured by address loses its lock, so a restarted controller on a new port can lock
-  again.
+* **Session.** A locked robot starts a new session only after it was silent for longer
+  than ``timeout_s``, which must exceed the robot's own late limit (KUKA: 100 late replies
+  × 4 ms): only a robot that silent has stopped RSI and dropped its correction. An IPOC that
+  goes back or jumps without such a silence is counted (``out_of_sequence``) and the
+  session goes on (answering zero correction to a robot that still holds its last one
+  would be a jump); a pose far from the last command is an alarm, not a new session. A
+  silent robot that was not configured by address loses its lock, so a restarted
+  controller on a new port can lock again.
 * **Time.** A packet's time is the robot's own (its IPOC: ms, or cycles of the configured
   length when the IPOC counts cycles), **but never ahead of the measured clock**
   (``perf_counter_ns`` at arrival) by more than two cycles: the offset ``arrival − robot
@@ -89,7 +92,7 @@ class RobotSession:
         cycle_time: float = 0.004,
         robot: tuple[str, int] | None = None,
         handshake: int = 3,
-        timeout_s: float = 0.25,
+        timeout_s: float = 0.5,
     ) -> None:
         if not (isinstance(handshake, int) and handshake >= 1):
             raise ValueError(f"handshake must be an integer >= 1, got {handshake!r}")
@@ -99,6 +102,8 @@ class RobotSession:
         self.configured = robot
         self.handshake = 1 if robot is not None else handshake
         self.timeout_ns = round(timeout_s * 1e9)
+        self.out_of_sequence = 0
+        """Packets of the locked robot whose IPOC went back or jumped without a silence."""
         self.locked: tuple | None = None
         self.session = 0
         self.ipoc_step: int | None = None
@@ -206,17 +211,23 @@ class RobotSession:
         # IPOC in ms (KUKA), or a cycle counter (step 1): the timeout in the IPOC's units
         jump_limit = self.timeout_ns / 1e6 if unit > 1 else self.timeout_ns / self._cycle_ns
         if silent_ns > self.timeout_ns:
-            reason = f"the robot was silent for {silent_ns / 1e6:.0f} ms"
-        elif delta <= 0:
-            reason = f"its IPOC went from {self._last_ipoc} to {ipoc} (a restart)"
-        elif delta > max(jump_limit, unit):
-            reason = f"its IPOC jumped by {delta} (from {self._last_ipoc} to {ipoc})"
-        else:
-            reason = ""
-        if reason:
+            # Only a robot that was silent for longer than its own late limit has stopped
+            # RSI (and so dropped its correction): then, and only then, a new session.
+            if delta <= 0:
+                how = f"; its IPOC went from {self._last_ipoc} to {ipoc}"
+            elif delta > max(jump_limit, unit):
+                how = f"; its IPOC jumped by {delta}"
+            else:
+                how = ""
             self._start(ipoc, t_ns)
-            step.new_session = reason
+            step.new_session = f"the robot was silent for {silent_ns / 1e6:.0f} ms{how}"
             return step
+        if delta <= 0 or delta > max(jump_limit, unit):
+            # An IPOC out of sequence without the silence of a restart (a glitch, a duplicate,
+            # a packet forged with the robot's address): the robot still holds its correction,
+            # so the session goes on, one cycle on, and the reply stays within one step.
+            self.out_of_sequence += 1
+            delta = unit
         cycles = max(1, round(delta / unit))
         step.cycles, step.gap = cycles, delta != unit
         # the robot's time from its IPOC (ms, or cycles of the configured length) ...

@@ -106,10 +106,10 @@ class RsiLink:
     handshake : int
         Consecutive good packets that lock an unconfigured robot.
     session_timeout_s : float
-        Robot silence (or IPOC jump) that starts a new session (s).
+        Robot silence that starts a new session (s; more than the robot's late limit).
     pose_tolerance_mm : float
         A reported pose this far (mm, translation) from where the last correction put the
-        robot starts a new session.
+        robot raises the ``robot-pose`` alarm.
     joint_tolerance_deg : float
         The same in joint mode (deg, any joint).
     kinematics : RobotKinematics, optional
@@ -130,7 +130,7 @@ class RsiLink:
         clock=time.perf_counter_ns,
         robot: tuple[str, int] | None = None,
         handshake: int = 3,
-        session_timeout_s: float = 0.25,
+        session_timeout_s: float = 0.5,
         pose_tolerance_mm: float = 20.0,
         joint_tolerance_deg: float = 10.0,
         kinematics: Any = None,
@@ -333,14 +333,22 @@ class RsiLink:
         step = session.step if fresh else session.advance(packet.ipoc, t_ns)
         if step.gap:
             counters.sequence_gaps += 1
+        far = ""
         if locking:  # the lock's packet, or a newer one of the same robot queued with it
             reason = step.new_session = "handshake"
         else:
-            reason = step.new_session or self._far(packet)
-            if reason and not step.new_session:
-                session.renew(reason)
+            reason = step.new_session
+            far = "" if reason else self._far(packet)
         alarms: list[tuple[AlarmKind, str]] = []
         events: list[tuple[EventKind, str]] = []
+        if far:  # the robot still runs RSI: zeroing its correction would be the jump
+            alarms.append(
+                (
+                    AlarmKind.ROBOT_POSE,
+                    f"the robot reports a pose away from its command: {far}; the correction "
+                    "goes on within its limits",
+                )
+            )
         if reason:
             self._new_session(packet)
             if reason == "handshake":

@@ -61,6 +61,8 @@ class CycleReporter:
         self.cell = cell
         self.logger = None if log is None else CellLogger(log, frame_source="udp")
         self.log_error = ""
+        self.unencodable = 0
+        """Cycles whose telemetry could not be encoded (a non-finite command): not sent."""
         """Why the session log stopped ("" while it writes): the ``log-failed`` condition."""
 
     def take_inputs(self, cycle_input: CycleInput) -> None:
@@ -82,7 +84,10 @@ class CycleReporter:
         self._journal(out)
         sender = self.sender
         if sender is not None:
-            self._send(sender, out, link, inputs)
+            try:
+                self._send(sender, out, link, inputs)
+            except ValueError:  # the telemetry is never what stops a cycle, whatever it holds
+                self.unencodable += 1
         log = self.log
         if log is None or cycle_input is None:
             return

@@ -92,6 +92,9 @@ class AlarmKind(StrEnum):
     command): the cell starts again from the robot's pose with zero correction."""
     ROBOT_CYCLE = "robot-cycle"
     """The robot's cycle (measured, or its IPOC step) differs from the configured one."""
+    ROBOT_POSE = "robot-pose"
+    """The robot reports a pose away from where the last correction put it (no new session:
+    it still runs RSI with its correction)."""
     FOREIGN_PACKETS = "foreign-packets"
     """``<Rob>`` packets from other senders than the locked robot: counted, never answered."""
 
@@ -123,6 +126,7 @@ ALARM_SEVERITY: dict[AlarmKind, Severity] = {
     AlarmKind.LOG_FAILED: Severity.WARNING,
     AlarmKind.ROBOT_RESTART: Severity.WARNING,
     AlarmKind.ROBOT_CYCLE: Severity.WARNING,
+    AlarmKind.ROBOT_POSE: Severity.WARNING,
     AlarmKind.FOREIGN_PACKETS: Severity.WARNING,
 }
 """The severity of each alarm kind."""
