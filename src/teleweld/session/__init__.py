@@ -12,6 +12,7 @@ a log's recorded inputs through a fresh cell with other settings and
 :func:`compare_sessions` sets old against new.
 """
 
+from teleweld.session._agent import WelderAction, WelderAgent, WelderMode
 from teleweld.session._fromlog import (
     WELDER_METADATA,
     session_from_log,
@@ -49,6 +50,9 @@ __all__ = [
     "ReplayRun",
     "SessionResult",
     "SessionWelder",
+    "WelderAction",
+    "WelderAgent",
+    "WelderMode",
     "compare_sessions",
     "filtered_hand",
     "plot_session",
