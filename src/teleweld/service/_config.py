@@ -140,6 +140,10 @@ class LinkConfig:
         Where it listens for ``footswitch`` datagrams (port 0: ephemeral).
     telemetry_host, telemetry_port : str, int
         Where every cycle's ``telemetry`` datagram goes (the GUI server).
+    telemetry_copy_port : int
+        A second port on ``telemetry_host`` that gets a copy of every ``telemetry`` datagram
+        (0: none), e.g. the scripted welder of ``teleweld demo``, which watches the cell's
+        state as a person watches the page.
     telemetry : bool
         Send telemetry at all.
     watchdog_timeout_s : float
@@ -160,6 +164,7 @@ class LinkConfig:
     footswitch_port: int = 49154
     telemetry_host: str = "127.0.0.1"
     telemetry_port: int = 49155
+    telemetry_copy_port: int = 0
     telemetry: bool = True
     watchdog_timeout_s: float = 0.1
     max_late: int = 100
@@ -169,6 +174,7 @@ class LinkConfig:
         for name in ("rsi", "pose", "footswitch", "telemetry"):
             _host(f"{name}_host", getattr(self, f"{name}_host"))
             _port(f"{name}_port", getattr(self, f"{name}_port"), allow_zero=name != "telemetry")
+        _port("telemetry_copy_port", self.telemetry_copy_port, allow_zero=True)
         if not isinstance(self.telemetry, bool):
             raise ValueError(f"telemetry must be true or false, got {self.telemetry!r}")
         w = self.watchdog_timeout_s
@@ -762,6 +768,7 @@ def describe_config(config: ServiceConfig) -> list[str]:
         "telemetry: "
         + (
             f"every cycle to {link.telemetry_host}:{link.telemetry_port} (UDP, non-blocking)"
+            + (f", a copy to port {link.telemetry_copy_port}" if link.telemetry_copy_port else "")
             if link.telemetry
             else "off"
         ),

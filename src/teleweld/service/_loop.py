@@ -301,7 +301,11 @@ class Service:
             self.close()
             raise
         self.telemetry: TelemetrySender | None = (
-            TelemetrySender(link.telemetry_host, link.telemetry_port) if link.telemetry else None
+            TelemetrySender(
+                link.telemetry_host, link.telemetry_port, copy_port=link.telemetry_copy_port
+            )
+            if link.telemetry
+            else None
         )
         self._capacity = capacity
         self._stop_reason: str | None = None

@@ -9,6 +9,13 @@ presses go out as ``footswitch`` datagrams at the given times, each repeated a f
 (with the same ``seq``) to survive a lost datagram. Everything is computed before the
 stream starts; the stream itself only sleeps and sends. It sends only to the host it is
 given (default loopback).
+
+Given a ``telemetry`` socket (a copy of the service's telemetry, ``[link]
+telemetry_copy_port``), the welder reacts to the cell like a person instead
+(:class:`teleweld.session.WelderAgent`): the presses are its plan, and it presses, moves the
+hand back and takes back when it sees the cell in the right state; the frames are filmed
+before the stream starts without the moves, and each move is added to the frames as it is
+decided.
 """
 
 from __future__ import annotations
@@ -21,10 +28,13 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from teleweld.control import InputBox
-from teleweld.motion import PATTERNS, CameraModel, camera_frames
+from teleweld.motion import PATTERNS, CameraModel, camera_frames, standard_pattern
 from teleweld.security import SequenceCounter
-from teleweld.session import SessionWelder
+from teleweld.service._watch import StateWatcher
+from teleweld.session import SessionWelder, WelderAgent, reposition_profile
 from teleweld.wire import seal_footswitch, seal_pose
 
 __all__ = ["PoseSimResult", "PoseSimulator"]
@@ -54,6 +64,11 @@ class PoseSimResult:
         How far the stream fell behind its schedule at worst.
     run_s : float
         Seconds the stream ran.
+    actions : tuple of (float, str)
+        What a welder that watches the cell did (time in s, :class:`WelderAction` kind);
+        empty for the scheduled welder.
+    telemetry_seen, telemetry_bad : int
+        Telemetry datagrams it read, and dropped as invalid.
     """
 
     stop_reason: str
@@ -63,6 +78,31 @@ class PoseSimResult:
     send_errors: int
     max_behind_ms: float
     run_s: float
+    actions: tuple[tuple[float, str], ...] = ()
+    telemetry_seen: int = 0
+    telemetry_bad: int = 0
+
+
+class _HandMove:
+    """The welder's moves back to the box middle, decided as it goes (mm along the travel)."""
+
+    def __init__(self) -> None:
+        self.base = 0.0
+        self.amount = 0.0
+        self.start = math.inf
+        self.duration = 1.0
+
+    def at(self, t: float) -> float:
+        return self.base + self.amount * float(
+            reposition_profile(np.asarray(t), self.start, self.duration)
+        )
+
+    def begin(self, t: float, start: float, duration: float, amount: float) -> None:
+        self.base, self.amount = self.at(t), amount
+        self.start, self.duration = start, duration
+
+    def freeze(self, t: float) -> None:
+        self.base, self.amount, self.start = self.at(t), 0.0, math.inf
 
 
 def _resolve(host: str, port: int) -> tuple[int, tuple]:
@@ -106,6 +146,10 @@ class PoseSimulator:
         The cell's key: every datagram is sealed with it (``docs/security.md``). Sequence
         numbers start at the start time in microseconds (:class:`SequenceCounter`) either
         way, so a restarted simulator is never taken for a replay.
+    telemetry : socket.socket, optional
+        A bound UDP socket that gets a copy of the service's telemetry: the welder then
+        watches the cell's state and reacts to it (:class:`teleweld.session.WelderAgent`;
+        ``presses`` is its plan). The simulator closes it.
     """
 
     def __init__(
@@ -125,6 +169,7 @@ class PoseSimulator:
         repeat: int = 3,
         source: str = "pose-sim",
         key: bytes | None = None,
+        telemetry: socket.socket | None = None,
     ) -> None:
         for name, value in (("port", port), ("footswitch_port", footswitch_port)):
             if not (isinstance(value, int) and 1 <= value <= 65535):
@@ -159,19 +204,25 @@ class PoseSimulator:
             box=box if box is not None else InputBox(),
         )
         self.camera = camera if camera is not None else CameraModel()
-        weld = self.welder.weld()
+        self.watcher = None if telemetry is None else StateWatcher(telemetry)
+        weld = self.welder.weld(repositions=self.watcher is None)
         self.frames = camera_frames(weld, self.camera, seed=seed + 1)
         self.key = None if key is None else bytes(key)
         start_ns = time.time_ns()
-        base = SequenceCounter(start_ns).next()
+        self._seq_base = SequenceCounter(start_ns).next()
         self._press_seq = SequenceCounter(start_ns)
-        self._datagrams = [
-            seal_pose(self.key, base + int(k), float(t), pose, "welder-sim")
-            for k, t, pose in zip(
-                self.frames.frame_index, self.frames.t, self.frames.poses.tolist(), strict=True
-            )
-        ]
+        self._datagrams: list[bytes] = []
+        if self.watcher is None:
+            self._datagrams = [
+                self._seal(int(k), float(t), pose)
+                for k, t, pose in zip(
+                    self.frames.frame_index, self.frames.t, self.frames.poses.tolist(), strict=True
+                )
+            ]
         self._stop = False
+
+    def _seal(self, index: int, t: float, pose: list[float]) -> bytes:
+        return seal_pose(self.key, self._seq_base + index, t, pose, "welder-sim")
 
     def stop(self) -> None:
         """End the stream at the next frame (safe from a signal handler)."""
@@ -189,9 +240,13 @@ class PoseSimulator:
         _, foot_address = _resolve(self.host, self.footswitch_port)
         sock = socket.socket(family, socket.SOCK_DGRAM)
         try:
+            if self.watcher is not None:
+                return self._run_watching(sock, pose_address, foot_address)
             return self._run(sock, pose_address, foot_address)
         finally:
             sock.close()
+            if self.watcher is not None:
+                self.watcher.close()
 
     def _run(self, sock: socket.socket, pose_address: tuple, foot_address: tuple) -> PoseSimResult:
         # One schedule of (time, order, index): frames (order 1) and presses (order 0).
@@ -232,6 +287,76 @@ class PoseSimulator:
             send_errors=errors,
             max_behind_ms=behind * 1e3,
             run_s=time.monotonic() - start,
+        )
+
+    def _press(self, sock: socket.socket, foot_address: tuple) -> None:
+        datagram = seal_footswitch(self.key, self._press_seq.next(), self.source)
+        for _ in range(self.repeat):
+            sock.sendto(datagram, foot_address)
+
+    def _run_watching(
+        self, sock: socket.socket, pose_address: tuple, foot_address: tuple
+    ) -> PoseSimResult:
+        """The stream of a welder that watches the cell: it decides as it goes, frame by frame."""
+        watcher = self.watcher
+        assert watcher is not None
+        box = self.welder.box
+        agent = WelderAgent(
+            self.presses,
+            near_wall_mm=0.5 * box.size[2] - box.warning_margin_mm,
+            reposition_delay_s=self.welder.reposition_delay_s,
+            reposition_s=self.welder.reposition_s,
+        )
+        travel = np.asarray(standard_pattern(self.welder.pattern).travel_axis, dtype=float)
+        frames = self.frames
+        along = (frames.truth[:, 1:3] - np.asarray(box.center[1:])) @ travel
+        move = _HandMove()
+        sent = errors = presses = 0
+        behind = 0.0
+        stop_reason = "duration"
+        start = time.monotonic()
+        for i, due in enumerate(frames.capture_t.tolist()):
+            self._sleep_until(start + due)
+            if self._stop:
+                stop_reason = "stopped"
+                break
+            now = time.monotonic() - start
+            behind = max(behind, now - due)
+            shift = move.at(due)
+            try:
+                for action in agent.step(due, watcher.poll(now), float(along[i]) - shift):
+                    if action.kind.startswith("press"):
+                        presses += 1
+                        self._press(sock, foot_address)
+                        _log.info("footswitch press %d (%s) at %.3f s", presses, action.kind, due)
+                    elif action.kind == "reposition":
+                        move.begin(due, action.start, action.duration, float(along[i]) - shift)
+                    else:
+                        move.freeze(due)
+                pose = frames.poses[i].copy()
+                pose[1:3] -= shift * travel
+                sock.sendto(
+                    self._seal(int(frames.frame_index[i]), float(frames.t[i]), pose.tolist()),
+                    pose_address,
+                )
+                sent += 1
+            except OSError:
+                errors += 1
+        if stop_reason == "duration":
+            self._sleep_until(start + self.duration)
+            if self._stop:
+                stop_reason = "stopped"
+        return PoseSimResult(
+            stop_reason=stop_reason,
+            frames=sent,
+            frames_due=int(frames.n_frames),
+            presses=presses,
+            send_errors=errors,
+            max_behind_ms=behind * 1e3,
+            run_s=time.monotonic() - start,
+            actions=tuple((a.t, a.kind) for a in agent.actions),
+            telemetry_seen=watcher.seen,
+            telemetry_bad=watcher.bad,
         )
 
     def _sleep_until(self, deadline: float) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import signal
+import socket
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -24,6 +25,7 @@ from queue import Empty
 from typing import Any
 
 from teleweld.robot import SimulationResult
+from teleweld.security import is_loopback
 from teleweld.service._config import ServiceConfig
 from teleweld.service._loop import ServiceSummary, run_service
 from teleweld.service._posesim import PoseSimResult, PoseSimulator
@@ -226,6 +228,11 @@ class Cell:
         Extra :class:`PoseSimulator` arguments (``wobble_mm``, ``camera``, ...).
     kill_pose_source_after : float, optional
         :meth:`wait` kills the pose simulator this many seconds after the release.
+    welder_watches : bool
+        The pose simulator's welder watches the cell's state (a copy of the telemetry on
+        an ephemeral loopback port, ``[link] telemetry_copy_port``) and reacts to it like a
+        person (:class:`teleweld.session.WelderAgent`); False: it follows its schedule.
+        Only with telemetry to a loopback host.
     log_level : int
         Logging level of the children.
     start_timeout : float
@@ -245,12 +252,19 @@ class Cell:
         robot_options: Mapping[str, Any] | None = None,
         pose_options: Mapping[str, Any] | None = None,
         kill_pose_source_after: float | None = None,
+        welder_watches: bool = True,
         log_level: int = logging.WARNING,
         start_timeout: float = 60.0,
     ) -> None:
         if not (duration > 0 and duration < float("inf")):
             raise ValueError(f"duration must be finite and > 0 seconds, got {duration!r}")
-        self.config = config if config is not None else ServiceConfig()
+        config = config if config is not None else ServiceConfig()
+        self._welder_sock = None
+        link = config.link
+        if welder_watches and pose_source and link.telemetry and is_loopback(link.telemetry_host):
+            self._welder_sock = _welder_socket(link.telemetry_host)
+            config = config.with_ports(telemetry_copy_port=self._welder_sock.getsockname()[1])
+        self.config = config
         self.duration = float(duration)
         self.presses = tuple(presses)
         self.pattern, self.seed = pattern, seed
@@ -323,8 +337,11 @@ class Cell:
                     "box": self.config.box,
                     "key": self.config.key,  # the cell's key seals the simulator's datagrams
                 }
+                if self._welder_sock is not None:
+                    pose_options["telemetry"] = self._welder_sock
                 pose_options.update(self.pose_options)
                 self._pose = self._spawn(_posesim_main, pose_options, "pose-sim")
+                self._close_welder_socket()  # the pose simulator has its own copy now
             for part, name in ((self._robot, "robot simulator"), (self._pose, "pose simulator")):
                 if part is not None:
                     _expect(part[1], "ready", name, self.start_timeout, part[0])
@@ -334,6 +351,11 @@ class Cell:
         self._released = time.monotonic()
         self._go.set()
         return self
+
+    def _close_welder_socket(self) -> None:
+        if self._welder_sock is not None:
+            self._welder_sock.close()
+            self._welder_sock = None
 
     def kill_pose_source(self) -> None:
         """Kill the pose simulator at once (SIGKILL), as a crashed camera PC would go."""
@@ -396,6 +418,7 @@ class Cell:
         its fit worker down), then SIGKILL; so no process of the cell outlives it.
         """
         self._go.set()
+        self._close_welder_socket()
         parts = [p[0] for p in (self._robot, self._pose) if p is not None]
         for process in [*parts, self.service.process]:
             if process.is_alive():
@@ -412,6 +435,18 @@ class Cell:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _welder_socket(host: str) -> socket.socket:
+    """The welder's telemetry socket, bound to an ephemeral port on the telemetry host."""
+    family, _, _, _, address = socket.getaddrinfo(host, 0, type=socket.SOCK_DGRAM)[0]
+    sock = socket.socket(family, socket.SOCK_DGRAM)
+    try:
+        sock.bind(address)
+    except OSError:
+        sock.close()
+        raise
+    return sock
 
 
 def run_cell(

@@ -170,14 +170,14 @@ def check_one_port_per_role(link: LinkConfig) -> None:
     telemetry port; on one port, datagrams of one role would reach the decoder of another
     (or the service would send its telemetry to itself).
     """
-    roles = [*_LISTENERS, "telemetry"]
+    roles = [*_LISTENERS, "telemetry", "telemetry_copy"]
     for i, a in enumerate(roles):
         for b in roles[i + 1 :]:
             port = getattr(link, f"{a}_port")
             if port and port == getattr(link, f"{b}_port"):
                 raise ValueError(
                     f"{a}_port and {b}_port are both {port}: one port per role "
-                    "(rsi, pose, footswitch, telemetry)"
+                    "(rsi, pose, footswitch, telemetry, telemetry_copy)"
                 )
 
 

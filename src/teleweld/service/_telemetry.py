@@ -174,21 +174,34 @@ class TelemetrySender:
     ----------
     host, port : str, int
         The GUI server's address.
+    copy_port : int
+        A second port on ``host`` that gets a copy of every datagram (0: none); its losses
+        count in :attr:`copy_dropped`, never in :attr:`dropped`.
     """
 
-    def __init__(self, host: str, port: int) -> None:
+    def __init__(self, host: str, port: int, *, copy_port: int = 0) -> None:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
         family, _, _, _, address = infos[0]
         self.address = address
+        self.copy_address = None
+        if copy_port:
+            self.copy_address = socket.getaddrinfo(host, copy_port, type=socket.SOCK_DGRAM)[0][4]
         self._sock = socket.socket(family, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
         self.sent = 0
         """Datagrams handed to the kernel."""
         self.dropped = 0
         """Datagrams dropped (full buffer, nobody listening, any other socket error)."""
+        self.copy_dropped = 0
+        """Copies (to ``copy_port``) dropped."""
 
     def send(self, data: bytes) -> bool:
-        """Send one datagram; False (and counted) if it was dropped."""
+        """Send one datagram (and its copy); False (and counted) if it was dropped."""
+        if self.copy_address is not None:
+            try:
+                self._sock.sendto(data, self.copy_address)
+            except OSError:
+                self.copy_dropped += 1
         try:
             self._sock.sendto(data, self.address)
         except OSError:  # BlockingIOError, ConnectionRefusedError, ...

@@ -56,8 +56,12 @@ class SessionWelder:
     reposition_delay_s: float = 0.5
     reposition_s: float = 3.0
 
-    def weld(self, sample_time: float = 0.004) -> SyntheticWeld:
-        """The hand's motion (observed and true), with the repositioning moves in it."""
+    def weld(self, sample_time: float = 0.004, *, repositions: bool = True) -> SyntheticWeld:
+        """The hand's motion (observed and true), with the repositioning moves in it.
+
+        ``repositions=False``: the same weld without the moves (a welder who decides them
+        as it goes, :class:`teleweld.session.WelderAgent`, adds its own).
+        """
         pattern = standard_pattern(self.pattern)
         operator = OperatorModel(wobble_rms_mm=self.wobble_mm, tremor_rms_mm=self.tremor_mm)
         travel = np.asarray(pattern.travel_axis)  # (y, z) unit vector
@@ -76,6 +80,8 @@ class SessionWelder:
             seed=self.seed,
             start_pose=tuple(start),
         )
+        if not repositions:
+            return weld
         shift = np.zeros_like(weld.t)
         centre = np.asarray(self.box.center[1:])
         for handover in sorted(self.handover_times):
