@@ -83,11 +83,12 @@ def test_page_press_the_welder_did_not_plan_keeps_the_robot_going_forward():
         gui.close()
     welder = result.pose_source
     assert welder is not None and welder.telemetry_seen > 0
-    kinds = [kind for _, kind in welder.actions]
+    assert welder.watched
+    kinds = [action.kind for action in welder.actions]
     # it saw the handover it did not cause: it moved back, then took back; it never pressed
     # to hand over (its hand was in the middle of the box, not near the wall, after 8 s)
     assert kinds == ["reposition", "press-take-back"], welder.actions
-    t_move, t_back = (t for t, _ in welder.actions)
+    t_move, t_back = (action.t for action in welder.actions)
     assert PAGE_PRESS_S < t_move < WELDER_PLAN[0]
     assert t_back > t_move + 3.0  # the 3 s move is over before it takes back
     states = [m["state"] for m in gui.messages if m["phase"] == "running"]

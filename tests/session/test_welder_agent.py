@@ -9,6 +9,7 @@ Times are checked to within one camera frame (the agent steps at 50 Hz).
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from teleweld.session import WelderAgent, WelderMode
@@ -127,3 +128,25 @@ def test_page_take_back_mid_move_stops_the_move():
 def test_bad_arguments_are_named(presses, kwargs, word):
     with pytest.raises(ValueError, match=word):
         WelderAgent(presses, near_wall_mm=NEAR, **kwargs)
+
+
+def test_watched_weld_with_the_scheduled_moves_is_the_scheduled_weld():
+    # a welder that decided at 12 s and at 40 s exactly what the schedule says moves its
+    # hand exactly as the scheduled welder (SessionWelder.weld's own computation)
+    from teleweld.session import SessionWelder, WelderAction
+
+    welder = SessionWelder(duration_s=60.0, handover_times=(12.0, 40.0), seed=4)
+    delay, length = welder.reposition_delay_s, welder.reposition_s
+    actions = [WelderAction(h, "reposition", h + delay, length) for h in (12.0, 40.0)]
+    scheduled, watched = welder.weld(), welder.watched_weld(actions)
+    assert watched.poses == pytest.approx(scheduled.poses, abs=1e-9)
+    assert watched.truth == pytest.approx(scheduled.truth, abs=1e-9)
+    # a move stopped half way keeps the hand where it was then, to the end
+    stopped = welder.watched_weld(
+        [actions[0], WelderAction(12.0 + delay + length / 2, "stop-reposition")]
+    )
+    unmoved = welder.weld(repositions=False)
+    offset = unmoved.truth[:, 1:3] - stopped.truth[:, 1:3]
+    half = round((12.0 + delay + length / 2) / 0.004)
+    assert np.abs(offset[half:] - offset[half]).max() < 1e-9
+    assert 0 < abs(offset[half]).max() < abs(unmoved.truth[:, 1:3] - scheduled.truth[:, 1:3]).max()

@@ -124,13 +124,18 @@ def write_demo_report(
         log = read_session(log_path)
         weld = None
         if not pen_used:  # the welder's ground truth, as the pose simulator computed it
-            weld = SessionWelder(
+            welder = SessionWelder(
                 pattern=pattern,
                 duration_s=duration + 1.0,
                 handover_times=presses[0::2],
                 seed=seed,
                 box=config.box,
-            ).weld(config.cycle_time)
+            )
+            source = None if result is None else result.pose_source
+            if source is not None and source.watched:  # it decided its moves as it went
+                weld = welder.watched_weld(source.actions, config.cycle_time)
+            else:
+                weld = welder.weld(config.cycle_time)
         session = session_from_log(log, weld=weld)
     except (SessionLogError, ValueError) as exc:
         fail(f"no report: {exc}")

@@ -34,7 +34,7 @@ from teleweld.control import InputBox
 from teleweld.motion import PATTERNS, CameraModel, camera_frames, standard_pattern
 from teleweld.security import SequenceCounter
 from teleweld.service._watch import StateWatcher
-from teleweld.session import SessionWelder, WelderAgent, reposition_profile
+from teleweld.session import SessionWelder, WelderAction, WelderAgent, reposition_profile
 from teleweld.wire import seal_footswitch, seal_pose
 
 __all__ = ["PoseSimResult", "PoseSimulator"]
@@ -64,9 +64,12 @@ class PoseSimResult:
         How far the stream fell behind its schedule at worst.
     run_s : float
         Seconds the stream ran.
-    actions : tuple of (float, str)
-        What a welder that watches the cell did (time in s, :class:`WelderAction` kind);
-        empty for the scheduled welder.
+    watched : bool
+        Whether the welder watched the cell (a ``telemetry`` socket) instead of following
+        its schedule.
+    actions : tuple of WelderAction
+        What a welder that watched the cell did, in order (empty for the scheduled one);
+        :meth:`teleweld.session.SessionWelder.watched_weld` rebuilds its motion from them.
     telemetry_seen, telemetry_bad : int
         Telemetry datagrams it read, and dropped as invalid.
     """
@@ -78,7 +81,8 @@ class PoseSimResult:
     send_errors: int
     max_behind_ms: float
     run_s: float
-    actions: tuple[tuple[float, str], ...] = ()
+    watched: bool = False
+    actions: tuple[WelderAction, ...] = ()
     telemetry_seen: int = 0
     telemetry_bad: int = 0
 
@@ -354,7 +358,8 @@ class PoseSimulator:
             send_errors=errors,
             max_behind_ms=behind * 1e3,
             run_s=time.monotonic() - start,
-            actions=tuple((a.t, a.kind) for a in agent.actions),
+            watched=True,
+            actions=tuple(agent.actions),
             telemetry_seen=watcher.seen,
             telemetry_bad=watcher.bad,
         )

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from teleweld.control import InputBox
 from teleweld.motion import OperatorModel, SyntheticWeld, standard_pattern, synthesize_weld
+
+if TYPE_CHECKING:
+    from teleweld.session._agent import WelderAction
 
 __all__ = ["SessionWelder", "reposition_profile"]
 
@@ -90,6 +94,47 @@ class SessionWelder:
             shift += along * reposition_profile(
                 weld.t, handover + self.reposition_delay_s, self.reposition_s
             )
+        move = np.zeros_like(weld.poses)
+        move[:, 1] = -shift * travel[0]
+        move[:, 2] = -shift * travel[1]
+        return dataclasses.replace(weld, poses=weld.poses + move, truth=weld.truth + move)
+
+    def watched_weld(
+        self, actions: Sequence[WelderAction], sample_time: float = 0.004
+    ) -> SyntheticWeld:
+        """The motion of this welder when it decided its moves as it went.
+
+        The weld without moves (:meth:`weld` with ``repositions=False``) with the moves of a
+        :class:`teleweld.session.WelderAgent`'s ``actions`` put in as the pose simulator
+        put them: a ``"reposition"`` decided at ``t`` brings the hand from where it is then
+        back to the box middle along the travel (a smooth move from ``start`` over
+        ``duration``), a ``"stop-reposition"`` keeps the hand where the move has brought it.
+
+        Parameters
+        ----------
+        actions : sequence of WelderAction
+            What the welder did, in order (``PoseSimResult.actions``).
+        sample_time : float
+            Time between samples (s).
+
+        Returns
+        -------
+        SyntheticWeld
+            Observed and true motion with the moves in it.
+        """
+        weld = self.weld(sample_time, repositions=False)
+        travel = np.asarray(standard_pattern(self.pattern).travel_axis)
+        along = (weld.truth[:, 1:3] - np.asarray(self.box.center[1:])) @ travel
+        shift = np.zeros_like(weld.t)
+        last = weld.t.size - 1
+        for action in actions:
+            i = min(int(np.searchsorted(weld.t, action.t)), last)
+            if action.kind == "reposition":
+                shift[i:] += (along[i] - shift[i]) * reposition_profile(
+                    weld.t[i:], action.start, action.duration
+                )
+            elif action.kind == "stop-reposition":
+                shift[i:] = shift[i]
         move = np.zeros_like(weld.poses)
         move[:, 1] = -shift * travel[0]
         move[:, 2] = -shift * travel[1]
