@@ -122,8 +122,7 @@ def test_no_entity_expansion_even_if_declared_inside_root():
 def test_a_finite_but_absurd_pose_is_a_bad_value(value):
     """Beyond 1e6 mm or deg no robot stands: such a pose is never a start pose or a command."""
     packet = (
-        f'<Rob Type="KUKA"><RIst X="{value}" Y="0" Z="0" A="0" B="0" C="0"/>'
-        "<IPOC>4</IPOC></Rob>"
+        f'<Rob Type="KUKA"><RIst X="{value}" Y="0" Z="0" A="0" B="0" C="0"/><IPOC>4</IPOC></Rob>'
     ).encode()
     with pytest.raises(RsiPacketError) as caught:
         parse_robot_packet(packet)
