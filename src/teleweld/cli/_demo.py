@@ -15,6 +15,7 @@ import json
 import logging
 import math
 import os
+import secrets
 import signal
 import sys
 import threading
@@ -126,7 +127,8 @@ def demo(
         typer.Option(
             envvar="TELEWELD_GUI_TOKEN",
             help="Access token of the page (open it as /?token=…); needed for a "
-            "non-loopback --gui-host.",
+            "non-loopback --gui-host. With $TELEWELD_KEY set and none given, the demo "
+            "makes a random one and prints the page's address with it.",
             show_default=False,
         ),
     ] = None,
@@ -162,7 +164,7 @@ def demo(
     # Every UDP port of the cell is ephemeral, so a demo never collides with anything.
     config = service.ServiceConfig().with_ports(rsi_port=0, pose_port=0, footswitch_port=0)
     config = dataclasses.replace(config, log=service.LogConfig(path=str(run_dir / LOG_NAME)))
-    gui, recorder, telemetry_port, pose_options = _start_page(
+    gui, recorder, telemetry_port, pose_options, page_url = _start_page(
         headless, gui_host, gui_port, gui_token, config.box
     )
     config = config.with_ports(telemetry_port=telemetry_port)
@@ -184,7 +186,7 @@ def demo(
         f"{', '.join(f'{p:g} s' for p in presses) or 'none: too short to hand over'}); "
         f"Ctrl+C stops it"
     )
-    result, aborted = _run(cell, service, gui, recorder, open_browser, duration)
+    result, aborted = _run(cell, service, gui, page_url, recorder, open_browser, duration)
     pen_used = gui is not None and gui.app.state.poses.forwarded["pen"] > 0
     messages = recorder.stop()
     try:
@@ -209,7 +211,7 @@ def demo(
         if gui is not None:
             files = tuple(p.name for p in sorted(run_dir.iterdir()) if p.is_file())
             gui.announce_report(run_dir, files, aborted)
-            _linger(gui, aborted)
+            _linger(page_url, aborted)
         if aborted is not None:
             typer.echo(f"demo: aborted: {aborted}; the report in {run_dir} is incomplete", err=True)
             raise typer.Exit(code=1)
@@ -231,12 +233,12 @@ def _operator_alarms(
     return recorded.alarms, recorded.alarm_counters
 
 
-def _linger(gui: Any, aborted: str | None) -> None:
+def _linger(page_url: str, aborted: str | None) -> None:
     """On a terminal, keep the page up (it shows "session ended" and the report's links)."""
     if (aborted is not None and aborted.startswith("stopped by")) or not sys.stdin.isatty():
         time.sleep(0.5)  # the page gets the news before the server goes
         return
-    typer.echo(f"demo: the page {gui.url} links the report; Ctrl+C closes it")
+    typer.echo(f"demo: the page {page_url} links the report; Ctrl+C closes it")
     previous = signal.signal(signal.SIGTERM, _on_signal)
     try:
         time.sleep(600.0)
@@ -291,7 +293,13 @@ def _on_signal(signum: int, frame: Any) -> None:
 
 
 def _run(
-    cell: Any, service: Any, gui: Any, recorder: Any, open_browser: bool, duration: float
+    cell: Any,
+    service: Any,
+    gui: Any,
+    page_url: str,
+    recorder: Any,
+    open_browser: bool,
+    duration: float,
 ) -> tuple[Any, str | None]:
     """Start the cell, wait for it, stop it; the result and why it was cut short (or None)."""
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
@@ -303,9 +311,9 @@ def _run(
         if gui is not None:
             gui.app.state.footswitch.address = _local(cell.addresses["footswitch"])
             gui.app.state.poses.address = _local(cell.addresses["pose"])
-            typer.echo(f"operator page: {gui.url}  (space bar = footswitch)")
+            typer.echo(f"operator page: {page_url}  (space bar = footswitch)")
             if open_browser:
-                webbrowser.open(gui.url)
+                webbrowser.open(page_url)
         live.start()
         result = cell.wait()
         aborted = _robot_stopped_early(result.robot, duration, cell.config.cycle_time)
@@ -385,17 +393,27 @@ def _live_text(last: dict[str, Any] | None, left: float, switches: int) -> str:
 
 def _start_page(
     headless: bool, host: str, port: int, token: str | None, box: Any
-) -> tuple[Any, Any, int, dict[str, Any]]:
+) -> tuple[Any, Any, int, dict[str, Any], str]:
     """The operator page (or, headless, only a telemetry recorder) before the cell starts.
 
     Returns the GUI server (None when headless), the recorder, the telemetry port the
-    service must send to, and the pose simulator's options (the page relays its datagrams).
+    service must send to, the pose simulator's options (the page relays its datagrams) and
+    the page's address to print. With ``$TELEWELD_KEY`` set and no ``--gui-token`` the page
+    gets a random access token of its own, and the address carries it (a keyed GUI needs
+    one, or any local process could read the page and drive the robot).
     """
     from teleweld.gui import GuiConfig, GuiServer, TelemetryRecorder
+    from teleweld.security import key_from_environment
 
     if headless:
         recorder = TelemetryRecorder(port=0).start()
-        return None, recorder, recorder.address[1], {}
+        return None, recorder, recorder.address[1], {}, ""
+    try:
+        keyed = key_from_environment() is not None
+    except ValueError as exc:
+        fail(str(exc))
+    generated = secrets.token_urlsafe(24) if keyed and token is None else None
+    token = generated or token
     recorder = TelemetryRecorder()
     try:
         gui_config = GuiConfig(
@@ -418,4 +436,5 @@ def _start_page(
         "port": state.relay_address[1],
         "footswitch_port": state.footswitch_relay_address[1],
     }
-    return gui, recorder, state.telemetry_address[1], options
+    url = gui.url + (f"?token={generated}" if generated else "")
+    return gui, recorder, state.telemetry_address[1], options, url

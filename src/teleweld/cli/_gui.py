@@ -28,7 +28,8 @@ def gui(
         typer.Option(
             envvar="TELEWELD_GUI_TOKEN",
             help="Access token (at least 16 characters): the page is then opened as "
-            "/?token=…; required for a non-loopback --host.",
+            "/?token=…; required for a non-loopback --host, and on loopback too when "
+            "$TELEWELD_KEY is set (the GUI then seals the pen and the footswitch).",
             show_default=False,
         ),
     ] = None,
@@ -43,7 +44,10 @@ def gui(
     or a USB footswitch that types a key) and, when the page selects the pen, the pen's
     poses. Ports as in docs/wire-formats.md. Same origin only (docs/security.md): the
     websocket and the API need the page's own origin and the token embedded in it, and
-    telemetry is taken only from --service-host.
+    telemetry is taken only from --service-host. With $TELEWELD_KEY set (a keyed cell: the
+    GUI seals what it forwards) it refuses to start without --token, and the websocket and
+    every POST also need an Origin header, so a local process without the token cannot
+    drive the robot through it.
     """
     import uvicorn
 
@@ -70,9 +74,13 @@ def gui(
         )
     except ValueError as exc:
         fail(str(exc))
+    try:
+        page_app = create_app(config)
+    except ValueError as exc:  # a keyed GUI without an access token, or a malformed key
+        fail(str(exc))
     page = f"http://{host}:{port}/" + ("?token=<your token>" if token else "")
     typer.echo(f"operator page: {page}  (telemetry on udp {telemetry_port})")
     try:
-        uvicorn.run(create_app(config), host=host, port=port, log_level="warning")
+        uvicorn.run(page_app, host=host, port=port, log_level="warning")
     except OSError as exc:
         fail(str(exc))

@@ -6,7 +6,8 @@ until the next press), ``POST /api/source``, ``POST /api/alarms/ack`` (``{"kind"
 all active alarms without a kind). Same origin only
 (:mod:`teleweld.gui._guard`): every request's Host must be this server's; ``/ws`` and
 ``/api/`` need the page token embedded in the served page and this server's Origin; a POST
-must be JSON.
+must be JSON. With ``$TELEWELD_KEY`` set (the GUI seals what it forwards) the page needs the
+access token even on loopback, and ``/ws`` and every POST need an Origin header.
 Websocket ``/ws``: the server sends ``hello`` (snapshot) once, then ``frame`` (about 30 per
 second), ``status`` (twice a second), ``alarms`` (the operator's alarm list, whenever it changes)
 and ``footswitch`` (an echo of each press); the page sends ``{"type": "footswitch"}``,
@@ -50,6 +51,13 @@ log = logging.getLogger(__name__)
 
 STATIC_DIR = Path(__file__).parent / "static"
 """The page's files (index.html, app.js, style.css, vendor/uPlot)."""
+
+_KEYED_NEEDS_TOKEN = (
+    "$TELEWELD_KEY is set, so the GUI seals the pen's poses and the footswitch with the "
+    "cell's key: it needs an access token (--token or $TELEWELD_GUI_TOKEN) even on "
+    "loopback, or any local process could read the page and drive the robot"
+)
+"""Why :func:`create_app` refuses a keyed GUI without an access token."""
 
 
 class _Udp(asyncio.DatagramProtocol):
@@ -96,6 +104,12 @@ def create_app(
     on_message : callable, optional
         Called with every accepted telemetry message (in the event loop; must be quick).
 
+    Raises
+    ------
+    ValueError
+        ``$TELEWELD_KEY`` is set (the GUI seals what it forwards) but ``config`` has no
+        access token (one line saying so).
+
     Returns
     -------
     FastAPI
@@ -110,6 +124,8 @@ def create_app(
     config = config if config is not None else GuiConfig()
     hub = TelemetryHub(config, on_message=on_message)
     key = key_from_environment()  # the cell's key ($TELEWELD_KEY) seals what the page sends
+    if key is not None and config.access_token is None:
+        raise ValueError(_KEYED_NEEDS_TOKEN)
     footswitch = FootswitchSender(
         config.service_host, config.footswitch_port, config.footswitch_repeats, key=key
     )
@@ -161,6 +177,7 @@ def create_app(
         allowed_hosts=config.allowed_host_names(),
         access_token=config.access_token,
         refused=refused,
+        require_origin=key is not None,
     )
     app.state.page_token = page_token
     app.state.refused = refused

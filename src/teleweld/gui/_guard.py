@@ -19,6 +19,10 @@ checked before it reaches the app:
 * **Access token** (``--token``, needed for a non-loopback ``--host``): the page itself
   (``GET /``) needs ``?token=<access token>``; without it nobody on the network gets the
   page token.
+* **Keyed GUI** (``require_origin``: the GUI seals what it forwards with the cell's key):
+  ``/ws`` and every non-GET request must carry an ``Origin`` header (equal to this server's
+  own origin). A browser always sends one there; a local non-browser client that sends none
+  is refused even with the page token.
 
 Every refusal is counted by reason (:attr:`PageGuard.refused`).
 """
@@ -66,6 +70,8 @@ class PageGuard:
         Required as ``?token=`` on ``GET /``.
     refused : Counter, optional
         Where to count refusals (default: a new one).
+    require_origin : bool
+        Refuse ``/ws`` and non-GET requests without an ``Origin`` header (a keyed GUI).
     """
 
     def __init__(
@@ -76,10 +82,12 @@ class PageGuard:
         allowed_hosts: Iterable[str],
         access_token: str | None = None,
         refused: Counter[str] | None = None,
+        require_origin: bool = False,
     ) -> None:
         self.app = app
         self.page_token = page_token
         self.access_token = access_token
+        self.require_origin = require_origin
         self.allowed_hosts = {h.strip("[]").lower() for h in allowed_hosts}
         self.refused: Counter[str] = refused if refused is not None else Counter()
         """Requests refused, by reason (``host``, ``origin``, ``token``, ``access``,
@@ -106,6 +114,8 @@ class PageGuard:
         scheme = {"ws": "http", "wss": "https"}.get(scope.get("scheme", "http"), scope["scheme"])
         if origin is not None and origin != f"{scheme}://{host}":
             return "origin", 403, f"cross-origin request from {origin!r} refused"
+        if origin is None and self.require_origin and (websocket or method not in _SAFE):
+            return "origin", 403, "a keyed GUI needs this page's Origin header on this request"
         supplied = headers.get(TOKEN_HEADER)
         if websocket and supplied is None:
             supplied = token  # a browser cannot set headers on a websocket
