@@ -41,6 +41,7 @@ from teleweld.gui._hub import (
     PoseSwitch,
     TelemetryHub,
 )
+from teleweld.gui._record import bind_udp
 from teleweld.security import key_from_environment
 from teleweld.session import STATE_COLOURS
 from teleweld.wire import AlarmKind
@@ -71,21 +72,9 @@ class _Udp(asyncio.DatagramProtocol):
             log.exception("datagram handler failed")
 
 
-_RECEIVE_BUFFER = 1 << 20
-
-
 def _udp_socket(host: str, port: int) -> socket.socket:
     """A bound, non-blocking UDP socket with room for bursts (1 MiB receive buffer)."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _RECEIVE_BUFFER)
-        sock.bind((host, port))
-    except OSError as exc:
-        sock.close()
-        raise OSError(
-            f"cannot listen on udp {host}:{port} ({exc.strerror}); is another GUI server "
-            "running? Stop it or choose another port"
-        ) from exc
+    sock = bind_udp(host, port, "is another GUI server running? Stop it or choose another port")
     sock.setblocking(False)
     return sock
 

@@ -29,6 +29,26 @@ __all__ = ["RecordedSession", "TelemetryRecorder", "session_from_telemetry"]
 log = logging.getLogger(__name__)
 
 
+def bind_udp(host: str, port: int, hint: str, role: str = "") -> socket.socket:
+    """A UDP socket bound to ``host:port`` with a 1 MiB receive buffer, for bursts.
+
+    Raises
+    ------
+    OSError
+        One clear line naming the address, the ``role`` (what it listens for) and ``hint``
+        (what to do), if it cannot bind.
+    """
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        what = f" for {role}" if role else ""
+        raise OSError(f"cannot listen{what} on udp {host}:{port} ({exc.strerror}); {hint}") from exc
+    return sock
+
+
 class TelemetryRecorder:
     """Keeps every telemetry message; optionally listens on a UDP socket of its own.
 
@@ -47,16 +67,7 @@ class TelemetryRecorder:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         if port is not None:
-            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-            try:
-                sock.bind((host, port))
-            except OSError as exc:
-                sock.close()
-                raise OSError(
-                    f"cannot listen for telemetry on udp {host}:{port} ({exc.strerror}); is a "
-                    "GUI server or another demo running?"
-                ) from exc
+            sock = bind_udp(host, port, "is a GUI server or another demo running?", "telemetry")
             sock.settimeout(0.2)
             self._sock = sock
 

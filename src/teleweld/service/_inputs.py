@@ -108,6 +108,18 @@ class _Port:
             yield item
         self.counts["budget_exhausted"] += 1
 
+    def messages(self, sock: socket.socket, now: float) -> Iterator[tuple[Any, Any]]:
+        """The datagrams on ``sock`` that pass the gate, with their sender (refusals counted)."""
+        for datagram, address in self.datagrams(sock, MAX_PER_CYCLE):
+            if self.shunned(address, now):
+                continue
+            try:
+                message = self.gate.receive(datagram, address, now)
+            except InputRefusedError as exc:
+                self.refused(exc, address, now)
+                continue
+            yield message, address
+
     def summary(self) -> dict[str, Any]:
         return {
             "refused": self.counts["refused"],
@@ -166,25 +178,11 @@ class InputSockets:
             self._started = True
             self.discard_backlog()
         port = self._pose
-        for datagram, address in port.datagrams(self.pose_sock, MAX_PER_CYCLE):
-            if port.shunned(address, now):
-                continue
-            try:
-                message = port.gate.receive(datagram, address, now)
-            except InputRefusedError as exc:
-                port.refused(exc, address, now)
-                continue
+        for message, address in port.messages(self.pose_sock, now):
             port.admitted(address, message.source or _sender(address))
             cycle_input.add_frame(message.t, t_read, message.pose)
         port = self._foot
-        for datagram, address in port.datagrams(self.foot_sock, MAX_PER_CYCLE):
-            if port.shunned(address, now):
-                continue
-            try:
-                press = port.gate.receive(datagram, address, now)
-            except InputRefusedError as exc:
-                port.refused(exc, address, now)
-                continue
+        for press, address in port.messages(self.foot_sock, now):
             if port.gate.authenticated or self._first_time(press.source, press.seq, port):
                 port.admitted(address, press.source)
                 self.foot["presses"] += 1
