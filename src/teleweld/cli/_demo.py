@@ -224,13 +224,12 @@ def _operator_alarms(
     messages: list[dict[str, Any]], cycle_time: float
 ) -> tuple[list[dict[str, Any]], dict[str, int]] | None:
     """The operator's alarm list at the end, as the page showed it (None if unreadable)."""
-    from teleweld.gui import session_from_telemetry
+    from teleweld.gui import operator_alarms
 
     try:
-        recorded = session_from_telemetry(messages, cycle_time)
+        return operator_alarms(messages, cycle_time)
     except ValueError:
         return None
-    return recorded.alarms, recorded.alarm_counters
 
 
 def _linger(page_url: str, aborted: str | None) -> None:

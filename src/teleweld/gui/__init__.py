@@ -29,7 +29,12 @@ from teleweld.gui._hub import (
     fit_summary,
     pen_pose,
 )
-from teleweld.gui._record import RecordedSession, TelemetryRecorder, session_from_telemetry
+from teleweld.gui._record import (
+    RecordedSession,
+    TelemetryRecorder,
+    operator_alarms,
+    session_from_telemetry,
+)
 
 __all__ = [
     "POSE_SOURCES",
@@ -52,6 +57,7 @@ __all__ = [
     "create_app",
     "fit_summary",
     "frame_point",
+    "operator_alarms",
     "pen_pose",
     "session_from_telemetry",
 ]

@@ -176,13 +176,7 @@ def session_from_telemetry(
     """
     if not sample_time > 0:
         raise ValueError(f"sample_time must be > 0 s, got {sample_time!r}")
-    by_cycle: dict[int, dict[str, Any]] = {}
-    for message in messages:
-        by_cycle.setdefault(int(message["cycle"]), message)
-    if not by_cycle:
-        raise ValueError(
-            "no telemetry was recorded: did the service run and send it to this address?"
-        )
+    by_cycle = _first_per_cycle(messages)
     cycles = np.array(sorted(by_cycle))
     first = int(cycles[0])
     n = int(cycles[-1]) - first + 1
@@ -193,7 +187,6 @@ def session_from_telemetry(
     state = np.empty(n, dtype=object)
     state[:] = None
     events: list[ControllerEvent] = []
-    panel = AlarmPanel()
     kinds = {kind.value for kind in EventKind}
     for row, cycle in zip(rows, cycles, strict=True):
         message = by_cycle[int(cycle)]
@@ -212,7 +205,6 @@ def session_from_telemetry(
                     event.get("details") if isinstance(event.get("details"), dict) else {},
                 )
             )
-        panel.update(message["t"], message["alarms"])
     index = np.arange(n)
     for axis in range(6):
         command[:, axis] = np.interp(index, rows, command[rows, axis])
@@ -240,14 +232,71 @@ def session_from_telemetry(
         weld=weld,
         sample_time=sample_time,
     )
+    alarms, counters = _alarm_list(by_cycle, sample_time - t0)
     return RecordedSession(
         result=result,
         received=len(by_cycle),
         missing=n - len(by_cycle),
         first_cycle=first,
-        alarms=_rebased(panel, sample_time - t0),
-        alarm_counters=dict(panel.counters),
+        alarms=alarms,
+        alarm_counters=counters,
     )
+
+
+def operator_alarms(
+    messages: Sequence[dict[str, Any]], sample_time: float
+) -> tuple[list[dict[str, Any]], dict[str, int]]:
+    """The operator's alarm list at the end of recorded telemetry, as the page showed it.
+
+    The same list as :func:`session_from_telemetry`'s ``alarms`` and ``alarm_counters``,
+    without rebuilding the session.
+
+    Parameters
+    ----------
+    messages : sequence of dict
+        Parsed telemetry messages, in any order.
+    sample_time : float
+        The cycle time T (s), > 0.
+
+    Returns
+    -------
+    rows : list of dict
+        The history, then the rows still active; times from the first recorded cycle (T).
+    counters : dict of str to int
+        Brief clamps and late replies, counted rather than listed.
+
+    Raises
+    ------
+    ValueError
+        If nothing was recorded or ``sample_time`` is not > 0.
+    """
+    if not sample_time > 0:
+        raise ValueError(f"sample_time must be > 0 s, got {sample_time!r}")
+    by_cycle = _first_per_cycle(messages)
+    return _alarm_list(by_cycle, sample_time - by_cycle[min(by_cycle)]["t"])
+
+
+def _first_per_cycle(messages: Sequence[dict[str, Any]]) -> dict[int, dict[str, Any]]:
+    """The first message recorded for each cycle (a datagram may arrive twice)."""
+    by_cycle: dict[int, dict[str, Any]] = {}
+    for message in messages:
+        by_cycle.setdefault(int(message["cycle"]), message)
+    if not by_cycle:
+        raise ValueError(
+            "no telemetry was recorded: did the service run and send it to this address?"
+        )
+    return by_cycle
+
+
+def _alarm_list(
+    by_cycle: dict[int, dict[str, Any]], shift: float
+) -> tuple[list[dict[str, Any]], dict[str, int]]:
+    """The alarm panel fed in cycle order: its rows (times + ``shift``) and counters."""
+    panel = AlarmPanel()
+    for cycle in sorted(by_cycle):
+        message = by_cycle[cycle]
+        panel.update(message["t"], message["alarms"])
+    return _rebased(panel, shift), dict(panel.counters)
 
 
 def _rebased(panel: AlarmPanel, shift: float) -> list[dict[str, Any]]:
