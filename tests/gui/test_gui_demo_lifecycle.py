@@ -29,7 +29,7 @@ def test_an_early_robot_stop_is_an_abort_with_its_reason_and_an_incomplete_repor
 ):
     # the robot simulator really stops after 1 s of a 4 s demo (its own duration)
     real = _demo._robot_options
-    monkeypatch.setattr(_demo, "_robot_options", lambda: {**real(), "duration": 1.0})
+    monkeypatch.setattr(_demo, "_robot_options", lambda *args: {**real(*args), "duration": 1.0})
     out = tmp_path / "demo"
     run = CliRunner().invoke(
         app, ["demo", "--headless", "--duration", "4", "--output-dir", str(out)]

@@ -49,10 +49,12 @@ _PRESS_HELP = (
     "besides, the operator presses (the page's button or space bar; headless: Enter)."
 )
 _MAX_DURATION_S = 3600.0
-_ROBOT_START_Z_MM = 700.0
-"""Where the demo's robot starts in z: the seam climbs about 2 mm/s along +z, and from the
-robot simulator's default 890 mm it would reach the controller's default workspace wall
-(1000 mm) after 55 s, where the workspace limit stops it (as it should)."""
+_ROBOTS = ("joints", "pose")
+_ROBOT_HELP = (
+    "The robot simulator: joints (the KR 6 R900 sixx's joints through the inverse "
+    "kinematics with the cell's tool frame, limit switches and axis speeds; it holds where "
+    "a pose cannot be reached) or pose (the bare stand-in: start pose + correction)."
+)
 
 
 def demo_presses(duration: float) -> tuple[float, ...]:
@@ -87,17 +89,23 @@ def demo_presses(duration: float) -> tuple[float, ...]:
     return (round(first, 3), round(second, 3))
 
 
-def _robot_start_pose() -> tuple[float, ...]:
-    from teleweld.robot import DEFAULT_START_POSE
+def _robot_options(robot: str = "joints", tool: tuple[float, ...] = (0.0,) * 6) -> dict[str, Any]:
+    """The robot simulator's options in the demo.
 
-    pose = list(DEFAULT_START_POSE)
-    pose[2] = _ROBOT_START_Z_MM
-    return tuple(pose)
+    Its start pose, its real-time priority and, for ``joints``, the KR 6 R900 sixx with the
+    cell's tool, holding where it cannot go on. The same :class:`~teleweld.robot.RobotSimulator` and
+    :class:`~teleweld.robot.KinematicDrive` as ``teleweld robot-sim``; only a pose it cannot
+    reach holds the robot instead of ending the run (the report counts those cycles).
+    """
+    from teleweld.session import ROBOT_START_POSE
 
-
-def _robot_options() -> dict[str, Any]:
-    """The robot simulator's options in the demo (its start pose, its real-time priority)."""
-    return {"start_pose": _robot_start_pose(), "realtime_priority": _REALTIME_PRIORITY}
+    options: dict[str, Any] = {
+        "start_pose": ROBOT_START_POSE,
+        "realtime_priority": _REALTIME_PRIORITY,
+    }
+    if robot == "joints":
+        options.update(kinematic_tool=tuple(tool), on_fault="hold")
+    return options
 
 
 _REALTIME_PRIORITY = 10
@@ -193,6 +201,7 @@ def demo(
     camera_pose: Annotated[str | None, typer.Option(help=_CAMERA_POSE_HELP)] = None,
     tool_in_marker: Annotated[str | None, typer.Option(help=_TOOL_HELP)] = None,
     press: Annotated[list[float] | None, typer.Option("--press", help=_PRESS_HELP)] = None,
+    robot: Annotated[str, typer.Option(help=_ROBOT_HELP)] = "joints",
 ) -> None:
     """Run the simulated cell in real time: weld, hand over to the extrapolation and back.
 
@@ -201,8 +210,13 @@ def demo(
     bar or the button is the footswitch; the page can switch the pose source to a pen,
     touch or mouse). The welder hands over near the box's wall and takes over again
     (at 30 s and 72 s on the default 90 s). Writes session.csv, session.png (like the
-    paper's Fig. 8), executed.csv (the robot simulator's trajectory) and summary.json to
-    the output folder. The offline experiment is `teleweld session`.
+    paper's Fig. 8), executed.csv (the robot simulator's trajectory, with its joints) and
+    summary.json to the output folder. The offline experiment is `teleweld session`.
+
+    The robot simulator drives the KR 6 R900 sixx's joints (--robot joints, the default):
+    every 4 ms cycle the correction goes through the inverse kinematics with the cell's
+    tool frame, within the limit switches and axis speeds, and it reports the pose its
+    joints reach; --robot pose is the bare stand-in (start pose + correction).
 
     With --input webcam the marker tracker is the pose source (a camera, or a video
     file played in real time), the page shows the camera's view with the marker outline,
@@ -216,6 +230,8 @@ def demo(
         fail(f"--seed must be >= 0, got {seed}")
     if not 1 <= gui_port <= 65535:
         fail(f"--gui-port must be in 1..65535, got {gui_port}")
+    if robot not in _ROBOTS:
+        fail(f"--robot must be one of {', '.join(_ROBOTS)}, got {robot!r}")
     webcam = _webcam_plan(
         input_kind,
         {"camera": camera, "video": video, "calibration": calibration},
@@ -233,6 +249,7 @@ def demo(
         pattern,
         seed,
         webcam,
+        robot,
     )
 
 
@@ -243,6 +260,7 @@ def _run_demo(
     pattern: str,
     seed: int,
     webcam: _Webcam | None,
+    robot: str = "joints",
 ) -> None:
     """The demo after its checks: start the page and the cell, wait, write the report."""
     headless, gui_host, gui_port, gui_token, open_browser = page
@@ -266,7 +284,7 @@ def _run_demo(
         seed=seed,
         pose_options=pose_options if webcam is None else None,
         tracker_options=_tracker_options(webcam, pose_options, feed),
-        robot_options=_robot_options(),
+        robot_options=_robot_options(robot, config.tool.pose),
         # every alarm is in the page and the report, an abort in one line of its own: the
         # children's log records only with -v, never mixed into the demo's lines
         log_level=logging.CRITICAL if quiet else logging.DEBUG,

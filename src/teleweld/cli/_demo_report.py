@@ -3,9 +3,10 @@
 ``session.mcap`` (written by the service beside its loop) is read back
 (:func:`teleweld.sessionlog.read_session`) and becomes ``session.png`` (like the paper's
 Fig. 8), ``summary.json`` (switches, sections with the shape error against the synthetic
-welder's ground truth, fits, refusals, alarms, the reach of the KR 6 R900 sixx, and what
-the processes counted) and the CSV tables of ``teleweld export`` (``session.csv``,
-``cycles.csv``, ``frames.csv``, ...), plus ``executed.csv`` (the robot simulator's poses).
+welder's ground truth, fits, refusals, alarms, the reach of the KR 6 R900 sixx, what the
+simulated robot's joints did, and what the processes counted) and the CSV tables of
+``teleweld export`` (``session.csv``, ``cycles.csv``, ``frames.csv``, ...), plus
+``executed.csv`` (the robot simulator's poses, and its joints when it drove them).
 """
 
 from __future__ import annotations
@@ -61,11 +62,13 @@ def _hand_in_robot_frame(session: Any) -> Any:
 def _summary(
     session: Any, log: Any, result: Any, extra: dict[str, Any], tool: tuple[float, ...]
 ) -> dict[str, Any]:
-    from teleweld.session import reach_report
+    from teleweld.session import executed_report, reach_report
 
     summary = session.summary()
     summary.pop("compute_us", None)
     summary["reach"] = reach_report(session.command, session.sample_time, tool=tool)
+    if result is not None and result.robot is not None:
+        summary["executed"] = executed_report(result.robot, session.sample_time, tool=tool)
     summary["log"] = {
         "path": log.path,
         "truncated": log.truncated,
@@ -78,6 +81,46 @@ def _summary(
         summary["robot"] = _plain(result.robot)
         summary["pose_source"] = _plain(result.pose_source)
     return summary
+
+
+def _write_executed(path: Path, robot: Any) -> None:
+    """``executed.csv``: the pose each packet reported, with the joints when it drove them."""
+    from teleweld.recording import write_recording
+
+    extra: dict[str, np.ndarray] = {}
+    if robot.kinematic:
+        extra.update({f"A{i + 1}": robot.joints[:, i] for i in range(6)})
+        extra["held"] = robot.held.astype(int)
+        what = (
+            "the pose each packet reported (RIst): the forward kinematics of its joints "
+            "A1..A6 (deg, AIPos), driven through the KR 6 R900 sixx's inverse kinematics; "
+            "held = 1 where the robot held because the commanded pose could not be reached"
+        )
+    else:
+        what = "the pose each packet reported (RIst): start pose + correction (no joints)"
+    extra["ipoc"] = robot.ipocs
+    write_recording(path, robot.t, robot.poses, extra=extra, comments=[f"teleweld demo: {what}"])
+
+
+def executed_text(executed: dict[str, Any]) -> str:
+    """One line on what the simulated robot did (:func:`teleweld.session.executed_report`)."""
+    step = executed["step_us"]
+    cost = "" if step is None else f"{step['median']:.0f} / {step['p99']:.0f} us median / p99"
+    if not executed["kinematic"]:
+        return f"robot (pose stand-in, no joints): correction applied in {cost} per cycle"
+    held = executed["held_cycles"]
+    reasons = ", ".join(f"{k} {v}" for k, v in sorted(executed["held_reasons"].items()))
+    held_text = "never held" if not held else f"held {held} cycles ({reasons})"
+    axis = executed["peak_speed_axis"]
+    peak = executed["peak_joint_speed_deg_s"][int(axis[1]) - 1]
+    limit = executed["joint_speed_limit_deg_s"][int(axis[1]) - 1]
+    return (
+        f"robot joints: limit-switch margin down to {executed['min_limit_margin_deg']:.1f} deg "
+        f"({executed['min_limit_margin_axis']}), fastest axis {axis} at {peak:.1f} of "
+        f"{limit:g} deg/s ({100 * executed['peak_speed_share']:.1f} %), {held_text}, "
+        f"off the command by up to {executed['max_deviation_mm']:.4f} mm / "
+        f"{executed['max_deviation_deg']:.4f} deg; IK + FK {cost} per cycle"
+    )
 
 
 def write_demo_report(
@@ -125,7 +168,6 @@ def write_demo_report(
         More entries for the summary (e.g. the webcam input's description).
     """
     from teleweld.cli._session import _describe, reach_text
-    from teleweld.recording import write_recording
     from teleweld.session import SessionWelder, plot_session, session_from_log
     from teleweld.sessionlog import SessionLogError, export_csv, read_session
 
@@ -163,12 +205,7 @@ def write_demo_report(
         summary["alarm_records"] = summary.get("alarms", [])
         summary["alarms"], summary["alarm_counters"] = operator_alarms
     if result is not None and result.robot is not None and len(result.robot.t):
-        write_recording(
-            output_dir / "executed.csv",
-            result.robot.t,
-            result.robot.poses,
-            comments=["teleweld demo: the robot simulator's commanded pose per packet"],
-        )
+        _write_executed(output_dir / "executed.csv", result.robot)
         files.append("executed.csv")
     (output_dir / "summary.json").write_text(json.dumps(_plain(summary), indent=2) + "\n")
     files += ["session.png", "summary.json"]
@@ -177,6 +214,8 @@ def write_demo_report(
     lines = _describe(session).split("\n")[:-1]  # the last line is the offline compute time
     typer.echo("\n".join(lines) if lines else "  no handover")
     typer.echo(f"  {reach_text(summary['reach'])}")
+    if "executed" in summary:
+        typer.echo(f"  {executed_text(summary['executed'])}")
     if result is not None:
         compute, robot = result.service.compute, result.robot
         typer.echo(

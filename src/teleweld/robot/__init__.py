@@ -10,7 +10,8 @@
 * :mod:`~teleweld.robot._drive` -- how the controller executes corrections on joints
   (IK per cycle, limit switches, singularities, speed limits; it stops as KUKA's does).
 * :mod:`~teleweld.robot._reach` -- whether a commanded path stays within reach, and its
-  smallest manipulability and limit-switch margin (for session reports).
+  smallest manipulability and limit-switch margin (for session reports), and what a run's
+  joints did (:func:`~teleweld.robot.joint_motion`).
 * :mod:`~teleweld.robot._sim` -- a controller stand-in (``teleweld robot-sim``) and a
   reference sensor peer, both on UDP.
 """
@@ -50,7 +51,14 @@ from teleweld.robot._kinematics import (
     matrix_from_kuka_pose,
 )
 from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
-from teleweld.robot._reach import PathMargins, PathReach, joint_path_margins, path_reach
+from teleweld.robot._reach import (
+    JointMotion,
+    PathMargins,
+    PathReach,
+    joint_motion,
+    joint_path_margins,
+    path_reach,
+)
 from teleweld.robot._rsi import (
     CORRECTION_TAGS,
     DEFAULT_MAX_PACKET,
@@ -105,6 +113,7 @@ __all__ = [
     "IkSolution",
     "IkStatus",
     "JointCorrector",
+    "JointMotion",
     "KinematicDrive",
     "LimitedCorrection",
     "PathMargins",
@@ -125,6 +134,7 @@ __all__ = [
     "WireElement",
     "default_rsi_config",
     "find_correction",
+    "joint_motion",
     "joint_path_margins",
     "kuka_angle_between",
     "kuka_pose_from_matrix",

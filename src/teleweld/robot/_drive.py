@@ -19,7 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from teleweld.robot._kinematics import KR6_R900_HOME, IkStatus, RobotKinematics
+from teleweld.robot._kinematics import (
+    KR6_R900_HOME,
+    IkStatus,
+    RobotKinematics,
+    kuka_pose_from_matrix,
+)
 
 __all__ = [
     "DEFAULT_KINEMATIC_START_POSE",
@@ -121,6 +126,7 @@ class KinematicDrive:
         self.pose = self.start_pose.copy()
         self._max_step = kinematics.speed * self.cycle_time
         self._last: tuple[float, ...] | None = (0.0,) * 6
+        self._refused: tuple[tuple[float, ...], DriveStop] | None = None
 
     def _limit_message(self, joints: np.ndarray) -> str:
         kin = self.kinematics
@@ -143,12 +149,21 @@ class KinematicDrive:
         -------
         DriveStop or None
             None if the robot moved (:attr:`joints` and :attr:`pose` are updated), else
-            why it stopped (they keep the last reached values).
+            why it stopped (they keep the last reached values). The same correction
+            asked again from the same joints gets the same answer without a second IK.
         """
         values = tuple(float(v) for v in correction)
         if values == self._last:
             return None
+        if self._refused is not None and self._refused[0] == values:
+            return self._refused[1]
+        stop = self._move(values)
+        self._refused = None if stop is None else (values, stop)
+        return stop
+
+    def _move(self, values: tuple[float, ...]) -> DriveStop | None:
         target = self.start_pose + np.asarray(values)
+        reached = None  # the TCP at the new joints, when the IK has it already
         if self.kind == "joint":
             joints = self.start_joints + np.asarray(values)
             message = self._limit_message(joints)
@@ -158,7 +173,7 @@ class KinematicDrive:
             solution = self.kinematics.inverse(target, self.joints, max_iterations=50)
             if not solution.ok:
                 return DriveStop(_IK_REASON[solution.status], solution.message)
-            joints = solution.joints
+            joints, reached = solution.joints, solution.matrix
         step = np.abs(joints - self.joints)
         over = np.flatnonzero(step > self._max_step)
         if len(over):
@@ -170,7 +185,10 @@ class KinematicDrive:
                 f"the axis turns at most {self.kinematics.speed[i]:g} deg/s",
             )
         self.joints = joints
-        pose = self.kinematics.forward(joints)
+        if reached is None:
+            pose = self.kinematics.forward(joints)
+        else:
+            pose = kuka_pose_from_matrix(reached)
         # A B C as near the commanded (or the last) angles as a turn allows: no ±180 flips.
         reference = target[3:] if self.kind == "cartesian" else self.pose[3:]
         pose[3:] = reference + (pose[3:] - reference + 180.0) % 360.0 - 180.0

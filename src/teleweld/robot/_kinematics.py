@@ -214,6 +214,9 @@ class IkSolution:
         Remaining rotation to the target (deg).
     iterations : int
         Damped least-squares steps taken.
+    matrix : ndarray, shape (4, 4), or None
+        The TCP's transform (mm) at ``joints``: their forward kinematics, from the IK's
+        last step (so a caller needs no second forward pass).
     """
 
     status: IkStatus
@@ -222,6 +225,7 @@ class IkSolution:
     position_error: float
     angle_error: float
     iterations: int
+    matrix: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -444,13 +448,24 @@ class RobotKinematics:
             )
             q = q + jac.T @ np.linalg.solve(jac @ jac.T + damp2 * eye, error)
             iterations += 1
+        # The model's data now hold the forward kinematics of q (the loop's last step):
+        # the TCP and the wrist point come from there, not from another forward pass.
+        matrix = np.eye(4)
+        matrix[:3, :3] = current.rotation
+        matrix[:3, 3] = current.translation * 1000.0
+        wrist = self._data.oMi[self._wrist_joint].translation * 1000.0
         joints = np.degrees(q)
         converged = position_error <= tolerance_mm * 10 and angle_error <= tolerance_deg * 10
-        status, message = self._check(joints, converged, target_matrix, position_error)
-        return IkSolution(status, joints, message, position_error, angle_error, iterations)
+        status, message = self._check(joints, converged, target_matrix, position_error, wrist)
+        return IkSolution(status, joints, message, position_error, angle_error, iterations, matrix)
 
     def _check(
-        self, joints: np.ndarray, converged: bool, target: np.ndarray, position_error: float
+        self,
+        joints: np.ndarray,
+        converged: bool,
+        target: np.ndarray,
+        position_error: float,
+        wrist: np.ndarray,
     ) -> tuple[IkStatus, str]:
         if not converged:
             wrist = target[:3, 3] - target[:3, :3] @ self._tcp_offset_from_wrist()
@@ -474,7 +489,7 @@ class RobotKinematics:
                 return IkStatus.JOINT_LIMIT, (
                     f"Software limit switch -{axis} ({value:.1f} deg < {low:g} deg)"
                 )
-        singular = self.singularity(joints)
+        singular = self.singularity(joints, wrist=wrist)
         if singular:
             return IkStatus.SINGULAR, singular
         return IkStatus.OK, ""
@@ -496,7 +511,7 @@ class RobotKinematics:
         x, y, z = (float(v) for v in wrist)
         return math.hypot(math.hypot(x, y) - a2, z - h1)
 
-    def singularity(self, joints: Sequence[float]) -> str:
+    def singularity(self, joints: Sequence[float], *, wrist: np.ndarray | None = None) -> str:
         """Which singularity these joint angles are at or near, as a message, or ``""``.
 
         Three kinds (KUKA's names): the wrist (A4 and A6 in line, A5 = 0), the elbow
@@ -507,6 +522,8 @@ class RobotKinematics:
         ----------
         joints : sequence of 6 floats
             A1..A6 (deg).
+        wrist : ndarray, shape (3,), optional
+            Their wrist point (mm), if already known (:meth:`wrist_point`).
 
         Returns
         -------
@@ -523,7 +540,8 @@ class RobotKinematics:
         off = (values[2] - stretched + 90.0) % 180.0 - 90.0
         if abs(off) < margin:
             return f"Elbow singularity: arm stretched (A3 = {values[2]:.2f} deg)"
-        wrist = self.wrist_point(values)
+        if wrist is None:
+            wrist = self.wrist_point(values)
         if math.hypot(wrist[0], wrist[1]) < self.overhead_margin_mm:
             return (
                 "Overhead singularity: wrist point "

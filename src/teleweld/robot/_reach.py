@@ -5,7 +5,9 @@ commanded Cartesian path exactly as :class:`~teleweld.robot.KinematicDrive` woul
 kinematics from the previous joint angles, limit switches, singularities, joint speeds) and
 :func:`joint_path_margins` measures a joint-space path: the smallest manipulability
 (Yoshikawa's sqrt(det(J Jᵀ)), zero at a singularity) and the smallest distance to a
-software limit switch, with where they happened.
+software limit switch, with where they happened. :func:`joint_motion` measures what a
+robot's joints did, cycle by cycle: the nearest approach to a limit switch and the fastest
+turn of each axis against its rated speed.
 """
 
 from __future__ import annotations
@@ -18,7 +20,14 @@ import numpy as np
 from teleweld.robot._drive import KinematicDrive
 from teleweld.robot._kinematics import RobotKinematics
 
-__all__ = ["PathMargins", "PathReach", "joint_path_margins", "path_reach"]
+__all__ = [
+    "JointMotion",
+    "PathMargins",
+    "PathReach",
+    "joint_motion",
+    "joint_path_margins",
+    "path_reach",
+]
 
 _AXES = tuple(f"A{i}" for i in range(1, 7))
 
@@ -94,6 +103,83 @@ class PathReach:
             "stop_message": self.stop_message,
             "margins": None if self.margins is None else self.margins.summary(),
         }
+
+
+@dataclass(frozen=True)
+class JointMotion:
+    """What a robot's joints did along a sampled path (e.g. every 4 ms cycle of a run).
+
+    Attributes
+    ----------
+    min_limit_margin_deg : float
+        Smallest distance of any joint to its nearer software limit switch (deg).
+    min_limit_margin_axis : str
+        The joint (``"A5"``).
+    min_limit_margin_index : int
+        The sample where it occurred.
+    peak_speed_deg_s : tuple of 6 floats
+        Each axis's fastest turn between two samples, ``|Δq| / cycle_time`` (deg/s).
+    speed_limit_deg_s : tuple of 6 floats
+        Each axis's rated speed (deg/s).
+    peak_speed_share : float
+        The largest ``peak / limit`` over the axes (1 is at the limit).
+    peak_speed_axis : str
+        The axis of that share.
+    peak_speed_index : int
+        The sample that ends the fastest step of that axis (0 with a single sample).
+    """
+
+    min_limit_margin_deg: float
+    min_limit_margin_axis: str
+    min_limit_margin_index: int
+    peak_speed_deg_s: tuple[float, ...]
+    speed_limit_deg_s: tuple[float, ...]
+    peak_speed_share: float
+    peak_speed_axis: str
+    peak_speed_index: int
+
+
+def joint_motion(kinematics: RobotKinematics, joints: np.ndarray, cycle_time: float) -> JointMotion:
+    """The limit-switch margin and the axis speeds a joint path reached.
+
+    Parameters
+    ----------
+    kinematics : RobotKinematics
+        The robot's model (its limit switches and rated axis speeds).
+    joints : ndarray, shape (N, 6)
+        Joint angles A1..A6 (deg), one row per sample, N >= 1.
+    cycle_time : float
+        Seconds between samples (> 0).
+
+    Returns
+    -------
+    JointMotion
+        The worst margin and the speed peaks.
+    """
+    path = np.asarray(joints, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 6 or len(path) == 0:
+        raise ValueError(f"joints must have shape (N >= 1, 6), got {path.shape}")
+    if not (np.isfinite(cycle_time) and cycle_time > 0):
+        raise ValueError(f"cycle_time must be > 0 s, got {cycle_time}")
+    margins = np.minimum(path - kinematics.lower, kinematics.upper - path)
+    k_l, axis_l = np.unravel_index(int(np.argmin(margins)), margins.shape)
+    if len(path) > 1:
+        speed = np.abs(np.diff(path, axis=0)) / cycle_time
+        peak, at = speed.max(axis=0), speed.argmax(axis=0) + 1
+    else:
+        peak, at = np.zeros(6), np.zeros(6, dtype=int)
+    share = peak / kinematics.speed
+    axis_s = int(np.argmax(share))
+    return JointMotion(
+        min_limit_margin_deg=float(margins[k_l, axis_l]),
+        min_limit_margin_axis=_AXES[int(axis_l)],
+        min_limit_margin_index=int(k_l),
+        peak_speed_deg_s=tuple(float(v) for v in peak),
+        speed_limit_deg_s=tuple(float(v) for v in kinematics.speed),
+        peak_speed_share=float(share[axis_s]),
+        peak_speed_axis=_AXES[axis_s],
+        peak_speed_index=int(at[axis_s]),
+    )
 
 
 def joint_path_margins(kinematics: RobotKinematics, joints: np.ndarray) -> PathMargins:

@@ -128,13 +128,30 @@ class SimulationResult:
     t : ndarray, shape (N,)
         Cycle times from the first packet, in seconds (k times the cycle time).
     poses : ndarray, shape (N, 6)
-        Commanded pose (start pose + correction) at each packet.
+        The pose sent in RIst/RSol with each packet: without kinematics the commanded pose
+        (start pose + correction), with kinematics the forward kinematics of ``joints``.
     ipocs : ndarray of int64, shape (N,)
         The IPOC of each packet.
     delays : ndarray of int64, shape (N,)
         The ``<Delay D>`` value of each packet.
     joints : ndarray, shape (N, 6)
         Axis angles A1..A6 (deg) sent in AIPos/ASPos with each packet.
+    kinematic : bool
+        Whether the corrections were executed on the joints (``kinematics`` given).
+    targets : ndarray, shape (N, 6)
+        The commanded pose at each packet (start pose + correction in effect), for a
+        Cartesian correction; with kinematics, where the robot was asked to be.
+    held : ndarray of bool, shape (N,)
+        With ``on_fault="hold"``: the packets at which the robot held its joints because
+        the commanded pose could not be driven to (see ``held_reasons``).
+    held_reasons : dict of str to int
+        Held packets by :data:`~teleweld.robot.STOP_REASONS` reason (``workspace``: the
+        inverse kinematics did not converge).
+    first_hold : str
+        The controller's message at the first hold, with its time (``""`` if none).
+    step_ns : ndarray of int64, shape (N,)
+        What executing the correction cost in each cycle (ns): with kinematics the IK,
+        the checks and the forward kinematics, without them the addition to the start pose.
     """
 
     stop_reason: str
@@ -156,6 +173,12 @@ class SimulationResult:
     ipocs: np.ndarray
     delays: np.ndarray
     joints: np.ndarray = field(default_factory=lambda: np.empty((0, 6)))
+    kinematic: bool = False
+    targets: np.ndarray = field(default_factory=lambda: np.empty((0, 6)))
+    held: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
+    held_reasons: dict[str, int] = field(default_factory=dict)
+    first_hold: str = ""
+    step_ns: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
 
 
 class _ReplyReader:
@@ -244,7 +267,10 @@ class RobotSimulator:
     stops with the controller's message when the path leaves the workspace, reaches a
     software limit switch or a singularity, or needs a joint faster than its speed limit.
     A configuration whose RECEIVE list holds ``AK A1..A6`` instead of ``RKorr`` is a joint
-    correction (:func:`~teleweld.robot.find_correction`) and needs ``kinematics``.
+    correction (:func:`~teleweld.robot.find_correction`) and needs ``kinematics``. With
+    ``on_fault="hold"`` the robot does not end the run at such a stop: it holds its joints
+    where they are, counts the packet as held, and moves on only once a commanded pose can
+    be driven to within one cycle's joint speed from there (never a jump).
 
     Parameters
     ----------
@@ -280,6 +306,11 @@ class RobotSimulator:
     start_joints : sequence of 6 floats, optional
         With ``kinematics``: the joint angles at the start (deg); with ``start_pose`` they
         pick the configuration the IK starts from.
+    on_fault : {"stop", "hold"}
+        With ``kinematics``, what a pose that cannot be driven to does: ``stop`` ends the
+        run with the controller's message (``robot-sim``, as KUKA's program stops);
+        ``hold`` keeps the joints and counts the packet (``teleweld demo``: the session
+        goes on, the robot stands still and the service sees the pose it reports).
     """
 
     def __init__(
@@ -299,7 +330,11 @@ class RobotSimulator:
         max_size: int = DEFAULT_MAX_PACKET,
         kinematics: RobotKinematics | None = None,
         start_joints: Sequence[float] | None = None,
+        on_fault: str = "stop",
     ) -> None:
+        if on_fault not in ("stop", "hold"):
+            raise ValueError(f"on_fault must be 'stop' or 'hold', got {on_fault!r}")
+        self.on_fault = on_fault
         if not (isinstance(port, int) and 1 <= port <= 65535):
             raise ValueError(f"port must be 1..65535, got {port!r}")
         if not (math.isfinite(duration) and duration > 0):
@@ -442,6 +477,7 @@ class RobotSimulator:
         drive = self._drive(self._requested_start) if self.kinematics is not None else None
         late_ipocs: list[int] = []
         trace = _Trace(n_cycles)
+        clock = time.perf_counter_ns
 
         def receive_until(deadline: int) -> None:
             while True:
@@ -457,11 +493,13 @@ class RobotSimulator:
                         break
                     except ConnectionRefusedError:  # nobody listening yet: no reply
                         break
-                    reader.on_reply(data, time.perf_counter_ns())
+                    reader.on_reply(data, clock())
                     if drive is not None and reader.answered:
                         # Execute the new correction now, while the cycle has time left; at
                         # the deadline only the packet is sent (a repeated move is free).
+                        began = clock()
                         drive.move(reader.total)
+                        trace.cost_ns += clock() - began
                 if remaining <= 0:
                     return
 
@@ -485,18 +523,22 @@ class RobotSimulator:
                 # time to answer and counts the simulator's own stall as late replies.
                 reader.counts["overruns"] += 1
                 start = now - k * cycle_ns
+            began, held = clock(), False
+            target = [p + c for p, c in zip(start_pose, reader.total, strict=True)]
             if drive is None:
-                pose = [p + c for p, c in zip(start_pose, reader.total, strict=True)]
-                joints: Sequence[float] = DEFAULT_JOINTS
+                pose, joints = target, DEFAULT_JOINTS
             else:
                 stop = drive.move(reader.total)
-                if stop is not None:
+                if stop is not None and self.on_fault == "stop":
                     stop_reason, stop_message = stop.reason, stop.message
                     break
+                if stop is not None:
+                    held = trace.hold(k * self.cycle_time, stop.reason, stop.message)
                 pose, joints = list(drive.pose), list(drive.joints)
+            trace.cost_ns += clock() - began
             ipoc = self.first_ipoc + IPOC_STEP * k
             packet = self.rob_packet(ipoc, pose, len(late_ipocs), joints)
-            trace.add(k * self.cycle_time, pose, joints, ipoc, len(late_ipocs))
+            trace.add(k * self.cycle_time, pose, joints, ipoc, len(late_ipocs), target, held)
             reader.outstanding, reader.answered = ipoc, False
             reader.sent_ns = time.perf_counter_ns()
             with contextlib.suppress(ConnectionRefusedError):
@@ -545,6 +587,12 @@ class RobotSimulator:
             ipocs=trace.ipocs[:cycles].copy(),
             delays=trace.delays[:cycles].copy(),
             joints=trace.joints[:cycles].copy(),
+            kinematic=self.kinematics is not None,
+            targets=trace.targets[:cycles].copy(),
+            held=trace.held[:cycles].copy(),
+            held_reasons=dict(trace.held_reasons),
+            first_hold=trace.first_hold,
+            step_ns=trace.step_ns[:cycles].copy(),
         )
         if output is not None and cycles:
             self._write(output, result)
@@ -578,22 +626,43 @@ class RobotSimulator:
 
 
 class _Trace:
-    """The executed trajectory, one row per packet sent."""
+    """The executed trajectory, one row per packet sent, and what executing it cost."""
 
     def __init__(self, n_cycles: int) -> None:
         self.n = 0
         self.t = np.empty(n_cycles)
         self.poses = np.empty((n_cycles, 6))
         self.joints = np.empty((n_cycles, 6))
+        self.targets = np.empty((n_cycles, 6))
         self.ipocs = np.empty(n_cycles, dtype=np.int64)
         self.delays = np.empty(n_cycles, dtype=np.int64)
+        self.held = np.zeros(n_cycles, dtype=bool)
+        self.step_ns = np.zeros(n_cycles, dtype=np.int64)
+        self.cost_ns = 0  # the cycle's execution cost so far
+        self.held_reasons: Counter[str] = Counter()
+        self.first_hold = ""
+
+    def hold(self, t: float, reason: str, message: str) -> bool:
+        """Count a packet at which the robot held; True."""
+        self.held_reasons[reason] += 1
+        if not self.first_hold:
+            self.first_hold = f"t={t:.3f} s: {message}"
+        return True
 
     def add(
-        self, t: float, pose: Sequence[float], joints: Sequence[float], ipoc: int, delay: int
+        self,
+        t: float,
+        pose: Sequence[float],
+        joints: Sequence[float],
+        ipoc: int,
+        delay: int,
+        target: Sequence[float],
+        held: bool,
     ) -> None:
         k = self.n
-        self.t[k], self.poses[k], self.joints[k] = t, pose, joints
-        self.ipocs[k], self.delays[k] = ipoc, delay
+        self.t[k], self.poses[k], self.joints[k], self.targets[k] = t, pose, joints, target
+        self.ipocs[k], self.delays[k], self.held[k] = ipoc, delay, held
+        self.step_ns[k], self.cost_ns = self.cost_ns, 0
         self.n = k + 1
 
 

@@ -82,10 +82,13 @@ def _robot_main(options: dict[str, Any], queue: Any, go: Any, level: int) -> Non
     _logging(level)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the cell
     priority = options.pop("realtime_priority", 0)
+    tool = options.pop("kinematic_tool", None)
 
     def make() -> Any:
-        from teleweld.robot import RobotSimulator
+        from teleweld.robot import RobotKinematics, RobotSimulator
 
+        if tool is not None:  # built here: a pinocchio model is not sent between processes
+            options["kinematics"] = RobotKinematics(tool=tool)
         simulator = RobotSimulator(**options)
         if priority:  # a robot controller is hard real-time: the simulator too, if permitted
             refused = set_realtime(priority)
@@ -257,6 +260,9 @@ class Cell:
         ``max_late``, ``cycle_time``, ...). By default the robot's correction limit and mode
         are the service's. ``realtime_priority`` (1..99) runs the simulator under
         ``SCHED_FIFO`` where permitted, as a robot controller runs (a warning if refused).
+        ``kinematic_tool`` (X Y Z A B C from the flange) drives the KR 6 R900 sixx's joints
+        with that TCP (:class:`~teleweld.robot.RobotKinematics`, built in the simulator's
+        process); ``on_fault="hold"`` then holds the robot where a pose cannot be reached.
     pose_options : mapping, optional
         Extra :class:`PoseSimulator` arguments (``wobble_mm``, ``camera``, ...).
     tracker_options : mapping, optional

@@ -19,7 +19,13 @@ from teleweld.session._fromlog import (
     welder_from_log,
     welder_metadata,
 )
-from teleweld.session._reach import REACH_STEP, reach_report
+from teleweld.session._reach import (
+    REACH_STEP,
+    ROBOT_START_POSE,
+    executed_report,
+    reach_report,
+    robot_path,
+)
 from teleweld.session._replay import (
     ReplayRun,
     compare_sessions,
@@ -45,6 +51,7 @@ from teleweld.session._welder import SessionWelder, reposition_profile
 __all__ = [
     "DEFAULT_CAMERA",
     "REACH_STEP",
+    "ROBOT_START_POSE",
     "STATE_COLOURS",
     "WELDER_METADATA",
     "ReplayRun",
@@ -54,12 +61,14 @@ __all__ = [
     "WelderAgent",
     "WelderMode",
     "compare_sessions",
+    "executed_report",
     "filtered_hand",
     "plot_session",
     "reach_report",
     "recorded_settings",
     "replay_session",
     "reposition_profile",
+    "robot_path",
     "run_cell_session",
     "run_session",
     "seam_coordinates",

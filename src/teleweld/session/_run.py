@@ -59,6 +59,11 @@ class SessionResult:
         When the footswitch was pressed.
     weld : SyntheticWeld or None
         The synthetic welder's motion (with its ground truth) if one drove the session.
+    sample_time : float
+        The cycle (s).
+    start_pose : tuple of 6 floats or None
+        The pose the cell took as the robot's at zero correction (``command`` minus it is
+        the correction the robot was sent); None where the session did not say.
     """
 
     t: np.ndarray
@@ -72,6 +77,7 @@ class SessionResult:
     presses: tuple[float, ...] = ()
     weld: SyntheticWeld | None = None
     sample_time: float = 0.004
+    start_pose: tuple[float, ...] | None = None
 
     def switches(self) -> list[dict[str, Any]]:
         """Each state change with the position and velocity jump the robot saw there.
@@ -331,7 +337,7 @@ def run_cell_session(
             trace.alarms.extend(a for a in out.alarms if a.active)
     finally:
         cycle.close()
-    return trace.result(dt, hand, pending, weld)
+    return trace.result(dt, hand, pending, weld, settings.start_pose)
 
 
 class _Trace:
@@ -359,6 +365,7 @@ class _Trace:
         hand: np.ndarray,
         presses: Sequence[float],
         weld: SyntheticWeld | None,
+        start_pose: tuple[float, ...] | None = None,
     ) -> SessionResult:
         return SessionResult(
             t=(np.arange(self.command.shape[0]) + 1) * dt,
@@ -372,6 +379,7 @@ class _Trace:
             presses=tuple(float(p) for p in presses),
             weld=weld,
             sample_time=dt,
+            start_pose=None if start_pose is None else tuple(float(v) for v in start_pose),
         )
 
 
