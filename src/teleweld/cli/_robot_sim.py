@@ -34,7 +34,7 @@ from teleweld.robot import (
     read_rsi_config,
 )
 
-__all__ = ["robot_sim"]
+__all__ = ["robot_sim", "tool_from_options"]
 
 _MAX_DURATION_S = 3600.0
 
@@ -164,7 +164,7 @@ def robot_sim(
         fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
     pose = None if start_pose is None else _parse_pose(start_pose)
     joints = None if start_joints is None else _parse_pose(start_joints, "--start-joints", "a1..a6")
-    tcp = _tool(tool, cell_config)
+    tcp = tool_from_options(tool, cell_config)
     limit = _parse_limit(correction_limit)
     try:
         rsi_config = read_rsi_config(config) if config is not None else default_rsi_config()
@@ -202,12 +202,29 @@ def robot_sim(
         raise typer.Exit(code=1)
 
 
-def _tool(text: str | None, cell_config: Path | None) -> tuple[float, ...]:
-    """The TCP from --tool, or from the cell configuration's [robot.tool] (not both)."""
+def tool_from_options(
+    text: str | None, cell_config: Path | None, config_option: str = "--cell-config"
+) -> tuple[float, ...]:
+    """The TCP from --tool, or from the cell configuration's [robot.tool] (not both).
+
+    Parameters
+    ----------
+    text : str or None
+        The ``--tool x,y,z,a,b,c`` value (mm, deg from the flange).
+    cell_config : Path or None
+        The cell's TOML configuration (``serve --config``).
+    config_option : str
+        The command's name for that option, for the messages.
+
+    Returns
+    -------
+    tuple of 6 floats
+        The tool frame (the flange, all zero, when neither is given).
+    """
     if cell_config is None:
         return (0.0,) * 6 if text is None else _parse_pose(text, "--tool")
     if text is not None:
-        fail("give the tool frame by --tool or by --cell-config's [robot.tool], not both")
+        fail(f"give the tool frame by --tool or by {config_option}'s [robot.tool], not both")
     from teleweld.service import ConfigError, load_config
 
     try:

@@ -11,16 +11,19 @@ import typer
 
 from teleweld.cell import CellSettings
 from teleweld.cli._app import app, ensure_writable, fail
+from teleweld.cli._robot_sim import tool_from_options
 from teleweld.control import ControllerParams
 from teleweld.extrapolation import DEFAULT_METHOD, METHODS, ExtrapolationParams
 from teleweld.motion import PATTERNS
 from teleweld.recording import RecordingError, read_recording
 from teleweld.session import (
     DEFAULT_CAMERA,
+    ROBOT_START_POSE,
     SessionResult,
     SessionWelder,
     plot_session,
     reach_report,
+    robot_path,
     run_cell_session,
     simulate_welder_session,
     write_session_csv,
@@ -61,10 +64,14 @@ def reach_text(reach: dict[str, Any]) -> str:
     """One line on the reach report of :func:`teleweld.session.reach_report`."""
     if reach["reachable"] is None:
         return f"reach ({reach['robot']}): not checked: {reach['error']}"
+    where = ""
+    if reach.get("stop_pose") is not None:
+        x, y, z = reach["stop_pose"][:3]
+        where = f" at X={x:.1f} Y={y:.1f} Z={z:.1f} mm"
     head = f"reach ({reach['robot']}): " + (
         "the commanded path stays within reach"
         if reach["reachable"]
-        else f"would stop at t={reach['stop_t_s']:.2f} s ({reach['stop_reason']})"
+        else f"would stop at t={reach['stop_t_s']:.2f} s{where} ({reach['stop_reason']})"
     )
     if reach["min_manipulability"] is None:
         return head
@@ -72,6 +79,36 @@ def reach_text(reach: dict[str, Any]) -> str:
         f"{head}; min manipulability {reach['min_manipulability']:.3f}, joint-limit margin "
         f"{reach['min_limit_margin_deg']:.1f} deg ({reach['min_limit_margin_axis']})"
     )
+
+
+def _robot_frame(
+    config: Path | None, tool: str | None
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The tool frame and the robot's TCP at zero correction, for the reach report.
+
+    The tool is ``--tool`` or the cell configuration's ``[robot.tool]``; the start is that
+    configuration's ``[rsi] start_pose`` when it gives one, else the demo robot's
+    :data:`~teleweld.session.ROBOT_START_POSE`.
+    """
+    tcp = tool_from_options(tool, config, "--config")
+    if config is None:
+        return tcp, ROBOT_START_POSE
+    from teleweld.service import load_config  # read and checked by the line above
+
+    start = load_config(config).rsi.start_pose
+    return tcp, ROBOT_START_POSE if isinstance(start, str) else tuple(float(v) for v in start)
+
+
+def _reach(
+    result: SessionResult, tool: tuple[float, ...], robot_start: tuple[float, ...]
+) -> dict[str, Any]:
+    """The reach of the session's correction driven from the robot's start, for the TCP."""
+    session_start = result.start_pose
+    if session_start is None:  # pragma: no cover - every cell session says where it started
+        session_start = tuple(float(v) for v in result.command[0])
+    path = robot_path(result.command, session_start, robot_start)
+    report = reach_report(path, result.sample_time, tool=tool)
+    return {**report, "robot_start": list(robot_start)}
 
 
 def _recording_session(
@@ -184,6 +221,21 @@ def session(
     log: Annotated[
         Path | None, typer.Option("--log", help="Also write the session log (MCAP) here.")
     ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="The cell's TOML configuration (serve --config): the reach report drives "
+            "the tip of its [robot.tool], from its [rsi] start_pose if it gives one.",
+        ),
+    ] = None,
+    tool: Annotated[
+        str | None,
+        typer.Option(
+            help="The torch's tool centre point x,y,z,a,b,c from the flange (mm, deg; A B C "
+            "intrinsic Z-Y'-X''), as [robot.tool] (default the flange, or --config's)."
+        ),
+    ] = None,
 ) -> None:
     """Simulate a welding session: weld, hand over, reposition, take over again.
 
@@ -191,6 +243,10 @@ def session(
     controller cycle by cycle. Writes the commanded trajectory with the state per sample
     (CSV), or with -o FILE.mcap or --log FILE the session log (MCAP: every frame, press,
     cycle, event and fit; `teleweld replay` and `teleweld export` read it).
+
+    The summary's reach report drives the session's correction on the KR 6 R900 sixx from
+    the robot's start pose (the demo's 445, 0, 700 mm pointing down, or --config's [rsi]
+    start_pose) for the tool's tip (--tool, or --config's [robot.tool]).
     """
     if method not in METHODS:
         fail(f"--method {method!r} is unknown; choose one of {', '.join(sorted(METHODS))}")
@@ -208,6 +264,7 @@ def session(
     ensure_writable(output)
     ensure_writable(log)
     ensure_writable(plot)
+    tcp, robot_start = _robot_frame(config, tool)
     params = ControllerParams(extrapolation=ExtrapolationParams(), method=method)
     writer = None
     if log_path is not None:
@@ -233,7 +290,7 @@ def session(
     if plot is not None:
         plot_session(result, plot, title=title)
     summary = result.summary()
-    summary["reach"] = reach_report(result.command, result.sample_time)
+    summary["reach"] = _reach(result, tcp, robot_start)
     if as_json:
         typer.echo(json.dumps(summary))
     else:
