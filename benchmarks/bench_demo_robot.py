@@ -66,7 +66,9 @@ def in_process(corrections: np.ndarray) -> dict[str, np.ndarray]:
     drive = KinematicDrive(RobotKinematics(), start_pose=start, cycle_time=CYCLE_S)
     costs: dict[str, list[int]] = {k: [] for k in ("bare", "bare cpu", "joints", "joints cpu")}
     held = 0
-    for row in corrections:
+    for k, row in enumerate(corrections):
+        if k % 50 == 0:  # a breath between timings: a busy loop under SCHED_FIFO would be
+            time.sleep(0.001)  # paused by the kernel's RT throttle (50 ms in every second)
         total = [float(v) for v in row]
         began, began_cpu = wall(), cpu()
         pose = [p + c for p, c in zip(start, total, strict=True)]
