@@ -9,12 +9,17 @@ axis speeds for what the report says the joints did.
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+import teleweld.cli  # noqa: F401 - registers the commands
 from _kr6 import angle_between, tcp_pose
 from _webcam import demo_command, run_headless
+from teleweld.cli import _demo
+from teleweld.cli._app import app
 from teleweld.recording import read_recording
 
 pytestmark = pytest.mark.slow
@@ -92,3 +97,36 @@ def test_a_robot_kind_that_does_not_exist_is_refused(tmp_path):
     assert run.stderr.strip().splitlines()[-1] == (
         "error: --robot must be one of joints, pose, got 'arm'"
     )
+
+
+def test_a_robot_started_at_its_reach_holds_counts_and_never_jumps(tmp_path, monkeypatch):
+    # Started 3 mm below where the flange, pointing down at X = 445 mm, puts A5 on its
+    # +120 deg limit switch (Z = 1009.3 mm, tests/session/test_session_reach_tool.py): the
+    # seam climbs about 2 mm/s, so within seconds the robot cannot follow and holds.
+    real = _demo._robot_options
+    start = (445.0, 0.0, 1006.3, 180.0, 0.0, 180.0)
+    monkeypatch.setattr(_demo, "_robot_options", lambda *a: {**real(*a), "start_pose": start})
+    out = tmp_path / "demo"
+    run = CliRunner().invoke(
+        app, ["demo", "--headless", "--duration", "8", "--output-dir", str(out)]
+    )
+    assert run.exit_code == 0, run.output
+    run_dir = out / os.readlink(out / "latest")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    executed = read_recording(run_dir / "executed.csv")
+    joints = np.column_stack([executed.extra[f"A{i}"] for i in range(1, 7)])
+    held = executed.extra["held"].astype(bool)
+    report = summary["executed"]
+    assert held.any() and report["held_cycles"] == int(held.sum())
+    assert sum(report["held_reasons"].values()) == report["held_cycles"]
+    assert "joint-limit" in report["held_reasons"], report["held_reasons"]
+    assert "Software limit switch +A5" in report["first_hold"]
+    assert f"held {report['held_cycles']} cycles" in run.output
+    # it never passed the switch, never turned an axis faster than it can, and what it
+    # reported is where its joints were, held or not
+    assert joints[:, 4].max() <= UPPER[4] + 1e-6
+    assert np.all(np.abs(np.diff(joints, axis=0)) / 0.004 <= SPEED + 1e-3)
+    for pose, angles in zip(executed.poses[held], joints[held], strict=True):
+        oracle = tcp_pose(angles)
+        assert np.linalg.norm(pose[:3] - oracle[:3]) <= 10 * CSV_MM
+    assert summary["robot"]["stop_reason"] == "duration"  # held, the run went on
