@@ -31,6 +31,7 @@ from teleweld.robot import (
     parse_rsi_config,
     read_rsi_config,
 )
+from teleweld.session import executed_report
 
 DATA = Path(__file__).parent / "data"
 AXES = [f"A{i}" for i in range(1, 7)]
@@ -258,6 +259,11 @@ def test_robot_sim_executes_joint_corrections(rosi):
     last = peer.packets[-1]
     np.testing.assert_allclose(last.aipos, result.joints[-1], atol=1e-4)
     np.testing.assert_allclose(last.rist[:3], kin.forward(result.joints[-1])[:3], atol=1e-3)
+    # a joint correction commands no Cartesian pose, so none is recorded or compared
+    assert result.targets.shape == (50, 6) and np.isnan(result.targets).all()
+    report = executed_report(result, 0.004)
+    assert report["max_deviation_mm"] is None and report["max_deviation_deg"] is None
+    assert report["cycles"] == 50 and report["held_cycles"] == 0
 
 
 def test_joint_config_without_kinematics_is_refused(rosi):

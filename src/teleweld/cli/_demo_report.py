@@ -114,12 +114,17 @@ def executed_text(executed: dict[str, Any]) -> str:
     axis = executed["peak_speed_axis"]
     peak = executed["peak_joint_speed_deg_s"][int(axis[1]) - 1]
     limit = executed["joint_speed_limit_deg_s"][int(axis[1]) - 1]
+    off = ""
+    if executed["max_deviation_mm"] is not None:
+        off = (
+            f", off the command by up to {executed['max_deviation_mm']:.4f} mm / "
+            f"{executed['max_deviation_deg']:.4f} deg"
+        )
     return (
         f"robot joints: limit-switch margin down to {executed['min_limit_margin_deg']:.1f} deg "
         f"({executed['min_limit_margin_axis']}), fastest axis {axis} at {peak:.1f} of "
-        f"{limit:g} deg/s ({100 * executed['peak_speed_share']:.1f} %), {held_text}, "
-        f"off the command by up to {executed['max_deviation_mm']:.4f} mm / "
-        f"{executed['max_deviation_deg']:.4f} deg; IK + FK {cost} per cycle"
+        f"{limit:g} deg/s ({100 * executed['peak_speed_share']:.1f} %), {held_text}{off}; "
+        f"IK + FK {cost} per cycle"
     )
 
 

@@ -78,6 +78,7 @@ IPOC_STEP = 4
 """IPOC advance per 4 ms cycle (the counter runs in milliseconds)."""
 
 _CARTESIAN = {"RIst", "RSol"}
+_NO_TARGET = [math.nan] * 6
 _JOINTS = {"AIPos", "ASPos"}
 
 
@@ -139,8 +140,8 @@ class SimulationResult:
     kinematic : bool
         Whether the corrections were executed on the joints (``kinematics`` given).
     targets : ndarray, shape (N, 6)
-        The commanded pose at each packet (start pose + correction in effect), for a
-        Cartesian correction; with kinematics, where the robot was asked to be.
+        The commanded pose at each packet: start pose + the Cartesian correction in effect
+        (where the robot was asked to be); NaN for a joint (``AK``) correction.
     held : ndarray of bool, shape (N,)
         With ``on_fault="hold"``: the packets at which the robot held its joints because
         the commanded pose could not be driven to (see ``held_reasons``).
@@ -525,6 +526,8 @@ class RobotSimulator:
                 start = now - k * cycle_ns
             began, held = clock(), False
             target = [p + c for p, c in zip(start_pose, reader.total, strict=True)]
+            if self.correction.kind == "joint":
+                target = _NO_TARGET  # AK is in joint space: no Cartesian target to record
             if drive is None:
                 pose, joints = target, DEFAULT_JOINTS
             else:

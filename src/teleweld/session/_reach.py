@@ -164,7 +164,8 @@ def executed_report(
         ``joint_speed_limit_deg_s`` per axis, ``peak_speed_share`` (of the rated speed) with
         its ``_axis`` and ``_t_s``, ``min_manipulability``, ``held_cycles`` with
         ``held_reasons`` (``workspace``: the IK did not converge) and ``first_hold``, and
-        ``max_deviation_mm`` / ``_deg`` between the pose reached and the commanded one.
+        ``max_deviation_mm`` / ``_deg`` between the pose reached and the commanded one
+        (None for a joint correction, which commands no pose).
     """
     from teleweld.robot import RobotKinematics, joint_motion, kuka_angle_between
 
@@ -179,7 +180,10 @@ def executed_report(
     motion = joint_motion(kinematics, joints, cycle_time)
     t = np.asarray(robot.t, dtype=float)
     poses, targets = np.asarray(robot.poses), np.asarray(robot.targets)
+    cartesian = np.all(np.isfinite(targets), axis=1)  # NaN rows: a joint (AK) correction
+    poses, targets = poses[cartesian], targets[cartesian]
     angles = [kuka_angle_between(a, b) for a, b in zip(poses[:, 3:], targets[:, 3:], strict=True)]
+    offsets = np.linalg.norm(poses[:, :3] - targets[:, :3], axis=1)
     sampled = joints[::_MANIPULABILITY_STEP]
     return {
         **report,
@@ -196,6 +200,6 @@ def executed_report(
         "held_cycles": int(np.count_nonzero(robot.held)),
         "held_reasons": dict(robot.held_reasons),
         "first_hold": robot.first_hold,
-        "max_deviation_mm": float(np.linalg.norm(poses[:, :3] - targets[:, :3], axis=1).max()),
-        "max_deviation_deg": float(max(angles)),
+        "max_deviation_mm": float(offsets.max()) if offsets.size else None,
+        "max_deviation_deg": float(max(angles)) if angles else None,
     }
