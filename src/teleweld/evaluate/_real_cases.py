@@ -48,8 +48,39 @@ LASA_STROKE_S = 1.75
 LASA_EXTENT_MM = 14.0
 """Longer side (mm) of a handwriting shape's bounding box after scaling."""
 
-LASA_SHAPES = ("Sine", "WShape", "Worm", "Snake", "NShape")
-"""The LASA shapes of the track."""
+LASA_SHAPES = (
+    "Angle",
+    "BendedLine",
+    "CShape",
+    "DoubleBendedLine",
+    "GShape",
+    "JShape",
+    "JShape_2",
+    "Khamesh",
+    "LShape",
+    "Leaf_1",
+    "Leaf_2",
+    "Line",
+    "NShape",
+    "PShape",
+    "RShape",
+    "Saeghe",
+    "Sharpc",
+    "Sine",
+    "Snake",
+    "Spoon",
+    "Sshape",
+    "Trapezoid",
+    "WShape",
+    "Worm",
+    "Zshape",
+    "heee",
+)
+"""The LASA shapes of the track: every one of the data set's 30 whose demonstrations draw one
+pattern (the four ``Multi_Models_*`` files each hold demonstrations of several different
+patterns, which no single repeating weave can be). Earlier versions of the track used five
+of them (Sine, WShape, Worm, Snake, NShape); five picked shapes are a figure that can be tuned
+to, every shape is not."""
 
 
 @dataclass(frozen=True)

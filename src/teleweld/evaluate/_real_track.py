@@ -125,10 +125,11 @@ def load_real_track(
 
     Gait: each bout gives cases with activation at ``fit_window_s`` and every 2 s later
     while the following ``horizon_s`` still lie in the bout. Handwriting: one case per shape
-    of :data:`LASA_SHAPES`. Still hand: three line cases (tracker y-z, x-y, x-z as the weld
-    plane), activation at ``fit_window_s``. Smartwatch: for each of the 7 exercises the
-    first two series long enough, activation at ``fit_window_s``. Leg IMUs: thigh and shank,
-    activation at ``fit_window_s`` and every 1.5 s later within the recording.
+    of :data:`LASA_SHAPES` (every single-pattern shape of the data set). Still hand: three
+    line cases (tracker y-z, x-y, x-z as the weld plane), activation at ``fit_window_s``.
+    Smartwatch: for each of the 7 exercises the first two series long enough, activation at
+    ``fit_window_s``. Leg IMUs: thigh and shank, activation at ``fit_window_s`` and every
+    1.5 s later within the recording.
 
     Raises
     ------
