@@ -3,6 +3,8 @@
 import csv
 import json
 import re
+import subprocess
+import sys
 
 import pytest
 from typer.testing import CliRunner
@@ -92,3 +94,53 @@ def test_a_corrupt_cached_archive_is_one_error_line_not_a_traceback(tmp_path):
     errors = [line for line in stderr_of(result).splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and "not a readable archive" in errors[0], stderr_of(result)
     assert len(stderr_of(result).strip().splitlines()) == 1
+
+
+_NO_RHYTHM_RUN = r"""
+import sys
+
+import numpy as np
+
+import teleweld.evaluate as evaluate
+from teleweld.cli import app
+from teleweld.evaluate import RealCase, RealTrack
+from teleweld.evaluate._real_cases import chirp_case
+
+weave = chirp_case(start_period_s=1.0, end_period_s=1.0, name="steady 1 s", seed=0)
+poses = weave.poses.copy()
+n = weave.activation_index + 1
+rng = np.random.default_rng(3)
+poses[:n, 1] = poses[n - 1, 1] + 5.0 * rng.standard_normal(n)  # white noise: no rhythm
+noise = RealCase(
+    "noise, then a weave", "synthetic", "pattern", poses, weave.activation_index,
+    weave.sample_time, "white noise across the travel in the fit window",
+)
+floor = dict.fromkeys(("seconds", "rms_x_mm", "rms_y_mm", "rms_z_mm", "principal_yz_mm"), 0.1)
+track = RealTrack(cases=(noise, weave), tremor=floor, sources=())
+evaluate.load_real_track = lambda cache=None: track
+evaluate.synthetic_drift_cases = lambda: [weave]
+app(["evaluate", "--suite", "real", "--no-figures", "-o", sys.argv[1]], prog_name="teleweld")
+"""  # fmt: skip
+
+
+def test_each_refusal_is_said_once_after_an_unbroken_progress_bar(tmp_path):
+    # A fit window of white noise has no rhythm: the default method must refuse it, and the
+    # cadence study refits the default method on it twice more. A real process: its
+    # logging writes to the real stderr, as the command's does.
+    out = tmp_path / "report"
+    run = subprocess.run(
+        [sys.executable, "-c", _NO_RHYTHM_RUN, str(out)],
+        capture_output=True, text=True, timeout=600, check=False,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    refused = [f"{r['method']} on {r['case']}: {r['error']}" for r in rows if r["error"]]
+    assert "teleweld on noise, then a weave: " in "\n".join(refused), refused
+    bar, _, rest = run.stderr.partition("\n")
+    # the bar is only its own redraws: no log line breaks it
+    assert all(piece.startswith("[") for piece in bar.split("\r") if piece), bar
+    # every refusal once, in the list after the bar
+    assert f"{len(refused)} of {len(rows)} fits refused" in rest
+    for text in refused:
+        assert run.stderr.count(text) == 1, (text, run.stderr)
+    assert "WARNING" not in run.stderr

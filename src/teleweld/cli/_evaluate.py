@@ -31,6 +31,15 @@ class _TextBar:
         sys.stderr.flush()
 
 
+def _echo_refusals(refusals: list[str], total: int) -> None:
+    """Each fit that refused, once, after the progress bar (the report lists them too)."""
+    if not refusals:
+        return
+    lines = [f"{len(refusals)} of {total} fits refused (report.md lists them too):"]
+    lines += [f"  {text}" for text in refusals]
+    typer.echo("\n".join(lines), err=True)
+
+
 @app.command()
 def evaluate(
     output: Annotated[
@@ -64,7 +73,7 @@ def evaluate(
     recorded human motion (walking, handwriting, a still hand) and scores each against what
     the person did next.
     """
-    from teleweld.evaluate import SUITES, all_methods, run_suite, suite_cases
+    from teleweld.evaluate import SUITES, Case, all_methods, run_suite, suite_cases
     from teleweld.evaluate._figures import write_figures
     from teleweld.evaluate._report import write_report
 
@@ -83,6 +92,14 @@ def evaluate(
     cases = suite_cases(config, seed)
     start = time.perf_counter()
     rows = run_suite(cases, methods, config, progress=_TextBar())
+    _echo_refusals(
+        [
+            f"{r['method']} on {Case(r['pattern'], r['wobble_mm'], r['seed']).label}: {r['error']}"
+            for r in rows
+            if r["error"]
+        ],
+        len(rows),
+    )
     drawn: list[tuple[str, str]] = []
     if figures:
         pick = next((c for c in cases if c.pattern == "christmas-tree"), cases[0])
@@ -132,6 +149,9 @@ def _evaluate_real(output: Path, figures: bool, cache: Path | None) -> None:
         fail(" ".join(f"real suite unavailable: {exc}".split()))  # one line, whatever exc says
     methods = real_methods()
     rows = run_real_suite(track, methods, progress=_TextBar())
+    _echo_refusals(
+        [f"{r['method']} on {r['case']}: {r['error']}" for r in rows if r["error"]], len(rows)
+    )
     rhythm_real = rhythm_study(track.cases)
     rhythm_synthetic = rhythm_study(synthetic_drift_cases())
     drawn = write_real_figures(track, methods, output) if figures else []

@@ -98,7 +98,8 @@ def _run(case: RealCase, name: str, method: Method, truth: ContinuationTruth) ->
     except ExtrapolationError as exc:
         row["error"] = str(exc)
         row["decision_correct"] = False
-        _log.warning("%s on %s: %s", name, case.name, exc)
+        # the row keeps the reason: the report lists it, the CLI once at the end
+        _log.debug("%s on %s: %s", name, case.name, exc)
         return row
     row.update(score_real(model, case, truth))
     return row

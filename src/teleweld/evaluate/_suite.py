@@ -326,7 +326,8 @@ def run_case(
         row["fit_ms"] = 1e3 * (time.perf_counter() - start)
         row["error"] = str(exc)
         row["decision_correct"] = False
-        _log.warning("%s on %s: %s", name, case.label, exc)
+        # the row keeps the reason: the report lists it, the CLI once at the end
+        _log.debug("%s on %s: %s", name, case.label, exc)
         return row
     row["fit_ms"] = 1e3 * (time.perf_counter() - start)
     row.update(
