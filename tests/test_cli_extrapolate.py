@@ -247,7 +247,7 @@ def test_text_summary_and_plot(files, tmp_path):
     result = run(files["rec"], "-o", tmp_path / "out.csv", "--plot", figure, "--duration", 3)
     assert result.exit_code == 0, (result.output, result.exception)
     assert "mode: pattern" in result.stdout
-    assert "wrote 750 samples (3 s)" in result.stdout
+    assert "wrote 750 samples (3 s at 4 ms)" in result.stdout
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     image = matplotlib.image.imread(figure)
     assert image.ndim == 3 and image.shape[2] in (3, 4)
@@ -314,11 +314,35 @@ def test_too_little_data_for_the_window(files, tmp_path):
 
 
 def test_too_little_data_for_the_amplitude(files, tmp_path):
-    # Period 2 s (500 samples) in a 5 s window (1251 samples): 2.5 periods, 3 are needed.
+    # Period 2 s (500 samples of 4 ms) in a 5 s window (1250 samples): 2.5 periods, 3 needed;
+    # every count of samples is said in seconds too.
     assert_clean_failure(
         run(files["slow"], "-o", tmp_path / "out.csv", "--fit-window", 5),
-        ["holds 2.5 periods of 500 samples", "needs the last 3", "period 2.000 s"],
+        [
+            "axis y: the fit window of 1250 samples (5 s at 4 ms)",
+            "holds 2.5 periods of 500 samples (2 s at 4 ms)",
+            "the amplitude needs the last 3",
+        ],
     )
+
+
+def test_too_few_periods_for_the_acf_spline_rhythm(files, tmp_path):
+    # The same window for --method acf-spline: a period of 2 s needs 3 of them (6 s) in 5 s.
+    assert_clean_failure(
+        run(files["slow"], "-o", tmp_path / "out.csv", "--fit-window", 5, "--method", "acf-spline"),
+        ["a period of 500 samples (2 s at 4 ms)", "the window has 1250 samples (5 s at 4 ms)"],
+    )
+
+
+def test_the_duration_written_is_said_in_whole_samples(files, tmp_path):
+    # 3.001 s is 750.25 samples of 4 ms: 750 are written, which cover 3 s, not 3.001 s.
+    out = tmp_path / "out.csv"
+    result = run(files["rec"], "-o", out, "--duration", 3.001)
+    assert result.exit_code == 0, result.output
+    written = read_recording(out)
+    assert written.t.size == 750
+    assert written.t[-1] - written.t[0] == pytest.approx(749 * T)
+    assert f"wrote 750 samples (3 s at 4 ms) to {out}" in result.stdout
 
 
 def test_no_periodic_pattern(files, tmp_path):

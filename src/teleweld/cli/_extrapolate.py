@@ -124,5 +124,6 @@ def extrapolate(
             f"slope {axis['slope_mm_per_s']:.3f} mm/s, period {period}, "
             f"gain {axis['gain']:.3f}, offset {axis['offset_mm']:.3f} mm"
         )
-    lines.append(f"wrote {k.size} samples ({duration:g} s) to {output}")
+    # the seconds of the samples written (the duration rounded to whole samples)
+    lines.append(f"wrote {params.window_words(k.size)} to {output}")
     typer.echo("\n".join(lines))

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teleweld.extrapolation._errors import NoPatternError
+from teleweld.extrapolation._params import sample_words
 
 __all__ = [
     "PeriodEstimate",
@@ -192,8 +193,9 @@ def sampled_acf_period(
     probe_lags = np.arange(0, horizon + 1, probe_spacing)
     if probe_lags.size < 3:
         raise NoPatternError(
-            f"the ACF horizon of {horizon} samples holds only {probe_lags.size} probes "
-            f"at spacing {probe_spacing}; at least 3 are needed"
+            f"the ACF horizon of {sample_words(horizon, sample_time)} holds only "
+            f"{probe_lags.size} probes at spacing {sample_words(probe_spacing, sample_time)}; "
+            "at least 3 are needed"
         )
     probe_values = np.array([acf_at(r, int(j)) for j in probe_lags])
     inner = probe_values[1:-1]
@@ -304,6 +306,7 @@ def refine_period(
     min_periods: int = 2,
     max_periods: int | None = None,
     search: int = 3,
+    sample_time: float | None = None,
 ) -> tuple[float, float, np.ndarray]:
     """Refine a period below one sample, using every multiple of it as lever arm.
 
@@ -330,6 +333,8 @@ def refine_period(
     search : int
         Half-width in samples of the integer search around each predicted multiple (the
         first multiple is searched more widely, to undo the raw ACF's bias).
+    sample_time : float, optional
+        T (s): an error then says the samples in seconds too.
 
     Returns
     -------
@@ -346,8 +351,8 @@ def refine_period(
     period = float(coarse_lag)
     if not (2 <= period and (min_periods + 1) * period + search + 1 < n):
         raise NoPatternError(
-            f"a period of {coarse_lag:g} samples needs at least {min_periods + 1} periods; "
-            f"the window has {n} samples"
+            f"a period of {sample_words(coarse_lag, sample_time)} needs at least "
+            f"{min_periods + 1} periods; the window has {sample_words(n, sample_time)}"
         )
     peaks: list[float] = []
     confidence = 0.0

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from teleweld.extrapolation._errors import InsufficientDataError
+from teleweld.extrapolation._params import sample_words
 
 __all__ = ["AmplitudeCorrection", "amplitude_correction", "period_extremes"]
 
@@ -34,7 +35,7 @@ class AmplitudeCorrection:
 
 
 def period_extremes(
-    residual: np.ndarray, lag: float, periods: int
+    residual: np.ndarray, lag: float, periods: int, *, sample_time: float | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Maximum and minimum of the residual in each of the last periods before activation.
 
@@ -48,6 +49,8 @@ def period_extremes(
         The period P in samples.
     periods : int
         How many periods.
+    sample_time : float, optional
+        T (s): the error then says the samples in seconds too.
 
     Returns
     -------
@@ -58,8 +61,8 @@ def period_extremes(
     last = residual.shape[0] - 1
     if last - periods * lag < -1e-9:
         raise InsufficientDataError(
-            f"the fit window of {residual.shape[0]} samples holds "
-            f"{residual.shape[0] / lag:.1f} periods of {lag:g} samples; "
+            f"the fit window of {sample_words(residual.shape[0], sample_time)} holds "
+            f"{residual.shape[0] / lag:.1f} periods of {sample_words(lag, sample_time)}; "
             f"the amplitude needs the last {periods}"
         )
     maxima = np.empty(periods)
@@ -74,7 +77,13 @@ def period_extremes(
 
 
 def amplitude_correction(
-    residual: np.ndarray, lag: float, spline_max: float, spline_min: float, periods: int = 3
+    residual: np.ndarray,
+    lag: float,
+    spline_max: float,
+    spline_min: float,
+    periods: int = 3,
+    *,
+    sample_time: float | None = None,
 ) -> AmplitudeCorrection:
     """Scale and shift the spline to the median extremes of the last periods, Eq. (17)-(18).
 
@@ -88,13 +97,15 @@ def amplitude_correction(
         max and min of the spline over one period.
     periods : int
         Number of most recent periods whose extremes are used (the paper: 3).
+    sample_time : float, optional
+        T (s): an error then says the samples in seconds too.
 
     Returns
     -------
     AmplitudeCorrection
         Gain, offset and the median extremes.
     """
-    maxima, minima = period_extremes(residual, lag, periods)
+    maxima, minima = period_extremes(residual, lag, periods, sample_time=sample_time)
     mu_max, mu_min = float(np.median(maxima)), float(np.median(minima))
     spread = spline_max - spline_min
     if spread <= 1e-12 * max(1.0, abs(spline_max)):

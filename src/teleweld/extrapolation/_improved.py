@@ -53,7 +53,7 @@ from teleweld.extrapolation._errors import InsufficientDataError, NoPatternError
 from teleweld.extrapolation._linear import LinearFit
 from teleweld.extrapolation._method import Extrapolator
 from teleweld.extrapolation._model import AxisExtrapolation
-from teleweld.extrapolation._params import ExtrapolationParams
+from teleweld.extrapolation._params import ExtrapolationParams, sample_words
 from teleweld.extrapolation._spline import CyclicSplineSystem, PeriodicSpline
 
 __all__ = [
@@ -213,7 +213,9 @@ class JointRefinedPeriod:
             (joint.shape[0] - 1) / max(3, params.amplitude_periods) - 1.0,
         )
         start = joint_fundamental_lag(joint, fundamental_lag(dominant, coarse), max_lag=longest)
-        lag, confidence, _ = refine_period(joint, start, max_periods=params.rhythm_periods)
+        lag, confidence, _ = refine_period(
+            joint, start, max_periods=params.rhythm_periods, sample_time=params.sample_time
+        )
         if confidence < params.min_rhythm_confidence:
             raise NoPatternError(
                 f"no stable rhythm: ACF peak {confidence:.2f} < "
@@ -276,9 +278,9 @@ class FoldedLeastSquaresSpline:
         periods = available if self.periods is None else self.periods
         if periods < params.amplitude_periods or periods > available:
             raise InsufficientDataError(
-                f"the fit window of {n_samples} samples holds {n_samples / lag:.1f} periods of "
-                f"{lag:g} samples; the spline fit needs the last "
-                f"{max(periods, params.amplitude_periods)}"
+                f"the fit window of {params.window_words(n_samples)} holds "
+                f"{n_samples / lag:.1f} periods of {sample_words(lag, params.sample_time)}; "
+                f"the spline fit needs the last {max(periods, params.amplitude_periods)}"
             )
         span = int(np.floor(periods * lag))
         n = params.support_points

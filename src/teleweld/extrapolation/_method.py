@@ -244,7 +244,9 @@ class LastPeriodSpline:
     ) -> tuple[PeriodicSpline, np.ndarray, LinearFit]:
         """The spline through the last period of the residual; the line is kept."""
         system = self.system(params.support_points)
-        spline, positions = spline_through_last_period(linear.residual, estimate.lag, system)
+        spline, positions = spline_through_last_period(
+            linear.residual, estimate.lag, system, sample_time=params.sample_time
+        )
         return spline, positions, linear
 
 
@@ -256,7 +258,14 @@ class MedianExtremesAmplitude:
     ) -> AmplitudeCorrection:
         """Gain and offset that map the spline's extremes onto the measured ones."""
         spline_max, spline_min = spline.extremes_on_samples()
-        return amplitude_correction(residual, lag, spline_max, spline_min, params.amplitude_periods)
+        return amplitude_correction(
+            residual,
+            lag,
+            spline_max,
+            spline_min,
+            params.amplitude_periods,
+            sample_time=params.sample_time,
+        )
 
 
 class PositionBlend:
@@ -407,11 +416,8 @@ class Extrapolator:
                 try:
                     spline, positions, fit = self.shape.fit(fit, estimate, p)
                     amplitude = self.amplitude.fit(fit.residual, estimate.lag, spline, p)
-                except ExtrapolationError as exc:
-                    raise type(exc)(
-                        f"axis {name}: {exc} (period {estimate.period_s:.3f} s in a "
-                        f"{p.fit_window_s:g} s fit window)"
-                    ) from None
+                except ExtrapolationError as exc:  # its message says samples and seconds
+                    raise type(exc)(f"axis {name}: {exc}") from None
                 unblended = AxisExtrapolation(
                     name=name,
                     mode="pattern",

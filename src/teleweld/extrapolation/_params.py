@@ -9,6 +9,18 @@ from typing import Any
 __all__ = ["ExtrapolationParams"]
 
 
+def sample_words(samples: float, sample_time: float | None) -> str:
+    """``"3750 samples (15 s at 4 ms)"``: a number of samples and the seconds they cover.
+
+    The seconds are ``samples × sample_time`` (so they always agree with the count); a
+    fractional count (a period) keeps one decimal. Without a sample time: ``"3750 samples"``.
+    """
+    count = f"{samples:.0f}" if float(samples).is_integer() else f"{samples:.1f}"
+    if sample_time is None:
+        return f"{count} samples"
+    return f"{count} samples ({samples * sample_time:.6g} s at {1e3 * sample_time:g} ms)"
+
+
 def _check_range(
     name: str, value: float, low: float, high: float, *, low_open: bool = False
 ) -> None:
@@ -148,4 +160,4 @@ class ExtrapolationParams:
     def window_words(self, samples: int | None = None) -> str:
         """``"3750 samples (15 s at 4 ms)"``: a sample count and the seconds it covers."""
         n = self.fit_window_samples if samples is None else samples
-        return f"{n} samples ({n * self.sample_time:.6g} s at {1e3 * self.sample_time:g} ms)"
+        return sample_words(n, self.sample_time)

@@ -8,6 +8,7 @@ from functools import cached_property
 import numpy as np
 
 from teleweld.extrapolation._errors import InsufficientDataError
+from teleweld.extrapolation._params import sample_words
 
 __all__ = ["CyclicSplineSystem", "PeriodicSpline", "spline_through_last_period"]
 
@@ -184,7 +185,11 @@ class PeriodicSpline:
 
 
 def spline_through_last_period(
-    residual: np.ndarray, lag: float, system: CyclicSplineSystem
+    residual: np.ndarray,
+    lag: float,
+    system: CyclicSplineSystem,
+    *,
+    sample_time: float | None = None,
 ) -> tuple[PeriodicSpline, np.ndarray]:
     """The paper's spline: n supporting points over the last period before activation.
 
@@ -216,7 +221,8 @@ def spline_through_last_period(
     start = n_samples - 1 - lag
     if start < 0:
         raise InsufficientDataError(
-            f"the fit window has {n_samples} samples, one period needs {lag:g}"
+            f"the fit window has {sample_words(n_samples, sample_time)}, one period needs "
+            f"{sample_words(lag, sample_time)}"
         )
     h = lag / system.n
     positions = start + np.arange(system.n) * h
