@@ -1,70 +1,61 @@
 """The scripted welder watches the cell: a press from outside does not throw it out of step.
 
 A whole cell over loopback (service, robot simulator, pose simulator whose welder gets a
-copy of the telemetry). A press like the operator page's is sent at 4 s, a time the welder
-did not plan (its own plan: hand over at 8 s near the wall). A person at the box would see
-the cell extrapolating, move the hand back to the middle and take back; the robot would
-keep welding forward. The truth: a straight-line weld travels one way, so the robot's
-travel coordinate never falls back by more than the hand's wobble and tremor (a few mm;
-the old scheduled welder pressed at 8 s into the page's handover, took back at once and
-dragged the robot ~120 mm back along the finished seam).
+copy of the telemetry). A press like the operator page's is sent at 4 s of the cell's
+clock, a time the welder did not plan (its own plan: hand over at 8 s near the wall). A
+person at the box would see the cell extrapolating, move the hand back to the middle and
+take back; the robot would keep welding forward. The truth: a straight-line weld travels
+one way, so the robot's travel coordinate never falls back by more than the hand's wobble
+and tremor (a few mm; the old scheduled welder pressed at 8 s into the page's handover,
+took back at once and dragged the robot ~120 mm back along the finished seam).
+
+No check depends on when the processes start or how far their clocks drift apart under
+load. The press waits for the cell's own clock (its telemetry), not for a sleep of the
+test's: a child process that starts late shifts every clock but the cell's. The welder's times are compared with the
+press on the welder's clock (the stream's start, ``PoseSimResult.started``). The robot's
+late-reply limit is raised: a loaded machine answers some 4 ms cycles late, the robot
+holds its correction for them (tests/service/test_service_cell.py checks the count), and the
+welder's behaviour is the subject here. And the run ends before the welder, whose own
+handover is still due, brings the hand near the wall again (see ``DURATION``).
 """
 
 from __future__ import annotations
 
 import itertools
 import socket
-import threading
 import time
 
 import numpy as np
+from udp_recorder import UdpRecorder
 
 from teleweld.security import SequenceCounter
 from teleweld.service import Cell, parse_config
 from teleweld.wire import decode_telemetry, seal_footswitch
 
-PAGE_PRESS_S = 4.0
-WELDER_PLAN = (8.0, 14.0)
-DURATION = 16.0
+PAGE_PRESS_S = 4.0  # the cell's clock (telemetry t): 2 s of running, the fit window, before
+WELDER_PLAN = (8.0, 12.0)
+DURATION = 12.0
+"""The robot's run (the pose simulator streams 1 s longer). After the page's handover at
+4 s the hand is back from its move at about 7.5 s, 35 mm past the box middle (it travels
+10 mm/s on during the 0.5 s delay and the 3 s move); its own planned handover is still due,
+and it reaches the wall's warning zone (118 mm past the middle) about 8.3 s later, near
+16 s: it would press then, rightly. The stream ends at 13 s, well before."""
+MAX_LATE = 100_000  # a late reply is a held correction; no loaded machine reaches this
 BACK_STEP_MM = 10.0  # a line has no back-step of its own: wobble (1 mm RMS) and tremor only
 
 
-class Telemetry:
-    """The GUI server's stand-in: keeps every decoded telemetry message."""
-
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.1)
-        self.port = self.sock.getsockname()[1]
-        self.messages: list[dict] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                self.messages.append(decode_telemetry(self.sock.recv(65536)))
-            except TimeoutError:
-                continue
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2)
-        self.sock.close()
-
-
-def page_press(address: tuple[str, int]) -> None:
-    """One press as the page sends it (three copies of one datagram)."""
+def page_press(address: tuple[str, int]) -> float:
+    """One press as the page sends it (three copies of one datagram); its monotonic time."""
     datagram = seal_footswitch(None, SequenceCounter(time.time_ns()).next(), "gui")
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sent = time.monotonic()
         for _ in range(3):
             sock.sendto(datagram, address)
+    return sent
 
 
 def test_page_press_the_welder_did_not_plan_keeps_the_robot_going_forward():
-    gui = Telemetry()
+    gui = UdpRecorder(decode_telemetry)  # the GUI server's stand-in
     config = parse_config(
         {
             "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0,
@@ -74,22 +65,35 @@ def test_page_press_the_welder_did_not_plan_keeps_the_robot_going_forward():
         source="test",
     )  # fmt: skip
     try:
-        with Cell(config, duration=DURATION, presses=WELDER_PLAN, pattern="line") as cell:
+        cell = Cell(
+            config,
+            duration=DURATION,
+            presses=WELDER_PLAN,
+            pattern="line",
+            robot_options={"max_late": MAX_LATE},
+        )
+        with cell:
             host, port = cell.addresses["footswitch"]
-            time.sleep(PAGE_PRESS_S)
-            page_press(("127.0.0.1" if host in ("", "0.0.0.0") else host, port))
+            gui.wait_for(lambda m: m["phase"] == "running" and m["t"] >= PAGE_PRESS_S)
+            pressed = page_press(("127.0.0.1" if host in ("", "0.0.0.0") else host, port))
             result = cell.wait()
     finally:
         gui.close()
+    assert result.robot is not None and result.robot.stop_reason == "duration", result.robot
     welder = result.pose_source
     assert welder is not None and welder.telemetry_seen > 0
     assert welder.watched
     kinds = [action.kind for action in welder.actions]
     # it saw the handover it did not cause: it moved back, then took back; it never pressed
-    # to hand over (its hand was in the middle of the box, not near the wall, after 8 s)
+    # to hand over (its hand was back from the wall after 8 s and the run ends before it
+    # comes near the wall again)
     assert kinds == ["reposition", "press-take-back"], welder.actions
     t_move, t_back = (action.t for action in welder.actions)
-    assert PAGE_PRESS_S < t_move < WELDER_PLAN[0]
+    # The move was decided after the press, before the welder's own plan. An action's t is
+    # its frame's due time, at most max_behind before the moment the frame went out (the
+    # welder saw the cell extrapolating at that moment, after the press).
+    t_press = pressed - welder.started
+    assert t_press - welder.max_behind_ms / 1e3 < t_move < WELDER_PLAN[0], (t_press, welder)
     assert t_back > t_move + 3.0  # the 3 s move is over before it takes back
     states = [m["state"] for m in gui.messages if m["phase"] == "running"]
     switches = [b for a, b in itertools.pairwise(states) if a != b]

@@ -26,7 +26,7 @@ import math
 import socket
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -73,6 +73,10 @@ class PoseSimResult:
         :meth:`teleweld.session.SessionWelder.watched_weld` rebuilds its motion from them.
     telemetry_seen, telemetry_bad : int
         Telemetry datagrams it read, and dropped as invalid.
+    started : float
+        :func:`time.monotonic` when the stream started: the simulator's time 0 (``t`` of
+        its presses and ``actions``). Linux's monotonic clock is one for every process of
+        the machine, so another process can put its own events on the welder's time.
     """
 
     stop_reason: str
@@ -86,6 +90,7 @@ class PoseSimResult:
     actions: tuple[WelderAction, ...] = ()
     telemetry_seen: int = 0
     telemetry_bad: int = 0
+    started: float = math.nan
 
 
 class _HandMove:
@@ -279,25 +284,11 @@ class PoseSimulator:
                     sent += 1
                 else:
                     presses += 1
-                    datagram = seal_footswitch(self.key, self._press_seq.next(), self.source)
-                    for _ in range(self.repeat):
-                        sock.sendto(datagram, foot_address)
+                    self._press(sock, foot_address)
                     _log.info("footswitch press %d at %.3f s", presses, due)
             except OSError:
                 errors += 1
-        if stop_reason == "duration":
-            self._sleep_until(start + self.duration)
-            if self._stop:
-                stop_reason = "stopped"
-        return PoseSimResult(
-            stop_reason=stop_reason,
-            frames=sent,
-            frames_due=int(self.frames.n_frames),
-            presses=presses,
-            send_errors=errors,
-            max_behind_ms=behind * 1e3,
-            run_s=time.monotonic() - start,
-        )
+        return self._finish(start, stop_reason, sent, presses, errors, behind)
 
     def _press(self, sock: socket.socket, foot_address: tuple) -> None:
         datagram = seal_footswitch(self.key, self._press_seq.next(), self.source)
@@ -352,6 +343,23 @@ class PoseSimulator:
                 sent += 1
             except OSError:
                 errors += 1
+        result = self._finish(start, stop_reason, sent, presses, errors, behind)
+        return replace(
+            result,
+            watched=True,
+            actions=tuple(agent.actions),
+            telemetry_seen=watcher.seen,
+            telemetry_bad=watcher.bad,
+        )
+
+    def _finish(
+        self, start: float, stop_reason: str, sent: int, presses: int, errors: int, behind: float
+    ) -> PoseSimResult:
+        """The end of either stream: wait out the duration (unless stopped), say what was sent.
+
+        ``start`` is the stream's :func:`time.monotonic` at time 0, ``behind`` the worst
+        delay behind schedule (s).
+        """
         if stop_reason == "duration":
             self._sleep_until(start + self.duration)
             if self._stop:
@@ -359,15 +367,12 @@ class PoseSimulator:
         return PoseSimResult(
             stop_reason=stop_reason,
             frames=sent,
-            frames_due=int(frames.n_frames),
+            frames_due=int(self.frames.n_frames),
             presses=presses,
             send_errors=errors,
             max_behind_ms=behind * 1e3,
             run_s=time.monotonic() - start,
-            watched=True,
-            actions=tuple(agent.actions),
-            telemetry_seen=watcher.seen,
-            telemetry_bad=watcher.bad,
+            started=start,
         )
 
     def _sleep_until(self, deadline: float) -> None:
