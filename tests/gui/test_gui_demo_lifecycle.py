@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
+import socket
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -209,3 +212,73 @@ def test_a_killed_service_leaves_no_process_behind_and_the_demo_says_why(tmp_pat
     assert demo.returncode == 1, text
     aborted = [line for line in text.splitlines() if "aborted" in line]
     assert len(aborted) == 1 and "service" in aborted[0], text
+
+
+_NO_LOG_DEMO = """
+import sys
+
+from teleweld.cli import _demo, app
+
+_demo.LOG_NAME = "no-such-folder/session.mcap"  # the service can log no cycle: nothing to report
+app(sys.argv[1:], prog_name="teleweld")
+"""
+
+
+def _telemetry_arrived(port: int) -> bool:
+    """Whether the operator page has had telemetry from the cell (its /api/status).
+
+    Asked as the page asks: with the page token that the page's HTML carries.
+    """
+    page = f"http://127.0.0.1:{port}"
+    try:
+        with urllib.request.urlopen(page + "/", timeout=2) as reply:
+            html = reply.read().decode()
+        token = re.search(r'<meta name="teleweld-token" content="([^"]+)">', html)
+        assert token is not None, html[:500]
+        request = urllib.request.Request(
+            page + "/api/status", headers={"X-Teleweld-Token": token.group(1)}
+        )
+        with urllib.request.urlopen(request, timeout=2) as reply:
+            return json.loads(reply.read())["telemetry_age_s"] is not None
+    except OSError:  # not serving yet
+        return False
+
+
+def test_sigterm_before_any_cycle_was_logged_says_why_and_exits_as_an_aborted_run(tmp_path):
+    # The cell runs and its telemetry reaches the page, but no cycle reaches a session log
+    # (the service's log folder does not exist), so there is nothing to make a report of.
+    # Stopped by SIGTERM then, the demo is still an aborted run: it says why in its end
+    # line, marks the folder INCOMPLETE and exits 1, as README says of a run cut short.
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "demo"
+    options = ["demo", "--gui-port", str(port), "--duration", "60", "--output-dir", str(out)]
+    demo = subprocess.Popen(
+        [sys.executable, "-c", _NO_LOG_DEMO, *options],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,  # not a terminal: the page does not linger at the end
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + HANG_GUARD_S
+        while not _telemetry_arrived(port):
+            assert demo.poll() is None, demo.communicate()
+            assert time.monotonic() < deadline, "no telemetry reached the page"
+            time.sleep(0.2)
+        demo.send_signal(signal.SIGTERM)
+        stdout, stderr = demo.communicate(timeout=HANG_GUARD_S)
+    finally:
+        if demo.poll() is None:
+            os.killpg(demo.pid, signal.SIGKILL)
+    assert demo.returncode == 1, (stdout, stderr)
+    assert "Traceback" not in stderr
+    ends = [line for line in stderr.splitlines() if line.startswith(("demo: aborted", "error"))]
+    assert len(ends) == 1, stderr
+    assert ends[0].startswith("demo: aborted: stopped by SIGTERM after "), ends
+    assert ends[0].endswith(", no report"), ends
+    assert "no cycle logged" in ends[0], ends
+    reason = (out / "latest" / "INCOMPLETE").read_text()
+    assert reason.startswith("stopped by SIGTERM after "), reason

@@ -1,7 +1,7 @@
 """The scripted welder watches the cell: a press from outside does not throw it out of step.
 
 A whole cell over loopback (service, robot simulator, pose simulator whose welder gets a
-copy of the telemetry). A press like the operator page's is sent at 4 s of the cell's
+copy of the telemetry). A press like the operator page's is sent at 3 s of the cell's
 clock, a time the welder did not plan (its own plan: hand over at 8 s near the wall). A
 person at the box would see the cell extrapolating, move the hand back to the middle and
 take back; the robot would keep welding forward. The truth: a straight-line weld travels
@@ -9,14 +9,15 @@ one way, so the robot's travel coordinate never falls back by more than the hand
 and tremor (a few mm; the old scheduled welder pressed at 8 s into the page's handover,
 took back at once and dragged the robot ~120 mm back along the finished seam).
 
-No check depends on when the processes start or how far their clocks drift apart under
-load. The press waits for the cell's own clock (its telemetry), not for a sleep of the
-test's: a child process that starts late shifts every clock but the cell's. The welder's times are compared with the
-press on the welder's clock (the stream's start, ``PoseSimResult.started``). The robot's
-late-reply limit is raised: a loaded machine answers some 4 ms cycles late, the robot
-holds its correction for them (tests/service/test_service_cell.py checks the count), and the
-welder's behaviour is the subject here. And the run ends before the welder, whose own
-handover is still due, brings the hand near the wall again (see ``DURATION``).
+The checks do not depend on when the processes start or how far their clocks drift apart
+under load. The press waits for the cell's own clock (its telemetry), not for a sleep of
+the test's: a child process that starts late shifts every clock but the cell's. The
+welder's times are compared with the press on the welder's clock (the stream's start,
+``PoseSimResult.started``). The robot's late-reply limit is raised: a loaded machine
+answers some 4 ms cycles late, the robot holds its correction for them
+(tests/service/test_service_cell.py checks the count), and the welder's behaviour is the
+subject here. And the run ends before the welder, whose own handover is still due, brings
+the hand near the wall again (see ``DURATION``).
 """
 
 from __future__ import annotations
@@ -32,14 +33,17 @@ from teleweld.security import SequenceCounter
 from teleweld.service import Cell, parse_config
 from teleweld.wire import decode_telemetry, seal_footswitch
 
-PAGE_PRESS_S = 4.0  # the cell's clock (telemetry t): 2 s of running, the fit window, before
+PAGE_PRESS_S = 3.0
+"""On the cell's clock (telemetry ``t``): the 2 s fit window is full by then, with 1 s to
+spare. Early, because a loaded machine stretches the cell's 4 ms cycles (its clock then runs
+slow against the welder's): the press must come before the welder's own plan at 8 s."""
 WELDER_PLAN = (8.0, 12.0)
 DURATION = 12.0
 """The robot's run (the pose simulator streams 1 s longer). After the page's handover at
-4 s the hand is back from its move at about 7.5 s, 35 mm past the box middle (it travels
+3 s the hand is back from its move at about 6.5 s, 35 mm past the box middle (it travels
 10 mm/s on during the 0.5 s delay and the 3 s move); its own planned handover is still due,
 and it reaches the wall's warning zone (118 mm past the middle) about 8.3 s later, near
-16 s: it would press then, rightly. The stream ends at 13 s, well before."""
+15 s: it would press then, rightly. The stream ends at 13 s, before."""
 MAX_LATE = 100_000  # a late reply is a held correction; no loaded machine reaches this
 BACK_STEP_MM = 10.0  # a line has no back-step of its own: wobble (1 mm RMS) and tremor only
 

@@ -22,13 +22,13 @@ import threading
 import time
 import webbrowser
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 
 from teleweld.cli._app import app, check_duration, ensure_writable, fail
 from teleweld.cli._cellline import CellLine
-from teleweld.cli._demo_report import LOG_NAME, write_demo_report
+from teleweld.cli._demo_report import LOG_NAME, NoReportError, write_demo_report
 from teleweld.motion import PATTERNS
 
 __all__ = ["demo", "demo_presses"]
@@ -294,22 +294,25 @@ def _run_demo(
     try:
         if not messages:
             aborted = aborted or "no telemetry arrived"
-            _mark_incomplete(run_dir, aborted)
-            typer.echo(f"demo: aborted: {aborted}; no telemetry, no report", err=True)
-            raise typer.Exit(code=1)
-        write_demo_report(
-            run_dir,
-            result,
-            config,
-            presses,
-            pattern,
-            seed,
-            duration,
-            pen_used,
-            operator_alarms=_operator_alarms(messages, config.cycle_time),
-            ground_truth=webcam is None,  # a tracked hand has no synthetic truth
-            extra=_webcam_summary(webcam, feed),
-        )
+            _abort_without_report(run_dir, aborted, "no telemetry")
+        try:
+            write_demo_report(
+                run_dir,
+                result,
+                config,
+                presses,
+                pattern,
+                seed,
+                duration,
+                pen_used,
+                operator_alarms=_operator_alarms(messages, config.cycle_time),
+                ground_truth=webcam is None,  # a tracked hand has no synthetic truth
+                extra=_webcam_summary(webcam, feed),
+            )
+        except NoReportError as exc:
+            if aborted is None:
+                fail(f"no report: {exc}")
+            _abort_without_report(run_dir, aborted, f"no cycle logged ({exc})")
         if aborted is not None:
             _mark_incomplete(run_dir, aborted)
         if gui is not None:
@@ -375,6 +378,13 @@ def _run_folder(output_dir: Path) -> Path:
     except OSError as exc:
         fail(f"cannot write {output_dir}: {exc.strerror or exc}")
     return run_dir
+
+
+def _abort_without_report(run_dir: Path, reason: str, missing: str) -> NoReturn:
+    """An aborted run that left nothing to report: mark it, say why in one line, exit 1."""
+    _mark_incomplete(run_dir, reason)
+    typer.echo(f"demo: aborted: {reason}; {missing}, no report", err=True)
+    raise typer.Exit(code=1)
 
 
 def _mark_incomplete(run_dir: Path, reason: str) -> None:

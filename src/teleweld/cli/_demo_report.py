@@ -19,12 +19,14 @@ from typing import Any
 import numpy as np
 import typer
 
-from teleweld.cli._app import fail
-
-__all__ = ["LOG_NAME", "write_demo_report"]
+__all__ = ["LOG_NAME", "NoReportError", "write_demo_report"]
 
 LOG_NAME = "session.mcap"
 """The session log's name in the demo's output folder."""
+
+
+class NoReportError(RuntimeError):
+    """The session log cannot make a report (missing, unreadable, or without a cycle)."""
 
 
 def _plain(value: Any) -> Any:
@@ -123,6 +125,12 @@ def write_demo_report(
         rebuilt (False for the webcam tracker: no shape error against a truth then).
     extra : dict, optional
         More entries for the summary (e.g. the webcam input's description).
+
+    Raises
+    ------
+    NoReportError
+        If the log cannot be read or holds no robot cycle (a run stopped before its
+        first cycle was logged); nothing is written then.
     """
     from teleweld.cli._session import _describe, reach_text
     from teleweld.recording import write_recording
@@ -148,7 +156,7 @@ def write_demo_report(
                 weld = welder.weld(config.cycle_time)
         session = session_from_log(log, weld=weld)
     except (SessionLogError, ValueError) as exc:
-        fail(f"no report: {exc}")
+        raise NoReportError(str(exc)) from None
     (output_dir / "executed.csv").unlink(missing_ok=True)  # from an earlier run
     files = [LOG_NAME, *(p.name for p in export_csv(log, output_dir))]
     plot_session(
