@@ -23,37 +23,37 @@ __all__ = [
 
 
 @dataclass(frozen=True, slots=True)
-class Footswitch:
-    """A footswitch press (from the pedal, a key, or the GUI).
+class _OperatorRequest:
+    """What the operator asks of the controller, and when: the shape of every request.
 
     Attributes
     ----------
     t : float
-        When it was pressed (s, the controller's clock).
+        When it was made (s, the controller's clock).
     source : str
         Where it came from, for the log.
     """
 
     t: float
+    source: str
+
+
+@dataclass(frozen=True, slots=True)
+class Footswitch(_OperatorRequest):
+    """A footswitch press (from the pedal, a key, or the GUI): ``t`` and ``source``."""
+
     source: str = "footswitch"
 
 
-@dataclass(frozen=True)
-class HoldRequest:
+@dataclass(frozen=True, slots=True)
+class HoldRequest(_OperatorRequest):
     """A request to bring the robot to a standstill (the operator's hold button).
 
     The robot decelerates within the motion limits and stays; the next footswitch press
     releases it (tracking then takes up the hand relative to where the robot stands).
-
-    Attributes
-    ----------
-    t : float
-        When it was requested (s, the controller's clock).
-    source : str
-        Where it came from, for the log.
+    ``t`` and ``source`` as for every request (default source ``"gui"``).
     """
 
-    t: float
     source: str = "gui"
 
 
