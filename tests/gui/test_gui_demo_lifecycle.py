@@ -282,3 +282,38 @@ def test_sigterm_before_any_cycle_was_logged_says_why_and_exits_as_an_aborted_ru
     assert "no cycle logged" in ends[0], ends
     reason = (out / "latest" / "INCOMPLETE").read_text()
     assert reason.startswith("stopped by SIGTERM after "), reason
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="counts processes in /proc")
+def test_ctrl_c_while_the_cell_starts_is_one_line_without_a_childs_traceback(tmp_path):
+    # Ctrl+C on a terminal sends SIGINT to the whole process group: to the demo and to
+    # the children it is starting, still in the middle of their imports. The demo stops
+    # the cell itself; no child may die of the signal with a traceback of its own.
+    out = tmp_path / "demo"
+    demo = subprocess.Popen(
+        demo_command("--headless", "--duration", "60", "--output-dir", str(out)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a terminal's foreground job
+    )
+    try:
+        deadline = time.monotonic() + HANG_GUARD_S
+        # the service is up with its fit worker, the simulators are importing: >= 3 children
+        while sum("spawn_main" in _cmdline(pid) for pid in _group(demo.pid)) < 3:
+            assert demo.poll() is None, demo.communicate()
+            assert time.monotonic() < deadline, "no child was started"
+            time.sleep(0.02)
+        os.killpg(demo.pid, signal.SIGINT)
+        _, stderr = demo.communicate(timeout=HANG_GUARD_S)
+    finally:
+        if demo.poll() is None:
+            os.killpg(demo.pid, signal.SIGKILL)
+    assert demo.returncode == 1, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    aborted = [line for line in stderr.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and aborted[0].startswith("demo: aborted: stopped by SIGINT"), stderr
+    assert stderr.strip().splitlines()[-1] == aborted[0]  # the end line says why
+    while _group(demo.pid):  # nothing of the cell outlives it
+        assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
+        time.sleep(0.2)

@@ -1,13 +1,13 @@
 """The scripted welder watches the cell: a press from outside does not throw it out of step.
 
 A whole cell over loopback (service, robot simulator, pose simulator whose welder gets a
-copy of the telemetry). A press like the operator page's is sent at 3 s of the cell's
-clock, a time the welder did not plan (its own plan: hand over at 8 s near the wall). A
-person at the box would see the cell extrapolating, move the hand back to the middle and
-take back; the robot would keep welding forward. The truth: a straight-line weld travels
-one way, so the robot's travel coordinate never falls back by more than the hand's wobble
-and tremor (a few mm; the old scheduled welder pressed at 8 s into the page's handover,
-took back at once and dragged the robot ~120 mm back along the finished seam).
+copy of the telemetry). A press like the operator page's is sent at about 2 s, as soon as
+the cell can hand over, a time the welder did not plan (its own plan: hand over at 8 s
+near the wall). A person at the box would see the cell extrapolating, move the hand back to
+the middle and take back; the robot would keep welding forward. The truth: a straight-line
+weld travels one way, so the robot's travel coordinate never falls back by more than the
+hand's wobble and tremor (a few mm; the old scheduled welder pressed at 8 s into the page's
+handover, took back at once and dragged the robot ~120 mm back along the finished seam).
 
 The checks do not depend on when the processes start or how far their clocks drift apart
 under load. The press waits for the cell's own clock (its telemetry), not for a sleep of
@@ -33,17 +33,20 @@ from teleweld.security import SequenceCounter
 from teleweld.service import Cell, parse_config
 from teleweld.wire import decode_telemetry, seal_footswitch
 
-PAGE_PRESS_S = 3.0
-"""On the cell's clock (telemetry ``t``): the 2 s fit window is full by then, with 1 s to
-spare. Early, because a loaded machine stretches the cell's 4 ms cycles (its clock then runs
-slow against the welder's): the press must come before the welder's own plan at 8 s."""
-WELDER_PLAN = (8.0, 12.0)
-DURATION = 12.0
+FIT_WINDOW_S = 2.0
+PAGE_MARGIN_S = 0.2
+"""The page presses as soon as the cell can hand over: ``PAGE_MARGIN_S`` after its fit
+window is full (on the cell's clock, telemetry ``t``), and again after a refusal, as an
+operator would. Early, because a loaded machine stretches the cell's 4 ms cycles (its clock
+then runs slow against the welder's), and the press must come before the welder's own plan
+at 8 s of its clock."""
+WELDER_PLAN = (8.0, 10.0)
+DURATION = 11.0
 """The robot's run (the pose simulator streams 1 s longer). After the page's handover at
-3 s the hand is back from its move at about 6.5 s, 35 mm past the box middle (it travels
+about 2 s the hand is back from its move 3.5 s later, 35 mm past the box middle (it travels
 10 mm/s on during the 0.5 s delay and the 3 s move); its own planned handover is still due,
 and it reaches the wall's warning zone (118 mm past the middle) about 8.3 s later, near
-15 s: it would press then, rightly. The stream ends at 13 s, before."""
+14 s: it would press then, rightly. The stream ends at 12 s, before."""
 MAX_LATE = 100_000  # a late reply is a held correction; no loaded machine reaches this
 BACK_STEP_MM = 10.0  # a line has no back-step of its own: wobble (1 mm RMS) and tremor only
 
@@ -58,13 +61,29 @@ def page_press(address: tuple[str, int]) -> float:
     return sent
 
 
+def press_when_it_can_hand_over(gui: UdpRecorder, address: tuple[str, int]) -> float:
+    """The page's press, once the cell can take it (see ``PAGE_MARGIN_S``); its time."""
+    running = gui.wait_for(lambda m: m["phase"] == "running")["t"]
+    gui.wait_for(lambda m: m["t"] >= running + FIT_WINDOW_S + PAGE_MARGIN_S)
+    for _ in range(20):
+        seen = len(gui.messages)
+        pressed = page_press(address)
+        answer = gui.wait_for(
+            lambda m: any(e["kind"] in ("refused", "state") for e in m["events"]), after=seen
+        )
+        if not any(e["kind"] == "refused" for e in answer["events"]):
+            return pressed
+        time.sleep(PAGE_MARGIN_S)
+    raise AssertionError("the cell refused every press of the page")
+
+
 def test_page_press_the_welder_did_not_plan_keeps_the_robot_going_forward():
     gui = UdpRecorder(decode_telemetry)  # the GUI server's stand-in
     config = parse_config(
         {
             "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0,
                      "telemetry_port": gui.port},
-            "extrapolation": {"fit_window_s": 2.0},
+            "extrapolation": {"fit_window_s": FIT_WINDOW_S},
         },
         source="test",
     )  # fmt: skip
@@ -78,8 +97,8 @@ def test_page_press_the_welder_did_not_plan_keeps_the_robot_going_forward():
         )
         with cell:
             host, port = cell.addresses["footswitch"]
-            gui.wait_for(lambda m: m["phase"] == "running" and m["t"] >= PAGE_PRESS_S)
-            pressed = page_press(("127.0.0.1" if host in ("", "0.0.0.0") else host, port))
+            local = "127.0.0.1" if host in ("", "0.0.0.0") else host
+            pressed = press_when_it_can_hand_over(gui, (local, port))
             result = cell.wait()
     finally:
         gui.close()

@@ -47,9 +47,14 @@ class UdpRecorder:
             except ValueError:
                 continue
 
-    def wait_for(self, ready: Callable[[Any], bool], timeout: float = 120.0) -> Any:
-        """The first message for which ``ready(message)`` holds (waits for it; a hang guard)."""
-        deadline, seen = time.monotonic() + timeout, 0
+    def wait_for(
+        self, ready: Callable[[Any], bool], *, after: int = 0, timeout: float = 120.0
+    ) -> Any:
+        """The first message from index ``after`` on for which ``ready(message)`` holds.
+
+        Waits for it; ``timeout`` is a hang guard.
+        """
+        deadline, seen = time.monotonic() + timeout, after
         while time.monotonic() < deadline:
             for message in self.messages[seen:]:
                 if ready(message):

@@ -15,6 +15,7 @@ the middle (kill the pose source) and for ``teleweld demo``.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import logging
 import multiprocessing
@@ -22,7 +23,7 @@ import signal
 import socket
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from queue import Empty
 from typing import Any
@@ -45,6 +46,24 @@ _WILDCARD = {"0.0.0.0": "127.0.0.1", "::": "::1", "": "127.0.0.1"}
 
 class CellError(RuntimeError):
     """A process of the cell failed to start or to report; the message says which and why."""
+
+
+@contextlib.contextmanager
+def _without_sigint() -> Iterator[None]:
+    """Start a child with SIGINT blocked: it never dies of a Ctrl+C, the parent stops it.
+
+    A terminal's Ctrl+C reaches the whole process group, children in the middle of their
+    imports included (a ``KeyboardInterrupt`` traceback of each, or a fatal error of an
+    interpreter still starting). A blocked signal stays blocked through ``fork`` and
+    ``exec``; in the parent it is only held back while the child is created, and arrives
+    as soon as it is unblocked (nothing is lost). The parent ends every child itself
+    (SIGTERM, then SIGKILL; :meth:`Cell.close`).
+    """
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _logging(level: int) -> None:
@@ -184,7 +203,8 @@ class ServiceProcess:
 
     def start(self, timeout: float = 60.0) -> dict[str, tuple[str, int]]:
         """Start the child and wait until it serves; return its bound addresses."""
-        self.process.start()
+        with _without_sigint():
+            self.process.start()
         self.addresses = _expect(self._queue, "ready", "service", timeout, self.process)
         return self.addresses
 
@@ -349,7 +369,8 @@ class Cell:
             name=f"teleweld-{name}",
             daemon=True,
         )
-        process.start()
+        with _without_sigint():
+            process.start()
         return process, queue
 
     def start(self) -> Cell:
