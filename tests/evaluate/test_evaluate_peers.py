@@ -156,3 +156,32 @@ def test_holt_winters_without_statsmodels_says_how_to_install(monkeypatch):
     monkeypatch.setattr(peers, "holtwinters_available", lambda: False)
     with pytest.raises(ImportError, match=r"teleweld\[holtwinters\]"):
         peers.HoltWinters()
+
+
+@pytest.mark.holtwinters
+def test_holt_winters_too_short_a_window_says_its_steps_in_seconds():
+    pytest.importorskip("statsmodels")
+    import re
+
+    from teleweld.evaluate import HoltWinters
+    from teleweld.extrapolation import NoPatternError
+
+    # A 6 s weave in a 10 s window: a season is about 150 steps of about 0.04 s (the step is
+    # fitted to the period), two need 12 s.
+    params = ExtrapolationParams(fit_window_s=10.0)
+    n = params.fit_window_samples
+    t = (np.arange(n) - (n - 1)) * T
+    poses = poses_from(8.0 * np.sin(2 * np.pi * t / 6.0), 5.0 * t)
+    with pytest.raises(NoPatternError) as refused:
+        HoltWinters(params).fit(poses)
+    found = re.search(
+        r"two seasons of (\d+) steps \(([\d.]+) s at ([\d.]+) s a step\), "
+        r"the window holds (\d+) steps \(([\d.]+) s\)",
+        str(refused.value),
+    )
+    assert found is not None, str(refused.value)
+    m, seasons_s, step, steps, window_s = (float(g) for g in found.groups())
+    assert seasons_s == pytest.approx(2 * m * step, rel=1e-5)
+    assert window_s == pytest.approx(steps * step, rel=1e-5)
+    assert window_s == pytest.approx(10.0, abs=step)  # the window, in whole steps
+    assert seasons_s == pytest.approx(12.0, rel=0.05)  # two periods of the weave

@@ -613,8 +613,9 @@ class HoltWinters(_PeerBase):
             _, values, m, step = decimate_to_season(y - ref, lag, p.sample_time, self.step_s)
             if values.shape[0] < 2 * m + 2:
                 raise NoPatternError(
-                    f"axis {name}: Holt-Winters needs two seasons of {m} steps, "
-                    f"the window holds {values.shape[0]} steps"
+                    f"axis {name}: Holt-Winters needs two seasons of {m} steps "
+                    f"({2 * m * step:.6g} s at {step:.6g} s a step), the window holds "
+                    f"{values.shape[0]} steps ({values.shape[0] * step:.6g} s)"
                 )
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
