@@ -13,6 +13,7 @@ import sys
 import time
 import urllib.request
 from pathlib import Path
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -84,36 +85,58 @@ def _group(pgid: int) -> list[int]:
     return found
 
 
-@pytest.mark.skipif(not Path("/proc").is_dir(), reason="counts processes in /proc")
-def test_sigterm_stops_every_process_of_the_demo_without_a_traceback(tmp_path):
-    out = tmp_path / "demo"
+def _stop_headless_demo(
+    out: Path, started: Any, signum: int, *, whole_group: bool = False, settle_s: float = 0.0
+) -> tuple[subprocess.Popen, str]:
+    """Stop a 60 s headless demo with ``signum`` once ``started(its processes)`` holds.
+
+    The demo runs in its own process group (every process of it is counted, as a
+    terminal's foreground job); ``whole_group`` sends the signal to all of them, as a
+    terminal's Ctrl+C does. Returns the finished process and its stderr, after every
+    process of the group has ended (orphans would stay in it).
+    """
     demo = subprocess.Popen(
         demo_command("--headless", "--duration", "60", "--output-dir", str(out)),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        start_new_session=True,  # its own process group: every child of it is counted
+        start_new_session=True,
     )
     try:
         deadline = time.monotonic() + HANG_GUARD_S
-        # service, its fit worker, robot and pose simulators, the resource tracker: >= 5
-        while len(_group(demo.pid)) < 5:
+        while not started(_group(demo.pid)):
             assert demo.poll() is None, demo.communicate()
             assert time.monotonic() < deadline, "the cell never started"
-            time.sleep(0.2)
-        time.sleep(2.0)  # telemetry flows
-        demo.send_signal(signal.SIGTERM)
+            time.sleep(0.02)
+        time.sleep(settle_s)
+        if whole_group:
+            os.killpg(demo.pid, signum)
+        else:
+            demo.send_signal(signum)
         _, stderr = demo.communicate(timeout=HANG_GUARD_S)
+        while _group(demo.pid):  # the resource tracker may take a moment
+            assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
+            time.sleep(0.2)
     finally:
-        if demo.poll() is None:
+        if demo.poll() is None or _group(demo.pid):
             os.killpg(demo.pid, signal.SIGKILL)
+    return demo, stderr
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="counts processes in /proc")
+def test_sigterm_stops_every_process_of_the_demo_without_a_traceback(tmp_path):
+    out = tmp_path / "demo"
+    # service, its fit worker, robot and pose simulators, the resource tracker: >= 5
+    demo, stderr = _stop_headless_demo(
+        out,
+        lambda pids: len(pids) >= 5,
+        signal.SIGTERM,
+        settle_s=2.0,  # telemetry flows
+    )
     assert demo.returncode == 1
     assert "Traceback" not in stderr and "leaked" not in stderr
     aborted = [line for line in stderr.splitlines() if "aborted" in line]
     assert len(aborted) == 1 and "stopped by SIGTERM" in aborted[0]
-    while _group(demo.pid):  # orphans would stay in the group; the tracker may take a moment
-        assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
-        time.sleep(0.2)
     assert (out / "latest" / "INCOMPLETE").exists()
 
 
@@ -289,31 +312,14 @@ def test_ctrl_c_while_the_cell_starts_is_one_line_without_a_childs_traceback(tmp
     # Ctrl+C on a terminal sends SIGINT to the whole process group: to the demo and to
     # the children it is starting, still in the middle of their imports. The demo stops
     # the cell itself; no child may die of the signal with a traceback of its own.
-    out = tmp_path / "demo"
-    demo = subprocess.Popen(
-        demo_command("--headless", "--duration", "60", "--output-dir", str(out)),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # its own process group, as a terminal's foreground job
+    def importing(pids: list[int]) -> bool:  # the service and its fit worker are up, a
+        return sum("spawn_main" in _cmdline(pid) for pid in pids) >= 3  # simulator imports
+
+    demo, stderr = _stop_headless_demo(
+        tmp_path / "demo", importing, signal.SIGINT, whole_group=True
     )
-    try:
-        deadline = time.monotonic() + HANG_GUARD_S
-        # the service is up with its fit worker, the simulators are importing: >= 3 children
-        while sum("spawn_main" in _cmdline(pid) for pid in _group(demo.pid)) < 3:
-            assert demo.poll() is None, demo.communicate()
-            assert time.monotonic() < deadline, "no child was started"
-            time.sleep(0.02)
-        os.killpg(demo.pid, signal.SIGINT)
-        _, stderr = demo.communicate(timeout=HANG_GUARD_S)
-    finally:
-        if demo.poll() is None:
-            os.killpg(demo.pid, signal.SIGKILL)
     assert demo.returncode == 1, stderr
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
     aborted = [line for line in stderr.splitlines() if "aborted" in line]
     assert len(aborted) == 1 and aborted[0].startswith("demo: aborted: stopped by SIGINT"), stderr
     assert stderr.strip().splitlines()[-1] == aborted[0]  # the end line says why
-    while _group(demo.pid):  # nothing of the cell outlives it
-        assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
-        time.sleep(0.2)
