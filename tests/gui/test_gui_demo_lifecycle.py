@@ -5,11 +5,15 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
+import socket
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -81,36 +85,58 @@ def _group(pgid: int) -> list[int]:
     return found
 
 
-@pytest.mark.skipif(not Path("/proc").is_dir(), reason="counts processes in /proc")
-def test_sigterm_stops_every_process_of_the_demo_without_a_traceback(tmp_path):
-    out = tmp_path / "demo"
+def _stop_headless_demo(
+    out: Path, started: Any, signum: int, *, whole_group: bool = False, settle_s: float = 0.0
+) -> tuple[subprocess.Popen, str]:
+    """Stop a 60 s headless demo with ``signum`` once ``started(its processes)`` holds.
+
+    The demo runs in its own process group (every process of it is counted, as a
+    terminal's foreground job); ``whole_group`` sends the signal to all of them, as a
+    terminal's Ctrl+C does. Returns the finished process and its stderr, after every
+    process of the group has ended (orphans would stay in it).
+    """
     demo = subprocess.Popen(
         demo_command("--headless", "--duration", "60", "--output-dir", str(out)),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        start_new_session=True,  # its own process group: every child of it is counted
+        start_new_session=True,
     )
     try:
         deadline = time.monotonic() + HANG_GUARD_S
-        # service, its fit worker, robot and pose simulators, the resource tracker: >= 5
-        while len(_group(demo.pid)) < 5:
+        while not started(_group(demo.pid)):
             assert demo.poll() is None, demo.communicate()
             assert time.monotonic() < deadline, "the cell never started"
-            time.sleep(0.2)
-        time.sleep(2.0)  # telemetry flows
-        demo.send_signal(signal.SIGTERM)
+            time.sleep(0.02)
+        time.sleep(settle_s)
+        if whole_group:
+            os.killpg(demo.pid, signum)
+        else:
+            demo.send_signal(signum)
         _, stderr = demo.communicate(timeout=HANG_GUARD_S)
+        while _group(demo.pid):  # the resource tracker may take a moment
+            assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
+            time.sleep(0.2)
     finally:
-        if demo.poll() is None:
+        if demo.poll() is None or _group(demo.pid):
             os.killpg(demo.pid, signal.SIGKILL)
+    return demo, stderr
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="counts processes in /proc")
+def test_sigterm_stops_every_process_of_the_demo_without_a_traceback(tmp_path):
+    out = tmp_path / "demo"
+    # service, its fit worker, robot and pose simulators, the resource tracker: >= 5
+    demo, stderr = _stop_headless_demo(
+        out,
+        lambda pids: len(pids) >= 5,
+        signal.SIGTERM,
+        settle_s=2.0,  # telemetry flows
+    )
     assert demo.returncode == 1
     assert "Traceback" not in stderr and "leaked" not in stderr
     aborted = [line for line in stderr.splitlines() if "aborted" in line]
     assert len(aborted) == 1 and "stopped by SIGTERM" in aborted[0]
-    while _group(demo.pid):  # orphans would stay in the group; the tracker may take a moment
-        assert time.monotonic() < deadline + HANG_GUARD_S, f"left running: {_group(demo.pid)}"
-        time.sleep(0.2)
     assert (out / "latest" / "INCOMPLETE").exists()
 
 
@@ -209,3 +235,91 @@ def test_a_killed_service_leaves_no_process_behind_and_the_demo_says_why(tmp_pat
     assert demo.returncode == 1, text
     aborted = [line for line in text.splitlines() if "aborted" in line]
     assert len(aborted) == 1 and "service" in aborted[0], text
+
+
+_NO_LOG_DEMO = """
+import sys
+
+from teleweld.cli import _demo, app
+
+_demo.LOG_NAME = "no-such-folder/session.mcap"  # the service can log no cycle: nothing to report
+app(sys.argv[1:], prog_name="teleweld")
+"""
+
+
+def _telemetry_arrived(port: int) -> bool:
+    """Whether the operator page has had telemetry from the cell (its /api/status).
+
+    Asked as the page asks: with the page token that the page's HTML carries.
+    """
+    page = f"http://127.0.0.1:{port}"
+    try:
+        with urllib.request.urlopen(page + "/", timeout=2) as reply:
+            html = reply.read().decode()
+        token = re.search(r'<meta name="teleweld-token" content="([^"]+)">', html)
+        assert token is not None, html[:500]
+        request = urllib.request.Request(
+            page + "/api/status", headers={"X-Teleweld-Token": token.group(1)}
+        )
+        with urllib.request.urlopen(request, timeout=2) as reply:
+            return json.loads(reply.read())["telemetry_age_s"] is not None
+    except OSError:  # not serving yet
+        return False
+
+
+def test_sigterm_before_any_cycle_was_logged_says_why_and_exits_as_an_aborted_run(tmp_path):
+    # The cell runs and its telemetry reaches the page, but no cycle reaches a session log
+    # (the service's log folder does not exist), so there is nothing to make a report of.
+    # Stopped by SIGTERM then, the demo is still an aborted run: it says why in its end
+    # line, marks the folder INCOMPLETE and exits 1, as README says of a run cut short.
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "demo"
+    options = ["demo", "--gui-port", str(port), "--duration", "60", "--output-dir", str(out)]
+    demo = subprocess.Popen(
+        [sys.executable, "-c", _NO_LOG_DEMO, *options],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,  # not a terminal: the page does not linger at the end
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + HANG_GUARD_S
+        while not _telemetry_arrived(port):
+            assert demo.poll() is None, demo.communicate()
+            assert time.monotonic() < deadline, "no telemetry reached the page"
+            time.sleep(0.2)
+        demo.send_signal(signal.SIGTERM)
+        stdout, stderr = demo.communicate(timeout=HANG_GUARD_S)
+    finally:
+        if demo.poll() is None:
+            os.killpg(demo.pid, signal.SIGKILL)
+    assert demo.returncode == 1, (stdout, stderr)
+    assert "Traceback" not in stderr
+    ends = [line for line in stderr.splitlines() if line.startswith(("demo: aborted", "error"))]
+    assert len(ends) == 1, stderr
+    assert ends[0].startswith("demo: aborted: stopped by SIGTERM after "), ends
+    assert ends[0].endswith(", no report"), ends
+    assert "no cycle logged" in ends[0], ends
+    reason = (out / "latest" / "INCOMPLETE").read_text()
+    assert reason.startswith("stopped by SIGTERM after "), reason
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="counts processes in /proc")
+def test_ctrl_c_while_the_cell_starts_is_one_line_without_a_childs_traceback(tmp_path):
+    # Ctrl+C on a terminal sends SIGINT to the whole process group: to the demo and to
+    # the children it is starting, still in the middle of their imports. The demo stops
+    # the cell itself; no child may die of the signal with a traceback of its own.
+    def importing(pids: list[int]) -> bool:  # the service and its fit worker are up, a
+        return sum("spawn_main" in _cmdline(pid) for pid in pids) >= 3  # simulator imports
+
+    demo, stderr = _stop_headless_demo(
+        tmp_path / "demo", importing, signal.SIGINT, whole_group=True
+    )
+    assert demo.returncode == 1, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    aborted = [line for line in stderr.splitlines() if "aborted" in line]
+    assert len(aborted) == 1 and aborted[0].startswith("demo: aborted: stopped by SIGINT"), stderr
+    assert stderr.strip().splitlines()[-1] == aborted[0]  # the end line says why
