@@ -95,6 +95,12 @@ from teleweld.extrapolation._registry import (
     make_method,
     register_method,
 )
+from teleweld.extrapolation._rhythm import (
+    RHYTHMS,
+    drift_refined_period,
+    refined_period,
+    rhythm_by_forecast,
+)
 from teleweld.extrapolation._selection import (
     BlockStatistics,
     harmonic_columns,
@@ -138,6 +144,7 @@ __all__ = [
     "CORE_METHODS",
     "DEFAULT_METHOD",
     "METHODS",
+    "RHYTHMS",
     "AmplitudeCorrection",
     "AmplitudeStrategy",
     "AxisExtrapolation",
@@ -191,6 +198,7 @@ __all__ = [
     "check_window",
     "choose_pattern",
     "classify_residual",
+    "drift_refined_period",
     "fit_linear_direction",
     "fundamental_lag",
     "hand_step_bound",
@@ -211,8 +219,10 @@ __all__ = [
     "principal_rms",
     "quintic_onto",
     "refine_period",
+    "refined_period",
     "register_method",
     "residual_rms",
+    "rhythm_by_forecast",
     "risk_selected_harmonics",
     "rolling_origin_sse",
     "sampled_acf_period",

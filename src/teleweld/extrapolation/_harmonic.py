@@ -9,9 +9,13 @@ import numpy as np
 __all__ = ["HarmonicShape", "line_harmonic_design"]
 
 
-def line_harmonic_design(k: np.ndarray, lag: float, harmonics: int) -> np.ndarray:
-    """Columns [1, k, cos(2π·1·k/P), sin(2π·1·k/P), …, cos(2π·H·k/P), sin(2π·H·k/P)].
+def line_harmonic_design(
+    k: np.ndarray, lag: float, harmonics: int, *, chirp: float = 0.0
+) -> np.ndarray:
+    """Columns [1, k, cos(2π·1·φ(k)), sin(2π·1·φ(k)), …, cos(2π·H·φ(k)), sin(2π·H·φ(k))].
 
+    φ(k) = k/P, or with a ``chirp`` β, φ(k) = k/P + β·k²/2: the frequency 1/P + β·k drifts
+    linearly and is 1/P at k = 0 (the activation sample), where the phase is 0 either way.
     The first 2 + 2h columns are the design of the model with h harmonics, so one QR
     factorisation of the full design serves every h ≤ H (a prefix of the columns of A = QR is
     Q[:, :c]·R[:c, :c]).
@@ -21,9 +25,11 @@ def line_harmonic_design(k: np.ndarray, lag: float, harmonics: int) -> np.ndarra
     k : ndarray, shape (M,)
         Sample indices (0 at activation, negative before it).
     lag : float
-        Period P in samples, > 0.
+        Period P in samples at k = 0, > 0.
     harmonics : int
         H ≥ 0.
+    chirp : float
+        β, the change of the frequency per sample (cycles per sample²); 0: strictly periodic.
 
     Returns
     -------
@@ -39,7 +45,11 @@ def line_harmonic_design(k: np.ndarray, lag: float, harmonics: int) -> np.ndarra
     out[:, 1] = k
     if harmonics:
         # e^(ihφ) as the h-th power of e^(iφ): one complex exponential per sample.
-        first = np.exp(1j * (2.0 * math.pi / lag) * np.mod(k, lag))
+        if chirp:
+            cycles = k / lag + 0.5 * chirp * k * k
+            first = np.exp(2j * math.pi * (cycles - np.floor(cycles)))
+        else:
+            first = np.exp(1j * (2.0 * math.pi / lag) * np.mod(k, lag))
         powers = np.cumprod(np.broadcast_to(first[:, None], (k.size, harmonics)), axis=1)
         out[:, 2::2] = powers.real
         out[:, 3::2] = powers.imag

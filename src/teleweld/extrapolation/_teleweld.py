@@ -24,7 +24,12 @@ for, continuing the motion into time it has not seen:
    :func:`rolling_origin_sse`), with uniform weights for every candidate and with the latest
    periods weighted most (``recent_half_life_s``) for the ``finalists`` best; the best
    period's fundamental wins (:func:`choose_pattern`), and its period is refined for the
-   chosen model itself. Refusal only when no model predicts: the chosen one's *predicted
+   chosen model itself: the whole window's, or the rhythm at the press of a cadence that
+   drifts linearly over the window (at most ``max_drift``), whichever the same forecasts,
+   each estimated before its origin, predict better
+   (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`); the shape is then fitted
+   on that drifting phase and continues at the press's period. Refusal only when no model
+   predicts: the chosen one's *predicted
    share*, 1 − (its forecast error / the line's), below ``min_predicted_share``; the
    summary's ``confidence`` is that share;
 5. the line and the kept harmonics fitted on the whole window, weighted as chosen
@@ -53,6 +58,7 @@ from teleweld.extrapolation._linear import LinearFit
 from teleweld.extrapolation._method import Extrapolator
 from teleweld.extrapolation._model import AXES, AxisExtrapolation
 from teleweld.extrapolation._params import ExtrapolationParams, _check_number_fields
+from teleweld.extrapolation._rhythm import refined_period, rhythm_by_forecast
 from teleweld.extrapolation._selection import (
     BlockStatistics,
     harmonic_columns,
@@ -121,6 +127,13 @@ class TeleweldParams:
         Every how many samples the cross-validation fits use (the final fit uses all).
     recent_half_life_s : float
         Half-life of the weights of the final fit (s), counted back from activation.
+    max_drift : float
+        Largest relative change of the weave frequency over the window that the period at
+        the press may extrapolate (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`;
+        0: the whole window's period always). 0.1: twice the RMS (5.5 %), about the 95th
+        percentile, of the linear change within 15 s of the cadence of
+        :class:`~teleweld.motion.OperatorModel` (3 % RMS, up to 0.05 Hz); more is no
+        steady drift but a change of rhythm.
     state_window : int
         Longest parabola window for the velocity and acceleration at the press (the one that
         predicts the hand best is used, :func:`state_window_for`).
@@ -141,6 +154,7 @@ class TeleweldParams:
     min_predicted_share: float = 0.25
     decimation: int = 4
     recent_half_life_s: float = 5.0
+    max_drift: float = 0.1
     state_window: int = 31
     transition_min_s: float = 0.1
     transition_max_s: float = 2.0
@@ -168,7 +182,7 @@ class TeleweldParams:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if not self.harmonic_threshold >= 0:
             raise ValueError(f"harmonic_threshold must be >= 0, got {self.harmonic_threshold!r}")
-        for name in ("period_tolerance", "min_predicted_share"):
+        for name in ("period_tolerance", "min_predicted_share", "max_drift"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"{name} must be in [0, 1), got {getattr(self, name)!r}")
         if not self.transition_max_s >= self.transition_min_s:
@@ -197,6 +211,14 @@ class PatternChoice(PeriodEstimate):
         Every candidate tried (each period once per weighting).
     half_life_s : float
         Half-life of the final fit's weights (s; inf: uniform), the one that predicted better.
+    rhythm : str
+        Which estimate of the period at the press predicted best
+        (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`): ``"window"`` (the
+        whole window's) or ``"drifting"`` (a cadence drifting linearly, read at the press).
+    chirp : float
+        The drift of the frequency over the window, per sample (cycles per sample², 0 unless
+        ``"drifting"``): the shape is fitted on the phase k/P + chirp·k²/2 of that cadence
+        and continues at the period P of the press.
     """
 
     harmonics: int = 0
@@ -206,6 +228,8 @@ class PatternChoice(PeriodEstimate):
     weave_rms_mm: float = math.nan
     scores: tuple[tuple[float, int, float], ...] = field(default=())
     half_life_s: float = math.inf
+    rhythm: str = "window"
+    chirp: float = 0.0
 
     @property
     def confidence(self) -> float:
@@ -298,40 +322,6 @@ def period_candidates(
     return out
 
 
-def _fit_sse(
-    joint: np.ndarray,
-    lags: np.ndarray,
-    harmonics: Sequence[int],
-    step: int,
-    half_life: float = math.inf,
-) -> np.ndarray:
-    """In-sample weighted squared error of the line and ``harmonics`` of each period in ``lags``.
-
-    Every ``step``-th sample, ending at the last; weights halving every ``half_life``
-    samples back from it (uniform for inf). The designs of all lags are built and solved
-    together (:func:`line_harmonic_design`'s columns, one batch).
-    """
-    n = joint.shape[0]
-    index = np.arange(n - 1, -1, -step)
-    k = index - (n - 1.0)
-    lags = np.asarray(lags, dtype=float)
-    top = max(harmonics)
-    first = np.exp(1j * (2.0 * math.pi / lags[:, None]) * np.mod(k[None, :], lags[:, None]))
-    powers = np.cumprod(np.broadcast_to(first[..., None], (*first.shape, top)), axis=2)
-    picked = np.asarray(harmonics, dtype=int) - 1
-    root = np.exp2(k / (2.0 * half_life))
-    design = np.empty((lags.size, k.size, 2 + 2 * picked.size))
-    design[:, :, 0] = 1.0
-    design[:, :, 1] = k / n
-    design[:, :, 2::2] = powers.real[:, :, picked]
-    design[:, :, 3::2] = powers.imag[:, :, picked]
-    design *= root[None, :, None]
-    values = joint[index] * root[:, None]
-    gram = np.matmul(design.transpose(0, 2, 1), design)
-    coef = np.linalg.solve(gram, np.matmul(design.transpose(0, 2, 1), values[None]))
-    return np.sum((values[None] - design @ coef) ** 2, axis=(1, 2))
-
-
 def _refined_by_fit(
     joint: np.ndarray,
     lag: float,
@@ -342,24 +332,17 @@ def _refined_by_fit(
 ) -> float:
     """The period near ``lag`` that the window fits best (nonlinear least squares).
 
-    Two parabolic steps on the in-sample error of the line and the harmonics (the first
-    few if not given), weighted as the model is, at ±1 % and ±0.25 %: for one sinusoid in
-    white noise and uniform weights, the periodogram's peak (maximum likelihood).
+    :func:`~teleweld.extrapolation._rhythm.refined_period` on every ``2·decimation``-th
+    sample with the harmonics (the first few if not given), weighted as the model is: for
+    one sinusoid in white noise and uniform weights, the periodogram's peak (maximum
+    likelihood).
     """
     if harmonics is None:
         top = max(1, min(3, math.floor(settings.max_harmonic_hz * lag * sample_time)))
         harmonics = range(1, top + 1)
-    half_life = half_life_s / sample_time
-    for delta in (0.01, 0.0025):
-        lags = lag * np.array([1.0 - delta, 1.0, 1.0 + delta])
-        e = _fit_sse(joint, lags, tuple(harmonics), 2 * settings.decimation, half_life)
-        curvature = e[0] - 2.0 * e[1] + e[2]
-        if curvature > 0:
-            lag = float(lags[1] + 0.5 * delta * lag * (e[0] - e[2]) / curvature)
-            lag = min(max(lag, lags[0]), lags[2])
-        else:
-            lag = float(lags[int(np.argmin(e))])
-    return lag
+    return refined_period(
+        joint, lag, tuple(harmonics), 2 * settings.decimation, half_life_s / sample_time
+    )
 
 
 @dataclass(frozen=True)
@@ -562,11 +545,7 @@ def choose_pattern(
             f"{settings.min_period_s:g} s and {settings.max_period_s:g} s"
         )
     chosen = _fundamental(trials, line_sse, settings)
-    # The period of the chosen model itself: its harmonics, weighted as it is fitted.
-    low, high = _lag_range(y.shape[0], T, settings)
-    lag = _refined_by_fit(y, chosen.lag, T, settings, chosen.harmonics, chosen.half_life_s)
-    if low <= lag <= high:
-        chosen = dataclasses.replace(chosen, lag=lag)
+    chosen, rhythm, chirp = _period_at_press(y, chosen, T, settings)
     tested = _layout(y.shape[0], T, settings).tested
     share = min(1.0, max(0.0, 1.0 - chosen.sse / line_sse)) if line_sse > 0 else 0.0
     prediction_rms, weave_rms = math.sqrt(chosen.sse / tested), math.sqrt(line_sse / tested)
@@ -588,7 +567,39 @@ def choose_pattern(
         weave_rms_mm=weave_rms,
         scores=tuple((t.lag * T, len(t.harmonics), t.sse) for t in trials),
         half_life_s=chosen.half_life_s,
+        rhythm=rhythm,
+        chirp=chirp,
     )
+
+
+def _period_at_press(
+    y: np.ndarray, chosen: Trial, sample_time: float, settings: TeleweldParams
+) -> tuple[Trial, str, float]:
+    """The chosen model with the period of the rhythm that continues it best.
+
+    The period of the chosen model itself (its harmonics, refined on the window's samples),
+    as the whole window's rhythm, the latest periods' (``rhythm_half_life_s``) or a drifting
+    cadence's at the press (``max_drift``), whichever predicts the held-out motion best when
+    estimated before each of the cross-validation's forecast origins and fitted as the model
+    is (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`); kept only inside the
+    plausible range.
+    """
+    layout = _layout(y.shape[0], sample_time, settings)
+    rhythm, lag, chirp, _ = rhythm_by_forecast(
+        y,
+        chosen.lag,
+        chosen.harmonics,
+        grid=layout.index,
+        starts=[int(o) * layout.per_block for o in layout.origins],
+        length=layout.horizon * layout.per_block,
+        step=2 * settings.decimation,
+        half_life=chosen.half_life_s / sample_time,
+        max_drift=settings.max_drift,
+    )
+    low, high = _lag_range(y.shape[0], sample_time, settings)
+    if not low <= lag <= high:
+        return chosen, "window", 0.0
+    return dataclasses.replace(chosen, lag=lag), rhythm, chirp
 
 
 def _is_divisor(lag: float, of: float) -> bool:
@@ -661,7 +672,7 @@ class HarmonicLeastSquares:
 
     def __init__(self, settings: TeleweldParams | None = None) -> None:
         self.settings = settings if settings is not None else TeleweldParams()
-        self._cache: tuple[tuple[int, float, tuple[int, ...], float], np.ndarray, Any] | None = None
+        self._cache: tuple[tuple[Any, ...], np.ndarray, Any] | None = None
 
     def fit(
         self, linear: LinearFit, estimate: PeriodEstimate, params: ExtrapolationParams
@@ -679,11 +690,13 @@ class HarmonicLeastSquares:
         half_life_s = getattr(estimate, "half_life_s", self.settings.recent_half_life_s)
         half_life = half_life_s / linear.sample_time
         root_weight = np.exp2(k / (2.0 * half_life))  # k <= 0: sqrt of 2^(k / half-life)
-        key = (n, float(estimate.lag), kept, half_life_s)
+        chirp = float(getattr(estimate, "chirp", 0.0))
+        key = (n, float(estimate.lag), kept, half_life_s, chirp)
         if self._cache is None or self._cache[0] != key:
             # Normal equations by Cholesky, k in units of the window (a well-conditioned
             # Gram matrix of near-orthogonal columns): one factorisation for every axis.
-            weighted = line_harmonic_design(k, estimate.lag, top)[:, columns] * root_weight[:, None]
+            design = line_harmonic_design(k, estimate.lag, top, chirp=chirp)
+            weighted = design[:, columns] * root_weight[:, None]
             weighted[:, 1] /= n
             self._cache = (key, weighted, cho_factor(weighted.T @ weighted))
         _, weighted, factor = self._cache
