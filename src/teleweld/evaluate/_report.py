@@ -372,8 +372,9 @@ def _targets(rows: Sequence[Mapping[str, Any]], methods: Sequence[str]) -> list[
         f"target row therefore carries the measured velocity on by the measured acceleration "
         f"first (`excess_velocity_jump`). The period target needs a truth the window can "
         f"know: the `steady` suite "
-        f"(no drift of the operator's rhythm) measures it; on drifting operators the period at "
-        f"activation differs from any window estimate by the drift itself. Refused fits of "
+        f"(no drift of the operator's rhythm) measures it; on drifting operators the default "
+        f"reads a linear drift of the rhythm at activation where its forecasts show one, but "
+        f"what the drift does beyond a straight trend no window can know. Refused fits of "
         f"the default method: {refused}.",
         "",
     ]

@@ -577,12 +577,21 @@ def _period_at_press(
 ) -> tuple[Trial, str, float]:
     """The chosen model with the period of the rhythm that continues it best.
 
-    The period of the chosen model itself (its harmonics, refined on the window's samples),
-    as the whole window's rhythm, the latest periods' (``rhythm_half_life_s``) or a drifting
-    cadence's at the press (``max_drift``), whichever predicts the held-out motion best when
-    estimated before each of the cross-validation's forecast origins and fitted as the model
-    is (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`); kept only inside the
-    plausible range.
+    The period of the chosen model itself (its harmonics and weights), as the whole
+    window's rhythm or as a drifting cadence's at the press (at most ``max_drift``),
+    whichever predicts the held-out motion better when estimated before each of the
+    cross-validation's forecast origins and fitted as the model is
+    (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`); the chosen model's own
+    period if the estimate leaves the plausible range.
+
+    Returns
+    -------
+    trial : Trial
+        ``chosen`` with the period at the press.
+    rhythm : str
+        ``"window"`` or ``"drifting"``.
+    chirp : float
+        The frequency's change per sample over the window (cycles per sample²).
     """
     layout = _layout(y.shape[0], sample_time, settings)
     rhythm, lag, chirp, _ = rhythm_by_forecast(
@@ -662,7 +671,9 @@ class HarmonicLeastSquares:
     Weighted least squares, the weight halving every ``half_life_s`` of the choice back from
     activation (``recent_half_life_s`` or uniform, whichever predicted the held-out motion
     better): the shape and phase at the press count most where a welder's rhythm and width
-    drift, the whole window averages the wobble where they do not.
+    drift, the whole window averages the wobble where they do not. Where the choice's
+    cadence drifts (its ``chirp``), the harmonics are of that drifting phase, so that the
+    shape is not smeared over the window and continues at the period of the press.
 
     Parameters
     ----------
