@@ -26,7 +26,7 @@ def _check_number_fields(params: Any, *, finite: bool = False) -> None:
     Parameters
     ----------
     params : dataclass instance
-        The settings checked (every field numeric).
+        The settings checked (every field numeric, or a bool switch).
     finite : bool
         Also refuse NaN and ±inf (otherwise the range checks catch them).
 
@@ -37,6 +37,10 @@ def _check_number_fields(params: Any, *, finite: bool = False) -> None:
     """
     for f in fields(params):
         value = getattr(params, f.name)
+        if f.type in ("bool", bool):  # a switch, not a number
+            if not isinstance(value, bool):
+                raise ValueError(f"{f.name} must be true or false, got {value!r}")
+            continue
         integer = f.type in ("int", int)
         if isinstance(value, bool) or not isinstance(value, int if integer else int | float):
             kind = "an integer" if integer else "a number"

@@ -27,8 +27,13 @@ for, continuing the motion into time it has not seen:
    chosen model itself. Refusal only when no model predicts: the chosen one's *predicted
    share*, 1 − (its forecast error / the line's), below ``min_predicted_share``; the
    summary's ``confidence`` is that share;
-5. the line and the kept harmonics fitted on the whole window, weighted as chosen
-   (:class:`HarmonicLeastSquares`);
+5. the shape along the rhythm's own phase (:mod:`teleweld.extrapolation._phase`, order
+   tracking): the phase of the chosen period's fundamental is measured through the window,
+   the harmonics are chosen again by the same rule, now read against the noise at equal steps
+   of that phase (``phase_harmonic_threshold``, :func:`phase_tracked_harmonics`), and the line
+   and the kept harmonics are fitted along it on the whole window, weighted as chosen
+   (:class:`HarmonicLeastSquares`): a person's cycles, each at its own pace, are averaged
+   corner on corner instead of smeared over a clock of one period;
 6. a C2 transition from the measured state onto the model (:class:`C2Blend`,
    :mod:`teleweld.extrapolation._transition`).
 """
@@ -53,6 +58,12 @@ from teleweld.extrapolation._linear import LinearFit
 from teleweld.extrapolation._method import Extrapolator
 from teleweld.extrapolation._model import AXES, AxisExtrapolation
 from teleweld.extrapolation._params import ExtrapolationParams, _check_number_fields
+from teleweld.extrapolation._phase import (
+    onto_clock,
+    phase_design,
+    rhythm_phase,
+    uniform_phase_resample,
+)
 from teleweld.extrapolation._selection import (
     BlockStatistics,
     harmonic_columns,
@@ -77,6 +88,7 @@ __all__ = [
     "choose_pattern",
     "judge_period",
     "period_candidates",
+    "phase_tracked_harmonics",
     "teleweld_method",
 ]
 
@@ -126,6 +138,15 @@ class TeleweldParams:
         predicts the hand best is used, :func:`state_window_for`).
     transition_min_s, transition_max_s : float
         Range of durations of the C2 transition at activation (s).
+    phase_tracked : bool
+        Fit the shape along the rhythm's measured phase (:func:`phase_tracked_harmonics`);
+        False: along a clock of the chosen period, as the harmonics were judged.
+    phase_harmonic_threshold : float
+        ``harmonic_threshold`` for the choice along the rhythm's phase: 4, not 3, because the
+        measured phase follows part of the wobble near the fundamental, which leaves less
+        noise next to the harmonics than there is (on white noise the phase track takes about
+        1/N_periods of it; a 1-3.5 Hz wobble on a 1.5 s zigzag sits on the harmonics the
+        phase is read from).
     """
 
     min_period_s: float = 0.25
@@ -144,6 +165,8 @@ class TeleweldParams:
     state_window: int = 31
     transition_min_s: float = 0.1
     transition_max_s: float = 2.0
+    phase_tracked: bool = True
+    phase_harmonic_threshold: float = 4.0
 
     def __post_init__(self) -> None:
         _check_number_fields(self, finite=True)
@@ -166,8 +189,9 @@ class TeleweldParams:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        if not self.harmonic_threshold >= 0:
-            raise ValueError(f"harmonic_threshold must be >= 0, got {self.harmonic_threshold!r}")
+        for name in ("harmonic_threshold", "phase_harmonic_threshold"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("period_tolerance", "min_predicted_share"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"{name} must be in [0, 1), got {getattr(self, name)!r}")
@@ -197,6 +221,9 @@ class PatternChoice(PeriodEstimate):
         Every candidate tried (each period once per weighting).
     half_life_s : float
         Half-life of the final fit's weights (s; inf: uniform), the one that predicted better.
+    phase_deviation : ndarray or None
+        θ_k of :func:`~teleweld.extrapolation._phase.rhythm_phase` over the window, along which
+        the shape is fitted (None: along the clock of the period).
     """
 
     harmonics: int = 0
@@ -206,6 +233,7 @@ class PatternChoice(PeriodEstimate):
     weave_rms_mm: float = math.nan
     scores: tuple[tuple[float, int, float], ...] = field(default=())
     half_life_s: float = math.inf
+    phase_deviation: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def confidence(self) -> float:
@@ -577,18 +605,82 @@ def choose_pattern(
             f"(it misses by {prediction_rms:.1f} mm RMS over the next {settings.holdout_s:g} s "
             f"of a {weave_rms:.1f} mm weave; {100 * settings.min_predicted_share:.0f} % needed)"
         )
+    kept, theta = chosen.harmonics, None
+    if settings.phase_tracked:
+        theta, kept = phase_tracked_harmonics(y, chosen.lag, T, settings, chosen.half_life_s)
+        kept = kept if theta is not None else chosen.harmonics
     return PatternChoice(
         lag=chosen.lag,
         sample_time=T,
         peak_ratio=share,
-        harmonics=max(chosen.harmonics),
-        harmonic_set=chosen.harmonics,
+        harmonics=max(kept),
+        harmonic_set=kept,
         predicted_share=share,
         prediction_rms_mm=prediction_rms,
         weave_rms_mm=weave_rms,
         scores=tuple((t.lag * T, len(t.harmonics), t.sse) for t in trials),
         half_life_s=chosen.half_life_s,
+        phase_deviation=theta,
     )
+
+
+def phase_tracked_harmonics(
+    y: np.ndarray,
+    lag: float,
+    sample_time: float,
+    settings: TeleweldParams,
+    half_life_s: float = math.inf,
+) -> tuple[np.ndarray | None, tuple[int, ...]]:
+    """The rhythm's phase over the window and the harmonics kept along it.
+
+    The line and every harmonic up to ``max_harmonics`` and ``max_harmonic_hz`` are fitted
+    along φ_k = 2πk/P + θ_k (:func:`~teleweld.extrapolation._phase.rhythm_phase`), weighted
+    as the final fit is; the residual, read at equal steps of φ, gives each harmonic's noise
+    (:func:`harmonic_variance`), and a harmonic is kept when its power stands
+    ``phase_harmonic_threshold`` times above the variance it adds
+    (:func:`risk_selected_harmonics`).
+
+    Parameters
+    ----------
+    y : ndarray, shape (N, m)
+        The pattern axes' residual from the line.
+    lag : float
+        The chosen period (samples).
+    sample_time : float
+        T (s).
+    settings : TeleweldParams
+        Harmonic range and threshold.
+    half_life_s : float
+        The final fit's half-life (s; inf: uniform).
+
+    Returns
+    -------
+    theta : ndarray of shape (N,), or None
+        θ_k; None if the measured phase does not advance at every sample (then there is no
+        rhythm to follow and the shape stays on the clock).
+    kept : tuple of int
+        The harmonics kept (starting with 1); empty if ``theta`` is None.
+    """
+    n = y.shape[0]
+    theta = rhythm_phase(y, lag)
+    top = max(
+        1, min(settings.max_harmonics, math.floor(settings.max_harmonic_hz * lag * sample_time))
+    )
+    k = np.arange(n) - (n - 1.0)
+    weights = None if math.isinf(half_life_s) else np.exp2(k * sample_time / half_life_s)
+    root = np.ones(n) if weights is None else np.sqrt(weights)
+    design = phase_design(theta, lag, top)
+    coef, *_ = np.linalg.lstsq(design * root[:, None], y * root[:, None], rcond=None)
+    try:
+        uniform, uniform_lag = uniform_phase_resample(y - design @ coef, theta, lag)
+        uniform_weights = (
+            None if weights is None else uniform_phase_resample(weights, theta, lag)[0][:, 0]
+        )
+    except ValueError:
+        return None, ()
+    variance = harmonic_variance(uniform, uniform_lag, top, uniform_weights)
+    pairs = coef[2:].reshape(top, 2, -1).transpose(0, 2, 1)
+    return theta, risk_selected_harmonics(pairs, variance, settings.phase_harmonic_threshold)
 
 
 def _is_divisor(lag: float, of: float) -> bool:
@@ -651,7 +743,10 @@ class HarmonicLeastSquares:
     Weighted least squares, the weight halving every ``half_life_s`` of the choice back from
     activation (``recent_half_life_s`` or uniform, whichever predicted the held-out motion
     better): the shape and phase at the press count most where a welder's rhythm and width
-    drift, the whole window averages the wobble where they do not.
+    drift, the whole window averages the wobble where they do not. With the choice's
+    ``phase_deviation`` the harmonics are those of the rhythm's own phase φ_k = 2πk/P + θ_k
+    (:func:`~teleweld.extrapolation._phase.phase_design`), turned onto the clock that starts
+    at the last sample's phase (:func:`~teleweld.extrapolation._phase.onto_clock`).
 
     Parameters
     ----------
@@ -661,7 +756,7 @@ class HarmonicLeastSquares:
 
     def __init__(self, settings: TeleweldParams | None = None) -> None:
         self.settings = settings if settings is not None else TeleweldParams()
-        self._cache: tuple[tuple[int, float, tuple[int, ...], float], np.ndarray, Any] | None = None
+        self._cache: tuple[tuple[Any, ...], np.ndarray, Any] | None = None
 
     def fit(
         self, linear: LinearFit, estimate: PeriodEstimate, params: ExtrapolationParams
@@ -679,12 +774,24 @@ class HarmonicLeastSquares:
         half_life_s = getattr(estimate, "half_life_s", self.settings.recent_half_life_s)
         half_life = half_life_s / linear.sample_time
         root_weight = np.exp2(k / (2.0 * half_life))  # k <= 0: sqrt of 2^(k / half-life)
-        key = (n, float(estimate.lag), kept, half_life_s)
+        theta = getattr(estimate, "phase_deviation", None)
+        theta = theta if theta is not None and theta.shape == (n,) else None
+        key = (
+            n,
+            float(estimate.lag),
+            kept,
+            half_life_s,
+            None if theta is None else hash(theta.tobytes()),
+        )
         if self._cache is None or self._cache[0] != key:
             # Normal equations by Cholesky, k in units of the window (a well-conditioned
             # Gram matrix of near-orthogonal columns): one factorisation for every axis.
-            weighted = line_harmonic_design(k, estimate.lag, top)[:, columns] * root_weight[:, None]
-            weighted[:, 1] /= n
+            if theta is None:
+                design = line_harmonic_design(k, estimate.lag, top)
+                design[:, 1] /= n
+            else:  # along the rhythm's own phase (_phase.py)
+                design = phase_design(theta, estimate.lag, top)
+            weighted = design[:, columns] * root_weight[:, None]
             self._cache = (key, weighted, cho_factor(weighted.T @ weighted))
         _, weighted, factor = self._cache
         solution = cho_solve(factor, weighted.T @ (y * root_weight))
@@ -692,13 +799,16 @@ class HarmonicLeastSquares:
         coef = np.zeros(2 + 2 * top)
         coef[columns] = solution
         intercept, slope = float(coef[0]), float(coef[1]) / linear.sample_time
+        cosines, sines = coef[2::2], coef[3::2]
+        if theta is not None:  # the extrapolation's clock starts at the rhythm's last phase
+            cosines, sines = onto_clock(cosines, sines, float(theta[-1]))
         refitted = LinearFit(
             intercept=intercept,
             slope=slope,
             residual=y - (intercept + slope * k * linear.sample_time),
             sample_time=linear.sample_time,
         )
-        return HarmonicShape(estimate.lag, coef[2::2], coef[3::2]), None, refitted
+        return HarmonicShape(estimate.lag, cosines, sines), None, refitted
 
 
 class C2Blend:
