@@ -62,9 +62,12 @@ def rhythm_phase(y: np.ndarray, lag: float) -> np.ndarray:
     Returns
     -------
     ndarray, shape (N,)
-        θ_k (rad, unwrapped): the fundamental of y is at phase 2πk/P + θ_k. Constant for a
-        motion that repeats exactly every P; θ_k = 2πk(1/P' − 1/P) + const for one that
-        repeats every P'.
+        θ_k (rad, unwrapped): the fundamental of y is at phase 2πk/P + θ_k + c, c the
+        window's mean phase. Constant (0) for a motion that repeats exactly every P;
+        θ_k = 2πk(1/P' − 1/P) + const for one that repeats every P', except within one
+        period of either end, where the window cannot be centred and θ is that of the
+        nearest full window (the last cycles' mean phase; continuing θ's slope there instead
+        was tried and follows the last cycle's wobble: real-track shape error 7.8 → 10.3 %).
 
     Notes
     -----

@@ -1,0 +1,118 @@
+"""The rhythm's own phase (order tracking) against closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from teleweld.extrapolation import TeleweldParams, line_harmonic_design
+from teleweld.extrapolation._harmonic import HarmonicShape
+from teleweld.extrapolation._phase import (
+    onto_clock,
+    phase_design,
+    rhythm_phase,
+    uniform_phase_resample,
+)
+from teleweld.extrapolation._teleweld import phase_tracked_harmonics
+
+N = 3750
+P = 375.0  # 1.5 s at 250 Hz
+K = np.arange(N) - (N - 1.0)
+
+
+def test_a_steady_rhythm_has_a_constant_phase() -> None:
+    y = 4.0 * np.cos(2 * math.pi * K / P + 0.7)
+    theta = rhythm_phase(y, P)
+    assert np.max(np.abs(theta)) < 1e-9  # relative to the window's mean phase
+
+
+def test_a_circle_adds_its_axes_instead_of_cancelling() -> None:
+    y = np.column_stack([np.cos(2 * math.pi * K / P), np.sin(2 * math.pi * K / P)])
+    theta = rhythm_phase(y, P)
+    assert np.ptp(theta) < 1e-9
+    assert theta[-1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_another_period_is_a_phase_ramp_of_the_frequency_difference() -> None:
+    other = 1.03 * P
+    y = np.cos(2 * math.pi * K / other) + 0.3 * np.cos(2 * 2 * math.pi * K / other)
+    theta = rhythm_phase(y, P)
+    ramp = 2 * math.pi * (1 / other - 1 / P)
+    inner = slice(int(P), N - int(P))  # the ends hold the nearest centred window's value
+    assert np.polyfit(K[inner], theta[inner], 1)[0] == pytest.approx(ramp, rel=0.01)
+    assert np.ptp((theta - ramp * K)[inner]) < 0.01
+
+
+def test_a_slowly_wandering_pace_is_tracked_with_the_windows_closed_form_gain() -> None:
+    # θ(k) = a·sin(2πk/M): the two-period triangular mean (a one-period mean twice) passes
+    # it with gain sinc²(P/M) = (sin(πP/M) / (πP/M))².
+    a, m = 0.2, 8 * P
+    true = a * np.sin(2 * math.pi * K / m)
+    y = np.cos(2 * math.pi * K / P + true) + 0.25 * np.cos(3 * (2 * math.pi * K / P + true))
+    theta = rhythm_phase(y, P)
+    gain = (math.sin(math.pi * P / m) / (math.pi * P / m)) ** 2
+    inner = slice(int(2 * P), N - int(2 * P))  # away from the ends' shifted windows
+    expected = gain * true + (theta - gain * true)[inner].mean()
+    assert np.max(np.abs(theta[inner] - expected[inner])) < 0.1 * a
+
+
+def test_phase_design_on_the_clock_is_the_harmonic_design() -> None:
+    clock = line_harmonic_design(K, P, 4)
+    clock[:, 1] /= N
+    assert np.allclose(phase_design(np.zeros(N), P, 4), clock, atol=1e-9)
+
+
+def test_onto_clock_continues_the_shape_from_the_last_phase() -> None:
+    rng = np.random.default_rng(3)
+    a, b, theta_end = rng.normal(size=5), rng.normal(size=5), 1.234
+    ahead = np.arange(0, 800, dtype=float)
+    phi = 2 * math.pi * ahead / P + theta_end
+    h = np.arange(1, 6)
+    direct = np.cos(np.multiply.outer(phi, h)) @ a + np.sin(np.multiply.outer(phi, h)) @ b
+    turned = HarmonicShape(P, *onto_clock(a, b, theta_end))
+    assert np.allclose(turned(ahead), direct, atol=1e-9)
+
+
+def test_uniform_phase_resample_makes_a_warped_harmonic_a_pure_tone() -> None:
+    theta = 0.3 * np.sin(2 * math.pi * K / (5 * P))
+    phi = 2 * math.pi * K / P + theta
+    x = np.cos(3 * phi)
+    resampled, lag = uniform_phase_resample(x, theta, P)
+    spectrum = np.abs(np.fft.rfft(resampled[:, 0]))
+    expected_bin = 3 * N / lag
+    assert abs(int(np.argmax(spectrum)) - expected_bin) <= 1
+    # Nearly all the power at that harmonic (on the clock it is spread over sidebands).
+    peak = int(np.argmax(spectrum))
+    assert np.sum(spectrum[peak - 2 : peak + 3] ** 2) > 0.99 * np.sum(spectrum**2)
+
+
+def test_a_phase_that_runs_backwards_is_refused() -> None:
+    theta = -4 * math.pi * K / P  # φ = −2πk/P: decreasing
+    with pytest.raises(ValueError, match="does not increase"):
+        uniform_phase_resample(np.zeros(N), theta, P)
+
+
+def _paced_triangle(durations: np.ndarray, amplitude: float) -> np.ndarray:
+    """A triangle wave, one cycle per entry of ``durations`` (samples), ending at N samples."""
+    edges = np.concatenate([[0.0], np.cumsum(durations)])
+    t = np.arange(N, dtype=float) + (edges[-1] - N)  # the last N samples
+    cycle = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, durations.size - 1)
+    u = (t - edges[cycle]) / durations[cycle]  # 0..1 within its own cycle
+    return amplitude * (4 * np.abs(u - 0.5) - 1)
+
+
+def test_a_triangle_at_a_wandering_pace_keeps_its_corners_along_its_phase() -> None:
+    # Cycle durations wander by ±6 % (a person's pace): on one clock the triangle's 3rd and
+    # 5th harmonics (8A/(π²h²) of the fundamental's 8A/π²) smear into sidebands; along the
+    # measured phase they are the triangle's.
+    rng = np.random.default_rng(11)
+    pace = P * (1 + 0.06 * np.sin(np.arange(14) * 1.3) + 0.01 * rng.normal(size=14))
+    y = _paced_triangle(pace, 6.0)[:, None] + 0.05 * rng.normal(size=(N, 1))
+    settings = TeleweldParams()
+    lag = float(np.mean(pace[-10:]))
+    theta, kept = phase_tracked_harmonics(y, lag, 0.004, settings)
+    assert theta is not None
+    assert {1, 3, 5} <= set(kept)
+    assert not {2, 4} & set(kept)  # a triangle has no even harmonics
