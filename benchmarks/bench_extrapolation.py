@@ -15,8 +15,10 @@ collector disabled, after a warm-up:
 
 - the whole fit, ``paper_method().fit(poses)`` (sampled ACF, the baseline), against the same
   Extrapolator with ``FullACFPeriod("direct")`` and ``FullACFPeriod("fft")``, the former
-  default (``acf_spline_method``) and the default (``teleweld_method``, cross-validated
-  period and harmonics), interleaved run by run so that the ratios compare like with like;
+  default (``acf_spline_method``), the default (``teleweld_method``, cross-validated
+  period and harmonics, shape along the rhythm's phase) and the default with the shape on the
+  clock (``phase_tracked=False``, the default before phase tracking), interleaved run by
+  run so that the ratios compare like with like;
 - the period search alone on the lateral residual;
 - one sample, ``model.sample_into(k, out)``, timed in batches of 1000 calls, for the paper's
   model and the default's (Fourier shape and quintic transition);
@@ -40,6 +42,7 @@ from teleweld.extrapolation import (
     ExtrapolationParams,
     Extrapolator,
     FullACFPeriod,
+    TeleweldParams,
     acf_direct,
     acf_fft,
     acf_spline_method,
@@ -154,6 +157,7 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
     direct = Extrapolator(params, period=FullACFPeriod("direct"))
     fft = Extrapolator(params, period=FullACFPeriod("fft"))
     improved = teleweld_method(params)
+    on_clock = teleweld_method(params, settings=TeleweldParams(phase_tracked=False))
     former = acf_spline_method(params)
     models = {name: m.fit(poses) for name, m in (("s", sampled), ("d", direct), ("f", fft))}
     model = models["s"]
@@ -175,6 +179,7 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
             "fft": lambda: fft.fit(poses),
             "acf-spline": lambda: former.fit(poses),
             "teleweld": lambda: improved.fit(poses),
+            "on-clock": lambda: on_clock.fit(poses),
         },
         FIT_RUNS,
     )
@@ -184,6 +189,10 @@ def bench_variant(title: str, tremor: float, params: ExtrapolationParams, seed: 
     print(row("fit, FullACFPeriod('fft')", fits["fft"], "ms", fits["sampled"]))
     print(row("fit, acf_spline_method (former default)", fits["acf-spline"], "ms", fits["sampled"]))
     print(row("fit, teleweld_method (default)", fits["teleweld"], "ms", fits["sampled"]))
+    print(row("fit, default without phase tracking", fits["on-clock"], "ms", fits["sampled"]))
+    tracked = np.median(fits["teleweld"]) / np.median(fits["on-clock"])
+    tracked99 = np.percentile(fits["teleweld"], 99) / np.percentile(fits["on-clock"], 99)
+    print(f"  phase tracking's share: median {tracked:.2f}x, p99 {tracked99:.2f}x")
     ratio = np.median(fits["teleweld"]) / np.median(fits["acf-spline"])
     ratio99 = np.percentile(fits["teleweld"], 99) / np.percentile(fits["acf-spline"], 99)
     print(f"  default against the former default: median {ratio:.2f}x, p99 {ratio99:.2f}x")
