@@ -33,13 +33,17 @@ for, continuing the motion into time it has not seen:
    share*, 1 − (its forecast error / the line's), below ``min_predicted_share``; the
    summary's ``confidence`` is that share;
 5. the shape along the rhythm's own phase (:mod:`teleweld.extrapolation._phase`, order
-   tracking): the phase of the chosen period's fundamental is measured through the window,
-   the harmonics are chosen again by the same rule, now read against the noise at equal steps
-   of that phase (``phase_harmonic_threshold``, :func:`phase_tracked_harmonics`), and the line
-   and the kept harmonics are fitted along it on the whole window, weighted as chosen
-   (:class:`HarmonicLeastSquares`): a person's cycles, each at its own pace, are averaged
-   corner on corner instead of smeared over a clock of one period;
-6. a C2 transition from the measured state onto the model (:class:`C2Blend`,
+   tracking) where that predicts better: the phase of the chosen period's fundamental is
+   measured through the window, the harmonics are chosen again by the same rule, now read
+   against the noise at equal steps of that phase (:func:`phase_tracked_harmonics`), and
+   that shape is kept if its own rolling-origin forecasts, the phase measured before each
+   origin, miss the held-out motion less than the shape on the clock's
+   (:func:`tracking_forecasts`): a person's cycles, each at its own pace, are then averaged
+   corner on corner instead of smeared over a clock of one period, while a steady weave
+   under wobble keeps the clock, whose phase no wobble moves;
+6. the line and the kept harmonics fitted on the whole window, weighted as chosen, along the
+   phase chosen (:class:`HarmonicLeastSquares`);
+7. a C2 transition from the measured state onto the model (:class:`C2Blend`,
    :mod:`teleweld.extrapolation._transition`).
 """
 
@@ -63,13 +67,13 @@ from teleweld.extrapolation._linear import LinearFit
 from teleweld.extrapolation._method import Extrapolator
 from teleweld.extrapolation._model import AXES, AxisExtrapolation
 from teleweld.extrapolation._params import ExtrapolationParams, _check_number_fields
-from teleweld.extrapolation._rhythm import refined_period, rhythm_by_forecast
 from teleweld.extrapolation._phase import (
     onto_clock,
     phase_design,
     rhythm_phase,
     uniform_phase_resample,
 )
+from teleweld.extrapolation._rhythm import refined_period, rhythm_by_forecast
 from teleweld.extrapolation._selection import (
     BlockStatistics,
     harmonic_columns,
@@ -96,6 +100,7 @@ __all__ = [
     "period_candidates",
     "phase_tracked_harmonics",
     "teleweld_method",
+    "tracking_forecasts",
 ]
 
 
@@ -152,14 +157,9 @@ class TeleweldParams:
     transition_min_s, transition_max_s : float
         Range of durations of the C2 transition at activation (s).
     phase_tracked : bool
-        Fit the shape along the rhythm's measured phase (:func:`phase_tracked_harmonics`);
-        False: along a clock of the chosen period, as the harmonics were judged.
-    phase_harmonic_threshold : float
-        ``harmonic_threshold`` for the choice along the rhythm's phase: 4, not 3, because the
-        measured phase follows part of the wobble near the fundamental, which leaves less
-        noise next to the harmonics than there is (on white noise the phase track takes about
-        1/N_periods of it; a 1-3.5 Hz wobble on a 1.5 s zigzag sits on the harmonics the
-        phase is read from).
+        Offer the shape along the rhythm's measured phase (:func:`phase_tracked_harmonics`),
+        kept where its forecasts predict better (:func:`tracking_forecasts`); False: always
+        along a clock of the chosen period, as the harmonics were judged.
     """
 
     min_period_s: float = 0.25
@@ -180,7 +180,6 @@ class TeleweldParams:
     transition_min_s: float = 0.1
     transition_max_s: float = 2.0
     phase_tracked: bool = True
-    phase_harmonic_threshold: float = 4.0
 
     def __post_init__(self) -> None:
         _check_number_fields(self, finite=True)
@@ -203,9 +202,8 @@ class TeleweldParams:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("harmonic_threshold", "phase_harmonic_threshold"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not self.harmonic_threshold >= 0:
+            raise ValueError(f"harmonic_threshold must be >= 0, got {self.harmonic_threshold!r}")
         for name in ("period_tolerance", "min_predicted_share", "max_drift"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"{name} must be in [0, 1), got {getattr(self, name)!r}")
@@ -586,8 +584,10 @@ def choose_pattern(
         )
     kept, theta = chosen.harmonics, None
     if settings.phase_tracked:
-        theta, kept = phase_tracked_harmonics(y, chosen.lag, T, settings, chosen.half_life_s)
-        kept = kept if theta is not None else chosen.harmonics
+        theta, tracked = phase_tracked_harmonics(y, chosen.lag, T, settings, chosen.half_life_s)
+        if theta is not None:
+            sse = tracking_forecasts(y, chosen, tracked, chirp, T, settings)
+            kept, theta = (tracked, theta) if sse[1] < sse[0] else (kept, None)
     return PatternChoice(
         lag=chosen.lag,
         sample_time=T,
@@ -644,6 +644,73 @@ def _period_at_press(
     return dataclasses.replace(chosen, lag=lag), rhythm, chirp
 
 
+def tracking_forecasts(
+    y: np.ndarray,
+    chosen: Trial,
+    tracked: Sequence[int],
+    chirp: float,
+    sample_time: float,
+    settings: TeleweldParams,
+) -> tuple[float, float]:
+    """Forecast errors of the chosen shape on the clock and of ``tracked`` along the phase.
+
+    From every origin of the model's rolling-origin layout (``folds`` × ``holdout_s`` before
+    the press, every ``block_s``), both are fitted on every ``decimation``-th sample before
+    the origin, weighted as the final fit (``chosen.half_life_s``), and continued over the
+    ``holdout_s`` after it: the clock's shape at the chosen period (and ``chirp``), the
+    tracked one along the phase :func:`~teleweld.extrapolation._phase.rhythm_phase` measures
+    on the samples before the origin only, continued from that phase at the chosen period.
+
+    Parameters
+    ----------
+    y : ndarray, shape (N, m)
+        The pattern axes' residual from the line.
+    chosen : Trial
+        The chosen model: period (at the press), harmonics on the clock, weighting.
+    tracked : sequence of int
+        The harmonics kept along the phase (:func:`phase_tracked_harmonics`).
+    chirp : float
+        The chosen cadence's drift (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`).
+    sample_time : float
+        T (s).
+    settings : TeleweldParams
+        The layout.
+
+    Returns
+    -------
+    tuple of float
+        Squared forecast errors (mm², summed over origins and axes): on the clock, along the
+        phase.
+    """
+    n = y.shape[0]
+    layout = _layout(n, sample_time, settings)
+    top = max(*chosen.harmonics, *tracked)
+    k = np.arange(n) - (n - 1.0)
+    clock = line_harmonic_design(k, chosen.lag, top, chirp=chirp)[
+        :, harmonic_columns(chosen.harmonics)
+    ]
+    clock[:, 1] /= n
+    along = harmonic_columns(tracked)
+    sse = np.zeros(2)
+    for origin in layout.origins:
+        first = int(layout.index[origin * layout.per_block])  # first sample held out
+        train = layout.index[: origin * layout.per_block]
+        test = layout.index[
+            origin * layout.per_block : (origin + layout.horizon) * layout.per_block
+        ]
+        root = np.ones(train.size)
+        if not math.isinf(chosen.half_life_s):
+            root = np.exp2((train - (first - 1)) * sample_time / (2.0 * chosen.half_life_s))
+        theta = rhythm_phase(y[:first], chosen.lag)  # measured before the origin only
+        phase = phase_design(
+            np.concatenate([theta, np.full(n - first, theta[-1])]), chosen.lag, top
+        )
+        for column, design in enumerate((clock, phase[:, along])):
+            coef, *_ = np.linalg.lstsq(design[train] * root[:, None], y[train] * root[:, None])
+            sse[column] += float(np.sum((y[test] - design[test] @ coef) ** 2))
+    return float(sse[0]), float(sse[1])
+
+
 def phase_tracked_harmonics(
     y: np.ndarray,
     lag: float,
@@ -657,7 +724,7 @@ def phase_tracked_harmonics(
     along φ_k = 2πk/P + θ_k (:func:`~teleweld.extrapolation._phase.rhythm_phase`), weighted
     as the final fit is; the residual, read at equal steps of φ, gives each harmonic's noise
     (:func:`harmonic_variance`), and a harmonic is kept when its power stands
-    ``phase_harmonic_threshold`` times above the variance it adds
+    ``harmonic_threshold`` times above the variance it adds
     (:func:`risk_selected_harmonics`).
 
     Parameters
@@ -700,7 +767,7 @@ def phase_tracked_harmonics(
         return None, ()
     variance = harmonic_variance(uniform, uniform_lag, top, uniform_weights)
     pairs = coef[2:].reshape(top, 2, -1).transpose(0, 2, 1)
-    return theta, risk_selected_harmonics(pairs, variance, settings.phase_harmonic_threshold)
+    return theta, risk_selected_harmonics(pairs, variance, settings.harmonic_threshold)
 
 
 def _is_divisor(lag: float, of: float) -> bool:
