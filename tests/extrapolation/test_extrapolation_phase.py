@@ -15,7 +15,7 @@ from teleweld.extrapolation._phase import (
     rhythm_phase,
     uniform_phase_resample,
 )
-from teleweld.extrapolation._teleweld import phase_tracked_harmonics
+from teleweld.extrapolation._teleweld import Trial, phase_tracked_harmonics, tracking_forecasts
 
 N = 3750
 P = 375.0  # 1.5 s at 250 Hz
@@ -116,3 +116,45 @@ def test_a_triangle_at_a_wandering_pace_keeps_its_corners_along_its_phase() -> N
     assert theta is not None
     assert {1, 3, 5} <= set(kept)
     assert not {2, 4} & set(kept)  # a triangle has no even harmonics
+
+
+def _trial(lag: float, harmonics: tuple[int, ...]) -> Trial:
+    return Trial(lag=lag, half_life_s=math.inf, harmonics=harmonics, sse=0.0)
+
+
+def test_a_diffusing_phase_forecasts_better_along_it() -> None:
+    # A triangle whose phase diffuses (a random walk, about 1 rad over the window, as a free
+    # oscillator's timing does): the best forecast of its phase is the phase now, which the
+    # phase measured before an origin follows and the clock's mean phase over the window does
+    # not. Over 8 seeds the shape along the measured phase must miss far less in total, and
+    # win most of them (one walk that happens to return to its mean may favour the clock).
+    settings = TeleweldParams()
+    totals, wins = np.zeros(2), 0
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        walk = np.cumsum(rng.normal(size=N)) / math.sqrt(N)
+        u = np.mod((2 * math.pi * K / P + walk) / (2 * math.pi), 1.0)
+        y = (6.0 * (4 * np.abs(u - 0.5) - 1))[:, None] + 0.05 * rng.normal(size=(N, 1))
+        theta, kept = phase_tracked_harmonics(y, P, 0.004, settings)
+        assert theta is not None
+        sse = tracking_forecasts(y, _trial(P, (1, 3, 5)), kept, 0.0, 0.004, settings)
+        totals += sse
+        wins += sse[1] < sse[0]
+    assert totals[1] < 0.5 * totals[0]
+    assert wins >= 5
+
+
+def test_a_steady_weave_in_noise_keeps_the_clock_mostly() -> None:
+    # A steady sinusoid in white noise: the measured phase only follows the noise, so the
+    # shape along it cannot forecast better in expectation; by chance it may now and then.
+    settings = TeleweldParams()
+    wins = 0
+    for seed in range(12):
+        rng = np.random.default_rng(100 + seed)
+        y = 5.0 * np.cos(2 * math.pi * K / P + rng.uniform(0, 6))[:, None]
+        y = y + 1.5 * rng.normal(size=(N, 1))
+        theta, kept = phase_tracked_harmonics(y, P, 0.004, settings)
+        assert theta is not None
+        clock, along = tracking_forecasts(y, _trial(P, (1,)), kept, 0.0, 0.004, settings)
+        wins += along < clock
+    assert wins <= 4
