@@ -24,12 +24,26 @@ for, continuing the motion into time it has not seen:
    :func:`rolling_origin_sse`), with uniform weights for every candidate and with the latest
    periods weighted most (``recent_half_life_s``) for the ``finalists`` best; the best
    period's fundamental wins (:func:`choose_pattern`), and its period is refined for the
-   chosen model itself. Refusal only when no model predicts: the chosen one's *predicted
+   chosen model itself: the whole window's, or the rhythm at the press of a cadence that
+   drifts linearly over the window (at most ``max_drift``), whichever the same forecasts,
+   each estimated before its origin, predict better
+   (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`); the shape is then fitted
+   on that drifting phase and continues at the press's period. Refusal only when no model
+   predicts: the chosen one's *predicted
    share*, 1 − (its forecast error / the line's), below ``min_predicted_share``; the
    summary's ``confidence`` is that share;
-5. the line and the kept harmonics fitted on the whole window, weighted as chosen
-   (:class:`HarmonicLeastSquares`);
-6. a C2 transition from the measured state onto the model (:class:`C2Blend`,
+5. the shape along the rhythm's own phase (:mod:`teleweld.extrapolation._phase`, order
+   tracking) where that predicts better: the phase of the chosen period's fundamental is
+   measured through the window, the harmonics are chosen again by the same rule, now read
+   against the noise at equal steps of that phase (:func:`phase_tracked_harmonics`), and
+   that shape is kept if its own rolling-origin forecasts, the phase measured before each
+   origin, miss the held-out motion less than the shape on the clock's
+   (:func:`tracking_forecasts`): a person's cycles, each at its own pace, are then averaged
+   corner on corner instead of smeared over a clock of one period, while a steady weave
+   under wobble keeps the clock, whose phase no wobble moves;
+6. the line and the kept harmonics fitted on the whole window, weighted as chosen, along the
+   phase chosen (:class:`HarmonicLeastSquares`);
+7. a C2 transition from the measured state onto the model (:class:`C2Blend`,
    :mod:`teleweld.extrapolation._transition`).
 """
 
@@ -53,6 +67,13 @@ from teleweld.extrapolation._linear import LinearFit
 from teleweld.extrapolation._method import Extrapolator
 from teleweld.extrapolation._model import AXES, AxisExtrapolation
 from teleweld.extrapolation._params import ExtrapolationParams, _check_number_fields
+from teleweld.extrapolation._phase import (
+    onto_clock,
+    phase_design,
+    rhythm_phase,
+    uniform_phase_resample,
+)
+from teleweld.extrapolation._rhythm import refined_period, rhythm_by_forecast
 from teleweld.extrapolation._selection import (
     BlockStatistics,
     harmonic_columns,
@@ -77,7 +98,9 @@ __all__ = [
     "choose_pattern",
     "judge_period",
     "period_candidates",
+    "phase_tracked_harmonics",
     "teleweld_method",
+    "tracking_forecasts",
 ]
 
 
@@ -121,11 +144,22 @@ class TeleweldParams:
         Every how many samples the cross-validation fits use (the final fit uses all).
     recent_half_life_s : float
         Half-life of the weights of the final fit (s), counted back from activation.
+    max_drift : float
+        Largest relative change of the weave frequency over the window that the period at
+        the press may extrapolate (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`;
+        0: the whole window's period always). 0.1: twice the RMS (5.5 %), about the 95th
+        percentile, of the linear change within 15 s of the cadence of
+        :class:`~teleweld.motion.OperatorModel` (3 % RMS, up to 0.05 Hz); more is no
+        steady drift but a change of rhythm.
     state_window : int
         Longest parabola window for the velocity and acceleration at the press (the one that
         predicts the hand best is used, :func:`state_window_for`).
     transition_min_s, transition_max_s : float
         Range of durations of the C2 transition at activation (s).
+    phase_tracked : bool
+        Offer the shape along the rhythm's measured phase (:func:`phase_tracked_harmonics`),
+        kept where its forecasts predict better (:func:`tracking_forecasts`); False: always
+        along a clock of the chosen period, as the harmonics were judged.
     """
 
     min_period_s: float = 0.25
@@ -141,9 +175,11 @@ class TeleweldParams:
     min_predicted_share: float = 0.25
     decimation: int = 4
     recent_half_life_s: float = 5.0
+    max_drift: float = 0.1
     state_window: int = 31
     transition_min_s: float = 0.1
     transition_max_s: float = 2.0
+    phase_tracked: bool = True
 
     def __post_init__(self) -> None:
         _check_number_fields(self, finite=True)
@@ -168,7 +204,7 @@ class TeleweldParams:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if not self.harmonic_threshold >= 0:
             raise ValueError(f"harmonic_threshold must be >= 0, got {self.harmonic_threshold!r}")
-        for name in ("period_tolerance", "min_predicted_share"):
+        for name in ("period_tolerance", "min_predicted_share", "max_drift"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"{name} must be in [0, 1), got {getattr(self, name)!r}")
         if not self.transition_max_s >= self.transition_min_s:
@@ -197,6 +233,17 @@ class PatternChoice(PeriodEstimate):
         Every candidate tried (each period once per weighting).
     half_life_s : float
         Half-life of the final fit's weights (s; inf: uniform), the one that predicted better.
+    rhythm : str
+        Which estimate of the period at the press predicted best
+        (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`): ``"window"`` (the
+        whole window's) or ``"drifting"`` (a cadence drifting linearly, read at the press).
+    chirp : float
+        The drift of the frequency over the window, per sample (cycles per sample², 0 unless
+        ``"drifting"``): the shape is fitted on the phase k/P + chirp·k²/2 of that cadence
+        and continues at the period P of the press.
+    phase_deviation : ndarray or None
+        θ_k of :func:`~teleweld.extrapolation._phase.rhythm_phase` over the window, along which
+        the shape is fitted (None: along the clock of the period).
     """
 
     harmonics: int = 0
@@ -206,6 +253,9 @@ class PatternChoice(PeriodEstimate):
     weave_rms_mm: float = math.nan
     scores: tuple[tuple[float, int, float], ...] = field(default=())
     half_life_s: float = math.inf
+    rhythm: str = "window"
+    chirp: float = 0.0
+    phase_deviation: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def confidence(self) -> float:
@@ -298,40 +348,6 @@ def period_candidates(
     return out
 
 
-def _fit_sse(
-    joint: np.ndarray,
-    lags: np.ndarray,
-    harmonics: Sequence[int],
-    step: int,
-    half_life: float = math.inf,
-) -> np.ndarray:
-    """In-sample weighted squared error of the line and ``harmonics`` of each period in ``lags``.
-
-    Every ``step``-th sample, ending at the last; weights halving every ``half_life``
-    samples back from it (uniform for inf). The designs of all lags are built and solved
-    together (:func:`line_harmonic_design`'s columns, one batch).
-    """
-    n = joint.shape[0]
-    index = np.arange(n - 1, -1, -step)
-    k = index - (n - 1.0)
-    lags = np.asarray(lags, dtype=float)
-    top = max(harmonics)
-    first = np.exp(1j * (2.0 * math.pi / lags[:, None]) * np.mod(k[None, :], lags[:, None]))
-    powers = np.cumprod(np.broadcast_to(first[..., None], (*first.shape, top)), axis=2)
-    picked = np.asarray(harmonics, dtype=int) - 1
-    root = np.exp2(k / (2.0 * half_life))
-    design = np.empty((lags.size, k.size, 2 + 2 * picked.size))
-    design[:, :, 0] = 1.0
-    design[:, :, 1] = k / n
-    design[:, :, 2::2] = powers.real[:, :, picked]
-    design[:, :, 3::2] = powers.imag[:, :, picked]
-    design *= root[None, :, None]
-    values = joint[index] * root[:, None]
-    gram = np.matmul(design.transpose(0, 2, 1), design)
-    coef = np.linalg.solve(gram, np.matmul(design.transpose(0, 2, 1), values[None]))
-    return np.sum((values[None] - design @ coef) ** 2, axis=(1, 2))
-
-
 def _refined_by_fit(
     joint: np.ndarray,
     lag: float,
@@ -342,24 +358,17 @@ def _refined_by_fit(
 ) -> float:
     """The period near ``lag`` that the window fits best (nonlinear least squares).
 
-    Two parabolic steps on the in-sample error of the line and the harmonics (the first
-    few if not given), weighted as the model is, at ±1 % and ±0.25 %: for one sinusoid in
-    white noise and uniform weights, the periodogram's peak (maximum likelihood).
+    :func:`~teleweld.extrapolation._rhythm.refined_period` on every ``2·decimation``-th
+    sample with the harmonics (the first few if not given), weighted as the model is: for
+    one sinusoid in white noise and uniform weights, the periodogram's peak (maximum
+    likelihood).
     """
     if harmonics is None:
         top = max(1, min(3, math.floor(settings.max_harmonic_hz * lag * sample_time)))
         harmonics = range(1, top + 1)
-    half_life = half_life_s / sample_time
-    for delta in (0.01, 0.0025):
-        lags = lag * np.array([1.0 - delta, 1.0, 1.0 + delta])
-        e = _fit_sse(joint, lags, tuple(harmonics), 2 * settings.decimation, half_life)
-        curvature = e[0] - 2.0 * e[1] + e[2]
-        if curvature > 0:
-            lag = float(lags[1] + 0.5 * delta * lag * (e[0] - e[2]) / curvature)
-            lag = min(max(lag, lags[0]), lags[2])
-        else:
-            lag = float(lags[int(np.argmin(e))])
-    return lag
+    return refined_period(
+        joint, lag, tuple(harmonics), 2 * settings.decimation, half_life_s / sample_time
+    )
 
 
 @dataclass(frozen=True)
@@ -562,11 +571,7 @@ def choose_pattern(
             f"{settings.min_period_s:g} s and {settings.max_period_s:g} s"
         )
     chosen = _fundamental(trials, line_sse, settings)
-    # The period of the chosen model itself: its harmonics, weighted as it is fitted.
-    low, high = _lag_range(y.shape[0], T, settings)
-    lag = _refined_by_fit(y, chosen.lag, T, settings, chosen.harmonics, chosen.half_life_s)
-    if low <= lag <= high:
-        chosen = dataclasses.replace(chosen, lag=lag)
+    chosen, rhythm, chirp = _period_at_press(y, chosen, T, settings)
     tested = _layout(y.shape[0], T, settings).tested
     share = min(1.0, max(0.0, 1.0 - chosen.sse / line_sse)) if line_sse > 0 else 0.0
     prediction_rms, weave_rms = math.sqrt(chosen.sse / tested), math.sqrt(line_sse / tested)
@@ -577,18 +582,192 @@ def choose_pattern(
             f"(it misses by {prediction_rms:.1f} mm RMS over the next {settings.holdout_s:g} s "
             f"of a {weave_rms:.1f} mm weave; {100 * settings.min_predicted_share:.0f} % needed)"
         )
+    kept, theta = chosen.harmonics, None
+    if settings.phase_tracked:
+        theta, tracked = phase_tracked_harmonics(y, chosen.lag, T, settings, chosen.half_life_s)
+        if theta is not None:
+            sse = tracking_forecasts(y, chosen, tracked, chirp, T, settings)
+            kept, theta = (tracked, theta) if sse[1] < sse[0] else (kept, None)
     return PatternChoice(
         lag=chosen.lag,
         sample_time=T,
         peak_ratio=share,
-        harmonics=max(chosen.harmonics),
-        harmonic_set=chosen.harmonics,
+        harmonics=max(kept),
+        harmonic_set=kept,
         predicted_share=share,
         prediction_rms_mm=prediction_rms,
         weave_rms_mm=weave_rms,
         scores=tuple((t.lag * T, len(t.harmonics), t.sse) for t in trials),
         half_life_s=chosen.half_life_s,
+        rhythm=rhythm,
+        chirp=chirp,
+        phase_deviation=theta,
     )
+
+
+def _period_at_press(
+    y: np.ndarray, chosen: Trial, sample_time: float, settings: TeleweldParams
+) -> tuple[Trial, str, float]:
+    """The chosen model with the period of the rhythm that continues it best.
+
+    The period of the chosen model itself (its harmonics and weights), as the whole
+    window's rhythm or as a drifting cadence's at the press (at most ``max_drift``),
+    whichever predicts the held-out motion better when estimated before each of the
+    cross-validation's forecast origins and fitted as the model is
+    (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`); the chosen model's own
+    period if the estimate leaves the plausible range.
+
+    Returns
+    -------
+    trial : Trial
+        ``chosen`` with the period at the press.
+    rhythm : str
+        ``"window"`` or ``"drifting"``.
+    chirp : float
+        The frequency's change per sample over the window (cycles per sample²).
+    """
+    layout = _layout(y.shape[0], sample_time, settings)
+    rhythm, lag, chirp, _ = rhythm_by_forecast(
+        y,
+        chosen.lag,
+        chosen.harmonics,
+        grid=layout.index,
+        starts=[int(o) * layout.per_block for o in layout.origins],
+        length=layout.horizon * layout.per_block,
+        step=2 * settings.decimation,
+        half_life=chosen.half_life_s / sample_time,
+        max_drift=settings.max_drift,
+    )
+    low, high = _lag_range(y.shape[0], sample_time, settings)
+    if not low <= lag <= high:
+        return chosen, "window", 0.0
+    return dataclasses.replace(chosen, lag=lag), rhythm, chirp
+
+
+def tracking_forecasts(
+    y: np.ndarray,
+    chosen: Trial,
+    tracked: Sequence[int],
+    chirp: float,
+    sample_time: float,
+    settings: TeleweldParams,
+) -> tuple[float, float]:
+    """Forecast errors of the chosen shape on the clock and of ``tracked`` along the phase.
+
+    From every origin of the model's rolling-origin layout (``folds`` × ``holdout_s`` before
+    the press, every ``block_s``), both are fitted on every ``decimation``-th sample before
+    the origin, weighted as the final fit (``chosen.half_life_s``), and continued over the
+    ``holdout_s`` after it: the clock's shape at the chosen period (and ``chirp``), the
+    tracked one along the phase :func:`~teleweld.extrapolation._phase.rhythm_phase` measures
+    on the samples before the origin only, continued from that phase at the chosen period.
+
+    Parameters
+    ----------
+    y : ndarray, shape (N, m)
+        The pattern axes' residual from the line.
+    chosen : Trial
+        The chosen model: period (at the press), harmonics on the clock, weighting.
+    tracked : sequence of int
+        The harmonics kept along the phase (:func:`phase_tracked_harmonics`).
+    chirp : float
+        The chosen cadence's drift (:func:`~teleweld.extrapolation._rhythm.rhythm_by_forecast`).
+    sample_time : float
+        T (s).
+    settings : TeleweldParams
+        The layout.
+
+    Returns
+    -------
+    tuple of float
+        Squared forecast errors (mm², summed over origins and axes): on the clock, along the
+        phase.
+    """
+    n = y.shape[0]
+    layout = _layout(n, sample_time, settings)
+    top = max(*chosen.harmonics, *tracked)
+    k = np.arange(n) - (n - 1.0)
+    clock = line_harmonic_design(k, chosen.lag, top, chirp=chirp)[
+        :, harmonic_columns(chosen.harmonics)
+    ]
+    clock[:, 1] /= n
+    along = harmonic_columns(tracked)
+    sse = np.zeros(2)
+    for origin in layout.origins:
+        first = int(layout.index[origin * layout.per_block])  # first sample held out
+        train = layout.index[: origin * layout.per_block]
+        test = layout.index[
+            origin * layout.per_block : (origin + layout.horizon) * layout.per_block
+        ]
+        root = np.ones(train.size)
+        if not math.isinf(chosen.half_life_s):
+            root = np.exp2((train - (first - 1)) * sample_time / (2.0 * chosen.half_life_s))
+        theta = rhythm_phase(y[:first], chosen.lag)  # measured before the origin only
+        phase = phase_design(
+            np.concatenate([theta, np.full(n - first, theta[-1])]), chosen.lag, top
+        )
+        for column, design in enumerate((clock, phase[:, along])):
+            coef, *_ = np.linalg.lstsq(design[train] * root[:, None], y[train] * root[:, None])
+            sse[column] += float(np.sum((y[test] - design[test] @ coef) ** 2))
+    return float(sse[0]), float(sse[1])
+
+
+def phase_tracked_harmonics(
+    y: np.ndarray,
+    lag: float,
+    sample_time: float,
+    settings: TeleweldParams,
+    half_life_s: float = math.inf,
+) -> tuple[np.ndarray | None, tuple[int, ...]]:
+    """The rhythm's phase over the window and the harmonics kept along it.
+
+    The line and every harmonic up to ``max_harmonics`` and ``max_harmonic_hz`` are fitted
+    along φ_k = 2πk/P + θ_k (:func:`~teleweld.extrapolation._phase.rhythm_phase`), weighted
+    as the final fit is; the residual, read at equal steps of φ, gives each harmonic's noise
+    (:func:`harmonic_variance`), and a harmonic is kept when its power stands
+    ``harmonic_threshold`` times above the variance it adds
+    (:func:`risk_selected_harmonics`).
+
+    Parameters
+    ----------
+    y : ndarray, shape (N, m)
+        The pattern axes' residual from the line.
+    lag : float
+        The chosen period (samples).
+    sample_time : float
+        T (s).
+    settings : TeleweldParams
+        Harmonic range and threshold.
+    half_life_s : float
+        The final fit's half-life (s; inf: uniform).
+
+    Returns
+    -------
+    theta : ndarray of shape (N,), or None
+        θ_k; None if the measured phase does not advance at every sample (then there is no
+        rhythm to follow and the shape stays on the clock).
+    kept : tuple of int
+        The harmonics kept (starting with 1); empty if ``theta`` is None.
+    """
+    n = y.shape[0]
+    theta = rhythm_phase(y, lag)
+    top = max(
+        1, min(settings.max_harmonics, math.floor(settings.max_harmonic_hz * lag * sample_time))
+    )
+    k = np.arange(n) - (n - 1.0)
+    weights = None if math.isinf(half_life_s) else np.exp2(k * sample_time / half_life_s)
+    root = np.ones(n) if weights is None else np.sqrt(weights)
+    design = phase_design(theta, lag, top)
+    coef, *_ = np.linalg.lstsq(design * root[:, None], y * root[:, None], rcond=None)
+    try:
+        uniform, uniform_lag = uniform_phase_resample(y - design @ coef, theta, lag)
+        uniform_weights = (
+            None if weights is None else uniform_phase_resample(weights, theta, lag)[0][:, 0]
+        )
+    except ValueError:
+        return None, ()
+    variance = harmonic_variance(uniform, uniform_lag, top, uniform_weights)
+    pairs = coef[2:].reshape(top, 2, -1).transpose(0, 2, 1)
+    return theta, risk_selected_harmonics(pairs, variance, settings.harmonic_threshold)
 
 
 def _is_divisor(lag: float, of: float) -> bool:
@@ -651,7 +830,13 @@ class HarmonicLeastSquares:
     Weighted least squares, the weight halving every ``half_life_s`` of the choice back from
     activation (``recent_half_life_s`` or uniform, whichever predicted the held-out motion
     better): the shape and phase at the press count most where a welder's rhythm and width
-    drift, the whole window averages the wobble where they do not.
+    drift, the whole window averages the wobble where they do not. Where the choice's
+    cadence drifts (its ``chirp``), the harmonics are of that drifting phase, so that the
+    shape is not smeared over the window and continues at the period of the press.
+    With the choice's
+    ``phase_deviation`` the harmonics are those of the rhythm's own phase φ_k = 2πk/P + θ_k
+    (:func:`~teleweld.extrapolation._phase.phase_design`), turned onto the clock that starts
+    at the last sample's phase (:func:`~teleweld.extrapolation._phase.onto_clock`).
 
     Parameters
     ----------
@@ -661,7 +846,7 @@ class HarmonicLeastSquares:
 
     def __init__(self, settings: TeleweldParams | None = None) -> None:
         self.settings = settings if settings is not None else TeleweldParams()
-        self._cache: tuple[tuple[int, float, tuple[int, ...], float], np.ndarray, Any] | None = None
+        self._cache: tuple[tuple[Any, ...], np.ndarray, Any] | None = None
 
     def fit(
         self, linear: LinearFit, estimate: PeriodEstimate, params: ExtrapolationParams
@@ -679,12 +864,26 @@ class HarmonicLeastSquares:
         half_life_s = getattr(estimate, "half_life_s", self.settings.recent_half_life_s)
         half_life = half_life_s / linear.sample_time
         root_weight = np.exp2(k / (2.0 * half_life))  # k <= 0: sqrt of 2^(k / half-life)
-        key = (n, float(estimate.lag), kept, half_life_s)
+        chirp = float(getattr(estimate, "chirp", 0.0))
+        theta = getattr(estimate, "phase_deviation", None)
+        theta = theta if theta is not None and theta.shape == (n,) else None
+        key = (
+            n,
+            float(estimate.lag),
+            kept,
+            half_life_s,
+            chirp,
+            None if theta is None else hash(theta.tobytes()),
+        )
         if self._cache is None or self._cache[0] != key:
             # Normal equations by Cholesky, k in units of the window (a well-conditioned
             # Gram matrix of near-orthogonal columns): one factorisation for every axis.
-            weighted = line_harmonic_design(k, estimate.lag, top)[:, columns] * root_weight[:, None]
-            weighted[:, 1] /= n
+            if theta is None:
+                design = line_harmonic_design(k, estimate.lag, top, chirp=chirp)
+                design[:, 1] /= n
+            else:  # along the rhythm's own measured phase (_phase.py), the chirp included
+                design = phase_design(theta, estimate.lag, top)
+            weighted = design[:, columns] * root_weight[:, None]
             self._cache = (key, weighted, cho_factor(weighted.T @ weighted))
         _, weighted, factor = self._cache
         solution = cho_solve(factor, weighted.T @ (y * root_weight))
@@ -692,13 +891,16 @@ class HarmonicLeastSquares:
         coef = np.zeros(2 + 2 * top)
         coef[columns] = solution
         intercept, slope = float(coef[0]), float(coef[1]) / linear.sample_time
+        cosines, sines = coef[2::2], coef[3::2]
+        if theta is not None:  # the extrapolation's clock starts at the rhythm's last phase
+            cosines, sines = onto_clock(cosines, sines, float(theta[-1]))
         refitted = LinearFit(
             intercept=intercept,
             slope=slope,
             residual=y - (intercept + slope * k * linear.sample_time),
             sample_time=linear.sample_time,
         )
-        return HarmonicShape(estimate.lag, coef[2::2], coef[3::2]), None, refitted
+        return HarmonicShape(estimate.lag, cosines, sines), None, refitted
 
 
 class C2Blend:
