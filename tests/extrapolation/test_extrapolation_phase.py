@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from teleweld.extrapolation import TeleweldParams, line_harmonic_design
+from teleweld.extrapolation import TeleweldParams, line_harmonic_design, teleweld_method
 from teleweld.extrapolation._harmonic import HarmonicShape
 from teleweld.extrapolation._phase import (
     onto_clock,
@@ -158,3 +158,30 @@ def test_a_steady_weave_in_noise_keeps_the_clock_mostly() -> None:
         clock, along = tracking_forecasts(y, _trial(P, (1,)), kept, 0.0, 0.004, settings)
         wins += along < clock
     assert wins <= 4
+
+
+def _weave(y_lateral: np.ndarray) -> np.ndarray:
+    poses = np.zeros((N, 6))
+    poses[:, 1] = y_lateral
+    poses[:, 2] = 2.0 * 0.004 * np.arange(N)  # 2 mm/s of travel
+    return poses
+
+
+def test_the_summary_says_which_phase_the_shape_follows() -> None:
+    # The summary's flag is the fit's own: the shape along the measured phase where the
+    # choice carries one. A steady sinusoid's measured phase is constant, so both shapes
+    # forecast alike and the clock stays; among diffusing phases some are tracked.
+    steady = teleweld_method().fit(_weave(6.0 * np.sin(2 * math.pi * K / P)))
+    assert steady.summary()["phase_tracked"] is False
+    assert steady.axis("y").period.phase_deviation is None
+    assert steady.summary()["rhythm"] in ("window", "drifting")
+    tracked = []
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        walk = np.cumsum(rng.normal(size=N)) / math.sqrt(N)
+        u = np.mod((2 * math.pi * K / P + walk) / (2 * math.pi), 1.0)
+        model = teleweld_method().fit(_weave(6.0 * (4 * np.abs(u - 0.5) - 1)))
+        flag = model.summary()["phase_tracked"]
+        assert flag == (model.axis("y").period.phase_deviation is not None)
+        tracked.append(flag)
+    assert any(tracked)
