@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from _weave import weave_poses
 from teleweld.extrapolation import TeleweldParams, line_harmonic_design, teleweld_method
 from teleweld.extrapolation._harmonic import HarmonicShape
 from teleweld.extrapolation._phase import (
@@ -161,10 +162,7 @@ def test_a_steady_weave_in_noise_keeps_the_clock_mostly() -> None:
 
 
 def _weave(y_lateral: np.ndarray) -> np.ndarray:
-    poses = np.zeros((N, 6))
-    poses[:, 1] = y_lateral
-    poses[:, 2] = 2.0 * 0.004 * np.arange(N)  # 2 mm/s of travel
-    return poses
+    return weave_poses(y_lateral, 2.0 * 0.004 * np.arange(N))  # 2 mm/s of travel
 
 
 def test_the_summary_says_which_phase_the_shape_follows() -> None:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
+from _weave import weave_poses
 from teleweld.extrapolation import (
     RHYTHMS,
     TeleweldParams,
@@ -28,15 +29,6 @@ def _chirp_phase(period_at_press_s, drift):
     """Cycles of a cadence f(t) = f₁·(1 + drift·t/15 s), t ≤ 0: 1/f₁ at the press."""
     f1 = 1.0 / period_at_press_s
     return f1 * (t + drift * t * t / (2.0 * 15.0))
-
-
-def _poses(y, z):
-    poses = np.zeros((len(y), 6))
-    poses[:, 0] = 20.0
-    poses[:, 1] = y
-    poses[:, 2] = z
-    poses[:, 3:] = (1.0, 15.0, -3.0)
-    return poses
 
 
 def _layout_arguments():
@@ -136,7 +128,7 @@ def test_the_default_continues_a_drifting_weave_at_its_rhythm_at_the_press(seed)
     phase = _chirp_phase(1.2, 0.06)
     y = 6.0 * np.sin(2 * np.pi * phase) + rng.normal(0, 0.3, N)
     z = 2.0 * t + 1.5 * np.cos(4 * np.pi * phase) + rng.normal(0, 0.3, N)
-    model = teleweld_method().fit(_poses(y, z))
+    model = teleweld_method().fit(weave_poses(y, z))
     assert model.period_s == pytest.approx(1.2, rel=0.003)
     ahead = np.arange(250, 1000)  # 1-4 s after the press, past the transition
     out = model.horizon(ahead)

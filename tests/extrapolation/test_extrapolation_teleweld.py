@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal as sps
 
+from _weave import weave_poses
 from teleweld.extrapolation import (
     HarmonicShape,
     NoPatternError,
@@ -25,15 +26,6 @@ def _time(n=N):
     return (np.arange(n) - (n - 1)) * T
 
 
-def _poses(y, z):
-    poses = np.zeros((len(y), 6))
-    poses[:, 0] = 20.0
-    poses[:, 1] = y
-    poses[:, 2] = z
-    poses[:, 3:] = (1.0, 15.0, -3.0)
-    return poses
-
-
 def _steps(model, poses, n=25):
     """Per-step velocity change of the command on raw 4 ms steps, from the last two samples."""
     ahead = model.horizon(np.arange(1, n + 1))[:, 1:3]
@@ -50,7 +42,7 @@ def test_no_period_outside_the_plausible_range_is_continued(period_s):
     z = 2.0 * t + 3.0 * np.cos(2 * np.pi * t / period_s)
     settings = TeleweldParams()
     try:
-        model = teleweld_method().fit(_poses(y, z))
+        model = teleweld_method().fit(weave_poses(y, z))
     except NoPatternError as exc:
         assert "no steady rhythm" in str(exc) or "too short" in str(exc)
         return
@@ -68,7 +60,7 @@ def test_the_fundamental_with_a_strong_second_harmonic_and_wobble(seed):
     y = 7.0 * np.sin(2 * np.pi * t / p) + rng.normal(0, 1.0, N)
     z = 2.0 * t + 1.0 * np.sin(2 * np.pi * t / p) + 3.5 * np.sin(4 * np.pi * t / p + 0.7)
     z = z + rng.normal(0, 1.0, N)
-    model = make_method("teleweld").fit(_poses(y, z))
+    model = make_method("teleweld").fit(weave_poses(y, z))
     assert model.period_s == pytest.approx(p, rel=0.005)
     assert model.axis("y").period is model.axis("z").period
 
@@ -80,13 +72,13 @@ def test_shape_complexity_follows_the_shape():
     # A sinusoid under heavy wobble: one harmonic is all there is to predict (a noise
     # harmonic passes the risk rule in under 2 % of fits, so at most one may join it).
     sine = teleweld_method().fit(
-        _poses(5.0 * np.sin(2 * np.pi * t / p) + rng.normal(0, 2.5, N), 2.0 * t)
+        weave_poses(5.0 * np.sin(2 * np.pi * t / p) + rng.normal(0, 2.5, N), 2.0 * t)
     )
     assert sine.axis("y").period.harmonic_set[0] == 1
     assert len(sine.axis("y").period.harmonic_set) <= 2
     # A zigzag (triangle wave, harmonics 1/n² at odd n) with little wobble needs many.
     zig = 7.0 * sps.sawtooth(2 * np.pi * t / p + 0.3, 0.5) + rng.normal(0, 0.1, N)
-    model = teleweld_method().fit(_poses(zig, 2.0 * t))
+    model = teleweld_method().fit(weave_poses(zig, 2.0 * t))
     assert model.axis("y").period.harmonics >= 5
     ahead = np.arange(300, 1300)
     truth = 7.0 * sps.sawtooth(2 * np.pi * ahead * T / p + 0.3, 0.5)
@@ -101,7 +93,7 @@ def test_confidence_is_the_share_of_the_weave_predicted(amplitude, sigma):
     t = _time()
     y = amplitude * np.sin(2 * np.pi * t / 1.1) + rng.normal(0, sigma, N)
     z = 2.0 * t + rng.normal(0, sigma, N)
-    model = teleweld_method().fit(_poses(y, z))
+    model = teleweld_method().fit(weave_poses(y, z))
     power = amplitude**2 / 2
     expected = power / (power + 2 * sigma**2)  # the line misses both axes' wobble too
     assert model.confidence == pytest.approx(expected, abs=0.05)
@@ -114,7 +106,7 @@ def test_refusal_only_when_nothing_predicts_in_a_welders_words():
     y = sps.lfilter(b, a, rng.normal(0, 40.0, N + 2000))[2000:]
     z = sps.lfilter(b, a, rng.normal(0, 40.0, N + 2000))[2000:]
     with pytest.raises(NoPatternError) as info:
-        teleweld_method().fit(_poses(y, z))
+        teleweld_method().fit(weave_poses(y, z))
     message = str(info.value)
     assert message.startswith("the last 15 s have no steady rhythm: the best repeating pattern")
     share = float(message.split("predicts only ")[1].split(" %")[0])
@@ -175,7 +167,7 @@ def _press_cases():
 @pytest.mark.parametrize("case", sorted(_press_cases()))
 def test_activation_velocity_step_stays_within_the_hands_own(case):
     y, z = _press_cases()[case]
-    poses = _poses(y, z)
+    poses = weave_poses(y, z)
     model = teleweld_method().fit(poses)
     # The hand's own p99 per-step velocity change over its last second (250 raw steps).
     hand = np.linalg.norm(np.diff(poses[-251:, 1:3], 2, axis=0), axis=1)
@@ -187,12 +179,14 @@ def test_activation_velocity_step_stays_within_the_hands_own(case):
 def test_transition_onto_a_model_later_is_c2_and_ends_on_the_model():
     t = _time()
     p = 1.3
-    poses = _poses(6.0 * np.sin(2 * np.pi * t / p), 2.0 * t)
+    poses = weave_poses(6.0 * np.sin(2 * np.pi * t / p), 2.0 * t)
     model = teleweld_method().fit(poses)
     # The controller kept following the hand 40 ms longer, 0.8 mm to the side, drifting.
     offset = 10
     k = np.arange(-59, 1) + offset
-    commanded = _poses(6.0 * np.sin(2 * np.pi * k * T / p) + 0.8 + 0.01 * (k - offset), 2.0 * k * T)
+    commanded = weave_poses(
+        6.0 * np.sin(2 * np.pi * k * T / p) + 0.8 + 0.01 * (k - offset), 2.0 * k * T
+    )
     bound = hand_step_bound(poses, 250)
     transition = transition_onto(commanded, model, offset, bound=bound)
     j = np.arange(1, 800)
@@ -246,13 +240,13 @@ def test_a_wobble_band_hides_the_harmonics_inside_it():
         rng = np.random.default_rng(seed)
         wobble = [sps.lfilter(b, a, rng.normal(0, 1, N + 3000))[3000:] for _ in range(2)]
         wobble = [2.5 * w / w.std() for w in wobble]
-        model = teleweld_method().fit(_poses(triangle + wobble[0], 2.0 * t + wobble[1]))
+        model = teleweld_method().fit(weave_poses(triangle + wobble[0], 2.0 * t + wobble[1]))
         kept = set(model.axis("y").period.harmonic_set)
         assert 1 in kept
         assert model.period_s == pytest.approx(1.5, rel=0.01)
         in_band += bool(kept & {2, 3, 4, 5})
         clean = teleweld_method().fit(
-            _poses(triangle + rng.normal(0, 0.1, N), 2.0 * t + rng.normal(0, 0.1, N))
+            weave_poses(triangle + rng.normal(0, 0.1, N), 2.0 * t + rng.normal(0, 0.1, N))
         )
         assert {1, 3, 5} <= set(clean.axis("y").period.harmonic_set)
     assert in_band <= 3
