@@ -19,6 +19,7 @@ from teleweld.control._events import (
 from teleweld.control._history import PoseHistory
 from teleweld.control._hold import HoldRamp
 from teleweld.control._limits import MotionLimiter, MotionLimits
+from teleweld.control._rejoin import Rejoin, hand_velocity, rejoin_weight
 from teleweld.control._smoothness import (
     ROTATION,
     TRANSLATION,
@@ -46,8 +47,11 @@ __all__ = [
     "MotionLimiter",
     "MotionLimits",
     "PoseHistory",
+    "Rejoin",
     "SwitchSmoothness",
+    "hand_velocity",
     "limit_hits",
+    "rejoin_weight",
     "step_changes",
     "switch_smoothness",
 ]

@@ -13,8 +13,15 @@ Deviations from the paper, each on purpose:
   (offset = robot − hand), so neither the first valid sample nor a returning input jumps.
   A loss stops the command at the hold's deceleration (a :class:`HoldRamp`, within the
   limits, so the limiter never clamps it); when the hand is back and has been live for
-  ``_SETTLE_CYCLES`` cycles, the command blends onto it with the hand-back's C2 blend
-  (offset = robot − hand then), so the returning input does not step the velocity either.
+  ``_SETTLE_CYCLES`` cycles, the command rejoins it (offset = robot − hand then) with a
+  C2 weighted blend (:class:`~teleweld.control.Rejoin`, the hand-back pair's weight): the
+  command is its own motion plus W(k)·(hand + offset − own motion), 0 ≤ W ≤ 1 rising, so
+  whatever the hand does -- its first live poses jerky, frames in bursts -- the command
+  never moves against it and never passes it. The start-up is such a return (the cell
+  steps the controller without a hand until the camera is live), and so is the release
+  from a hold. (The hand-back's pair added to the hand planned the hand's motion from its
+  velocity measured on those few poses: a hand that then moved less, or turned, pulled the
+  command 13 mm against it in a replayed loaded-machine start.)
 - The hand-back is C2 (optional, on by default; off is the paper's Eq. (21)-(22)): the
   command is hand + Δ + ε_k, Δ the position offset of Eq. (21) and ε a pair of quintics
   (``teleweld.extrapolation.transition_to_hand``) from the robot's commanded state --
@@ -65,6 +72,7 @@ from teleweld.control._events import (
 from teleweld.control._history import PoseHistory
 from teleweld.control._hold import HoldRamp
 from teleweld.control._limits import MotionLimiter, MotionLimits
+from teleweld.control._rejoin import Rejoin, hand_velocity
 from teleweld.extrapolation import (
     DEFAULT_METHOD,
     METHODS,
@@ -282,7 +290,7 @@ class HandoverController:
         self._last_unreliable_cycle = -(10**12)
         self._hand_prev: np.ndarray | None = None
         self._orientation = np.zeros(3)
-        self._hand_blend: Transition | None = None
+        self._hand_blend: Transition | Rejoin | None = None
         self._hand_j = 0
         self._orientation_offset = np.zeros(3)
         self._active_alarms: set[AlarmKind] = set()
@@ -668,6 +676,66 @@ class HandoverController:
         )
         self._hand_j = 0
 
+    def _start_rejoin(self) -> None:
+        """The blend from the robot's own motion onto the hand plus ``offset`` (:class:`Rejoin`).
+
+        For the start-up, the return after an input loss and the release from a hold: the
+        command stays between its own motion (a standstill, or the stop under way) and the
+        hand, whatever the hand does. The duration is the hand-back pair's for the hand's
+        velocity over its live poses (a least-squares line) within ``resume_blend_share``
+        of the larger of the hand's and the robot's own p99 per-step change.
+        """
+        second = round(1.0 / self.sample_time)
+        live = self.cycle - 1 - self._last_unreliable_cycle  # poses in the history since
+        window = min(len(self.hand_history), second, live)
+        hands = self.hand_history.latest(window) if window >= 1 else np.zeros((0, 6))
+        commands = self.history.latest(min(len(self.history), second))
+        bound = np.zeros(6)
+        for recent in (hands, commands):
+            if recent.shape[0] >= 3:
+                bound = np.maximum(bound, step_bounds(recent, recent.shape[0]))
+        velocity = hand_velocity(hands) if hands.shape[0] >= 2 else np.zeros(6)
+        offset = np.zeros(6)
+        offset[:3] = self.offset
+        p = self.params
+        shortest, longest = round(0.1 / self.sample_time), round(2.0 / self.sample_time)
+        self._hand_blend = Rejoin(
+            self.limiter.pose,
+            self.limiter.velocity,
+            self._hand_prev,  # type: ignore[arg-type]
+            velocity,
+            offset,
+            p.resume_blend_share * bound,
+            deceleration_mm_s2=p.hold_deceleration_mm_s2,
+            angular_deceleration_deg_s2=p.hold_angular_deceleration_deg_s2,
+            sample_time=self.sample_time,
+            shortest=shortest,
+            longest=longest,
+            durations=self._pair_durations(hands, commands, bound, offset),
+        )
+        self._hand_j = 0
+
+    def _pair_durations(
+        self, hands: np.ndarray, commands: np.ndarray, bound: np.ndarray, offset: np.ndarray
+    ) -> list[tuple[int, int]] | None:
+        """(D₁, D₂) per component: the hand-back pair's for the same gaps (None: too few poses).
+
+        The pair's own choice (:func:`transition_to_hand`), so a hand moving on a line gets
+        the very blend the hand-back gives it; the hand's measured state sizes only the
+        duration, the weight keeps the command between the robot's motion and the hand's.
+        """
+        if hands.shape[0] < 3 or commands.shape[0] < 3:
+            return None
+        pair = transition_to_hand(
+            commands[-3:],
+            hands[-min(hands.shape[0], 40) :],
+            offset,
+            bound=bound,
+            share=self.params.resume_blend_share,
+            sample_time=self.sample_time,
+        )
+        return [(int(b.fast.duration), int(b.slow.duration)) for b in pair.blends]  # type: ignore[union-attr]
+
     # -- hold --------------------------------------------------------------------------------
 
     def _start_hold(self, t: float, reason: str, out: list[ControllerEvent]) -> None:
@@ -718,13 +786,17 @@ class HandoverController:
         self._hold = None
         self._pending = None
         self._loss = None
-        # Tracking takes up the hand from where the robot stands, blending from the standstill.
-        reference = self._hand_prev if self._hand_prev is not None else hand
+        # Tracking takes up the hand from where the robot stands, blending from the standstill
+        # (the hand of the last command's cycle, if it was live then, else this one).
+        live = self.cycle - 1 - self._last_unreliable_cycle > 0
+        reference = self._hand_prev if live and self._hand_prev is not None else hand
+        self._hand_prev = reference
         self.offset = self.limiter.pose[:3] - reference[:3]
         self._orientation_offset = self.limiter.pose[3:] - reference[3:]
         self._anchored = True
         if self.params.resume_velocity_blend:
-            self._start_hand_blend()
+            self._start_rejoin()
+            self._orientation_offset = np.zeros(3)  # the blend closes the angles' gap
         out.append(
             ControllerEvent(
                 t,
@@ -833,9 +905,8 @@ class HandoverController:
         self._hand_blend = None
         self._anchored = True
         if returned:
-            self._start_hand_blend()
-            if self._hand_blend is not None:
-                self._orientation_offset = np.zeros(3)  # the blend closes the angles' gap
+            self._start_rejoin()
+            self._orientation_offset = np.zeros(3)  # the blend closes the angles' gap
         self._loss = None
 
     def _blend_onto_hand(
@@ -845,8 +916,11 @@ class HandoverController:
         blend = self._hand_blend
         target = self._target
         self._hand_j += 1
-        target[3:] = hand[3:]
-        blend.add_into(self._hand_j, target)  # type: ignore[union-attr]
+        if isinstance(blend, Rejoin):
+            blend.target_into(self._hand_j, hand, target)
+        else:
+            target[3:] = hand[3:]
+            blend.add_into(self._hand_j, target)  # type: ignore[union-attr]
         if self._hand_j >= blend.duration:  # type: ignore[union-attr]
             self._hand_blend = None  # from here on the hand itself, orientation included
             self._orientation_offset = np.zeros(3)
