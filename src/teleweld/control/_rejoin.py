@@ -42,6 +42,7 @@ at 250 mm/s), far inside the default 20 m/s²: the estimate sizes the duration o
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -82,8 +83,12 @@ def hand_velocity(hands: np.ndarray) -> np.ndarray:
     return (k @ hands) / float(k @ k)
 
 
+@functools.lru_cache(maxsize=64)
 def rejoin_weight(fast: int, slow: int) -> np.ndarray:
-    """W(k), k = 0 … D₂, of the catch-up pair over (D₁, D₂) (see the module docstring)."""
+    """W(k), k = 0 … D₂, of the catch-up pair over (D₁, D₂) (see the module docstring).
+
+    Read-only: one array per pair of durations, shared through the cache.
+    """
     pair = catch_up_from_gaps(
         0.0, -1.0, 0.0, budget=math.inf, shortest=fast, longest=slow, ratio=slow / fast
     )
@@ -93,6 +98,7 @@ def rejoin_weight(fast: int, slow: int) -> np.ndarray:
     weight = np.zeros(slow + 1)
     weight[1:] = 1.0 + pair.values(k) / k
     weight[-1] = 1.0
+    weight.flags.writeable = False
     return weight
 
 
