@@ -26,8 +26,9 @@ from pathlib import Path
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_control_handback import PARAMS, V
 
-from teleweld.control import HandoverController, rejoin_weight
+from teleweld.control import Footswitch, HandoverController, HoldRequest, rejoin_weight
 
 T = 0.004
 SETTLE = 10  # live cycles measured before the blend
@@ -166,3 +167,27 @@ def test_any_burst_pattern_keeps_the_command_between_the_robot_and_the_hand(
     )
     lost = range(400, 480) if returning else range(0, 12)
     check_rejoin(bursts, speed * direction, lost, 1100)
+
+
+def test_a_release_in_the_cycle_the_hand_comes_back_takes_the_offset_from_that_hand():
+    # Lost 0.4 s, held meanwhile, released in the very cycle the hand is back: the offset
+    # is the robot against this cycle's hand (the last live one is 0.4 s stale, V·0.4 s
+    # behind), so every step keeps the hold's a·T² and the limiter never acts (on main
+    # the stale offset was a 4 mm jump, clamped for 17 cycles).
+    start = np.array([100.0, 20.0, -30.0, 2.0, 10.0, -5.0])
+    lose, hold, back = 1000, 1010, 1100
+    controller = HandoverController(start, PARAMS)
+    commands, hands = [], []
+    for i in range(1, back + 700):
+        hand = start.copy()
+        hand[:3] += np.array([50.0, 0.0, 0.0]) + V * i * T
+        events = [HoldRequest(0.0)] if i == hold else []
+        events += [Footswitch(0.0)] if i == back else []
+        commands.append(controller.step(None if lose <= i < back else hand, events))
+        hands.append(hand)
+    c, h = np.array([cmd.pose for cmd in commands]), np.array(hands)
+    change = np.linalg.norm(np.diff(c[:, :3], 2, axis=0), axis=1)
+    assert change.max() <= PARAMS.hold_deceleration_mm_s2 * T * T * (1 + 1e-9)
+    assert not any(cmd.limited for cmd in commands)
+    offset = c[back - 2, :3] - h[back - 1, :3]  # the robot at rest, the hand come back
+    np.testing.assert_allclose(c[-1, :3] - h[-1, :3], offset, atol=1e-9)
