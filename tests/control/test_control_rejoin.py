@@ -24,11 +24,18 @@ hand-back pair's weight, teleweld.control.Rejoin). Truths independent of the con
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_control_handback import PARAMS, V
 
-from teleweld.control import Footswitch, HandoverController, HoldRequest, rejoin_weight
+from teleweld.control import (
+    Footswitch,
+    HandoverController,
+    HoldRequest,
+    hand_velocity,
+    rejoin_weight,
+)
 
 T = 0.004
 SETTLE = 10  # live cycles measured before the blend
@@ -191,3 +198,12 @@ def test_a_release_in_the_cycle_the_hand_comes_back_takes_the_offset_from_that_h
     assert not any(cmd.limited for cmd in commands)
     offset = c[back - 2, :3] - h[back - 1, :3]  # the robot at rest, the hand come back
     np.testing.assert_allclose(c[-1, :3] - h[-1, :3], offset, atol=1e-9)
+
+
+def test_the_hands_velocity_is_the_least_squares_lines_slope():
+    rng = np.random.default_rng(3)
+    hands = np.cumsum(rng.normal(0.2, 0.5, size=(12, 6)), axis=0)
+    expected = [np.polyfit(np.arange(12.0), hands[:, i], 1)[0] for i in range(6)]
+    np.testing.assert_allclose(hand_velocity(hands), expected, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="at least 2 poses"):
+        hand_velocity(hands[:1])
