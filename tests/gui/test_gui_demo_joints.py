@@ -100,11 +100,13 @@ def test_a_robot_kind_that_does_not_exist_is_refused(tmp_path):
 
 
 def test_a_robot_started_at_its_reach_holds_counts_and_never_jumps(tmp_path, monkeypatch):
-    # Started 3 mm below where the flange, pointing down at X = 445 mm, puts A5 on its
+    # Started 1 mm below where the flange, pointing down at X = 445 mm, puts A5 on its
     # +120 deg limit switch (Z = 1009.3 mm, tests/session/test_session_reach_tool.py): the
-    # seam climbs about 2 mm/s, so within seconds the robot cannot follow and holds.
+    # welder's first weave and tilt take A5 over it, so the robot cannot follow and holds.
+    # (3 mm below, only the start-up's lurch onto the jerky first poses ever reached it;
+    # the start-up now rejoins the hand without one.)
     real = _demo._robot_options
-    start = (445.0, 0.0, 1006.3, 180.0, 0.0, 180.0)
+    start = (445.0, 0.0, 1008.3, 180.0, 0.0, 180.0)
     monkeypatch.setattr(_demo, "_robot_options", lambda *a: {**real(*a), "start_pose": start})
     out = tmp_path / "demo"
     run = CliRunner().invoke(
