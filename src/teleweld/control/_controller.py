@@ -666,7 +666,14 @@ class HandoverController:
         )
         offset = np.zeros(6)
         offset[:3] = self.offset
-        self._hand_blend = transition_to_hand(
+        self._hand_blend = self._hand_pair(hands, commands, bound, offset)
+        self._hand_j = 0
+
+    def _hand_pair(
+        self, hands: np.ndarray, commands: np.ndarray, bound: np.ndarray, offset: np.ndarray
+    ) -> Transition:
+        """The hand-back's quintic pair from the last commands onto the last 40 hand poses."""
+        return transition_to_hand(
             commands[-3:],
             hands[-min(hands.shape[0], 40) :],
             offset,
@@ -674,7 +681,6 @@ class HandoverController:
             share=self.params.resume_blend_share,
             sample_time=self.sample_time,
         )
-        self._hand_j = 0
 
     def _start_rejoin(self) -> None:
         """The blend from the robot's own motion onto the hand plus ``offset`` (:class:`Rejoin`).
@@ -726,14 +732,7 @@ class HandoverController:
         """
         if hands.shape[0] < 3 or commands.shape[0] < 3:
             return None
-        pair = transition_to_hand(
-            commands[-3:],
-            hands[-min(hands.shape[0], 40) :],
-            offset,
-            bound=bound,
-            share=self.params.resume_blend_share,
-            sample_time=self.sample_time,
-        )
+        pair = self._hand_pair(hands, commands, bound, offset)
         return [(int(b.fast.duration), int(b.slow.duration)) for b in pair.blends]  # type: ignore[union-attr]
 
     # -- hold --------------------------------------------------------------------------------
