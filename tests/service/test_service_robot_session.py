@@ -76,6 +76,24 @@ def test_a_fast_sender_gets_real_time():
     assert "the robot sends every 2.76 ms, the configured cycle is 4 ms" in session.cycle_alarm()
 
 
+def test_queued_packets_read_back_to_back_are_no_fast_robot():
+    # A robot on its 4 ms cycle whose packets a stalled host read late: every 0.5 s the
+    # service is held off for 100 ms and then reads the 25 packets queued meanwhile back to
+    # back (50 us apart). Over any second the robot still sends every 4 ms, and the alarm
+    # must say nothing; a running mean of the intervals fell to 2.6 ms and cried wolf.
+    session = locked()
+    t_ns = 8 * MS
+    for k in range(3, 1500):
+        if k % 125 < 25:  # queued behind a stall of the reader
+            t_ns = 4 * (k - k % 125) * MS + 100 * MS + (k % 125) * 50_000
+        else:
+            t_ns = 4 * k * MS
+        session.advance(100 + 4 * k, t_ns)
+        if k % 64 == 0:
+            assert session.cycle_alarm() == "", k
+    assert session.cycle_estimate == pytest.approx(0.004, rel=0.01)
+
+
 @pytest.mark.parametrize(
     ("ipoc", "t_ns", "why"),
     [

@@ -42,6 +42,8 @@ caller's monotonic clock (ns):
 from __future__ import annotations
 
 import math
+import statistics
+from collections import deque
 
 __all__ = ["DELAY_RESYNC", "RobotSession", "SessionStep"]
 
@@ -52,7 +54,11 @@ _MAX_IPOC_STEP_MS = 1000
 _MAX_FOREIGN = 64
 _CYCLE_TOLERANCE = 0.2
 _CYCLE_MIN_SAMPLES = 64
-_CYCLE_ALPHA = 1.0 / 64.0
+_CYCLE_WINDOW = 128
+"""Arrival intervals whose median is the robot's measured cycle: a median, not a running mean,
+because a host that held the service off the CPU reads the robot's queued packets back to back
+(a 100 ms stall: one long interval and 25 short ones, which pulled a running mean to 2.6 ms
+and raised a false robot-cycle alarm); up to 63 of 128 such intervals leave the median alone."""
 
 
 class SessionStep:
@@ -123,7 +129,7 @@ class RobotSession:
         self.session = 0
         self.ipoc_step: int | None = None
         self.foreign: dict[str, int] = {}
-        self.cycle_estimate: float | None = None
+        self._intervals: deque[float] = deque(maxlen=_CYCLE_WINDOW)
         self.step = SessionStep()
         self._cycle_ns = cycle_time * 1e9
         self._candidates: dict[tuple, tuple[int, int, list[int]]] = {}
@@ -282,9 +288,7 @@ class RobotSession:
         self._robot_ns = max(self._robot_ns, robot_ns)
         step.t = self._t = t
         if not step.gap:
-            per = silent_ns / 1e9
-            est = self.cycle_estimate
-            self.cycle_estimate = per if est is None else est + _CYCLE_ALPHA * (per - est)
+            self._intervals.append(silent_ns / 1e9)
             self._samples += 1
         self._last_ipoc, self._last_ns = ipoc, t_ns
         return step
@@ -355,6 +359,11 @@ class RobotSession:
         else:
             self._track = (value, 1)
         return None
+
+    @property
+    def cycle_estimate(self) -> float | None:
+        """The robot's measured cycle (s): the median of its last arrival intervals."""
+        return statistics.median(self._intervals) if self._intervals else None
 
     def cycle_alarm(self) -> str:
         """Why the robot's cycle differs from the configured one (``""`` when it does not)."""
