@@ -136,7 +136,6 @@ class RobotSession:
         self._last_ipoc = 0
         self._last_ns = 0
         self._t = 0.0
-        self._samples = 0
         self._last_delay: int | None = None
         self._track: tuple[int, int] | None = None
         self._released: tuple | None = None
@@ -289,7 +288,6 @@ class RobotSession:
         step.t = self._t = t
         if not step.gap:
             self._intervals.append(silent_ns / 1e9)
-            self._samples += 1
         self._last_ipoc, self._last_ns = ipoc, t_ns
         return step
 
@@ -375,7 +373,7 @@ class RobotSession:
                 f"{c_ms:g} ms (KUKA: IPO_FAST 4 ms, IPO 12 ms)"
             )
         est = self.cycle_estimate
-        if est is None or self._samples < _CYCLE_MIN_SAMPLES:
+        if est is None or len(self._intervals) < _CYCLE_MIN_SAMPLES:
             return ""
         if abs(est - self.cycle_time) <= _CYCLE_TOLERANCE * self.cycle_time:
             return ""
