@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -69,9 +70,12 @@ def test_an_output_folder_that_cannot_be_written_is_refused_before_the_start(tmp
     assert "starting the cell" not in run.stdout  # nothing ran
 
 
-def _group(pgid: int) -> list[int]:
-    """The processes of a process group (from /proc: field 5 of stat is the group)."""
-    found = []
+def _proc_stats() -> Iterator[tuple[int, list[str]]]:
+    """(pid, the fields of /proc/pid/stat after the command name) of every process.
+
+    Read here, not through the service's own /proc reader, so that the tests count the
+    processes independently of the code they check.
+    """
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
@@ -79,10 +83,12 @@ def _group(pgid: int) -> list[int]:
             stat = (entry / "stat").read_text()
         except OSError:
             continue
-        fields = stat[stat.rindex(")") + 2 :].split()
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            found.append(int(entry.name))
-    return found
+        yield int(entry.name), stat[stat.rindex(")") + 2 :].split()
+
+
+def _group(pgid: int) -> list[int]:
+    """The processes of a process group (field 5 of stat is the group), zombies not."""
+    return [pid for pid, fields in _proc_stats() if int(fields[2]) == pgid and fields[0] != "Z"]
 
 
 def _stop_headless_demo(
@@ -166,18 +172,11 @@ def test_a_normal_headless_demo_ends_with_no_active_alarm_and_a_short_history(tm
 
 
 def _descendants(pid: int) -> list[int]:
-    """Every process below ``pid`` (from /proc: field 4 of stat is the parent), zombies not."""
+    """Every process below ``pid`` (field 4 of stat is the parent), zombies not."""
     parents: dict[int, list[int]] = {}
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2 :].split()
+    for child, fields in _proc_stats():
         if fields[0] != "Z":
-            parents.setdefault(int(fields[1]), []).append(int(entry.name))
+            parents.setdefault(int(fields[1]), []).append(child)
     found, todo = [], [pid]
     while todo:
         for child in parents.get(todo.pop(), []):
