@@ -449,11 +449,11 @@ class Extrapolator:
         info: dict[str, Any] = {"fit_window_s": p.fit_window_s}
         confidences = [periods[a].confidence for a in periods]
         info["confidence"] = min(confidences) if confidences else None
-        for estimate in list(periods.values())[:1]:  # what the default's choice says of itself
-            if hasattr(estimate, "rhythm"):
-                info["rhythm"] = estimate.rhythm
-            if hasattr(estimate, "phase_deviation"):
-                info["phase_tracked"] = estimate.phase_deviation is not None
+        choice = next(iter(periods.values()), None)  # the default's: one for all axes
+        if hasattr(choice, "rhythm"):
+            info["rhythm"] = choice.rhythm
+        if hasattr(choice, "phase_deviation"):
+            info["phase_tracked"] = choice.phase_deviation is not None
         return ExtrapolationModel(
             method=self.name,
             sample_time=p.sample_time,
