@@ -12,6 +12,7 @@ from teleweld.evaluate import (
     analyse_output,
     output_period,
     path_speed_profile_error,
+    repeat_misfit,
     shape_error,
     tremor_power_ratio,
 )
@@ -153,3 +154,40 @@ def test_bad_arguments_are_rejected_with_the_parameter_name():
         analyse_output(np.zeros((400, 2)), T, settle_samples=300)
     with pytest.raises(ValueError, match="periodic pattern"):
         shape_error(np.zeros((8, 2)), truth_of("line", width=0.0))
+
+
+def _random_stroke(rng, k, period):
+    """Line plus 12 harmonics of random phase, the fundamental's amplitude 1, the others' random
+    and falling as h^-0.8 … h^-2 (mm)."""
+    h = np.arange(1, 13)
+    amplitude = rng.normal(size=(2, 12)) / h ** rng.uniform(0.8, 2.0)
+    amplitude[:, 0] = 1.0
+    phase0 = rng.uniform(0.0, 2 * np.pi, (2, 12))
+    phase = 2 * np.pi * np.outer(k, h) / period
+    y, z = (4.0 * np.sin(phase + phase0[c]) @ amplitude[c] for c in range(2))
+    return np.column_stack([y - 0.03 * k * T, z + 3.9 * k * T])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_period_of_two_or_three_periods_of_a_sharp_shape_is_exact(seed):
+    # 2.05-3 periods of a line plus a many-harmonic shape, as the real track's outputs are
+    # read: the ACF peak read by a parabola missed such periods by up to 1.5 % (median 0.15 %
+    # over 200 shapes); the lag at which the output repeats itself does not miss.
+    rng = np.random.default_rng(seed)
+    for _ in range(8):
+        period = rng.uniform(300.0, 950.0)
+        k = np.arange(round(rng.uniform(2.05, 3.0) * period), dtype=float)
+        assert output_period(_random_stroke(rng, k, period)) == pytest.approx(period, rel=2e-4)
+
+
+def test_repeat_misfit_of_a_sinusoid_is_its_closed_form():
+    # r = A sin(wk): r(k+L) - r(k) has mean square A^2 (1 - cos wL) over whole periods.
+    period, amplitude = 200.0, 3.0
+    k = np.arange(40_201, dtype=float)
+    r = np.column_stack([amplitude * np.sin(2 * np.pi * k / period), 0.5 * k])  # + a line
+    for lag in (37.5, 100.0, 163.25):
+        expected = amplitude**2 * (1 - math.cos(2 * math.pi * lag / period))
+        assert repeat_misfit(r, lag) == pytest.approx(expected, rel=2e-3)
+    assert repeat_misfit(r, period) < 1e-6
+    with pytest.raises(ValueError, match="lag"):
+        repeat_misfit(r, 0.5)

@@ -319,11 +319,11 @@ def test_folding_recovers_one_period_of_a_closed_form_signal():
 def test_continuation_truth_of_a_travelling_zigzag():
     case = chirp_case(start_period_s=1.0, end_period_s=1.0, width_mm=12.0, noise_mm=0.0)
     truth = continuation_truth(case.continuation[:, 1:3], T)
-    # the harness's ACF period reads a triangle wave 0.2 % short (its cusp-shaped ACF peak);
-    # the same estimator measures every output, so the bias cancels in the period error
-    assert truth.period_samples * T == pytest.approx(1.0, rel=3e-3)
-    # folding nine periods with that 0.2 % short period smears the sharp tips by about 1.5 %
-    assert truth.width_mm == pytest.approx(12.0, rel=0.025)
+    # the lag at which the continuation repeats itself is the triangle's period (its ACF
+    # peak alone, cusp-shaped, read it 0.2 % short)
+    assert truth.period_samples * T == pytest.approx(1.0, rel=1e-5)
+    # folded at that period, the tips (between samples) lose at most a sample's travel
+    assert truth.width_mm == pytest.approx(12.0, rel=2e-3)
     np.testing.assert_allclose(truth.velocity, [0.0, 4.0], atol=0.05)
 
 
@@ -335,12 +335,16 @@ def test_chirp_holds_the_period_at_activation_after_the_window():
 
 
 class ContinuationOracle:
-    """A model that 'extrapolates' by replaying what the person really did next."""
+    """A model that 'extrapolates' by replaying what the person really did next.
+
+    ``recording`` is the same welder recorded for longer than the case's continuation (the
+    scoring reads an output beyond the continuation's end, after the settling time).
+    """
 
     mode = "pattern"
 
-    def __init__(self, case):
-        self.poses = case.poses[case.activation_index :]
+    def __init__(self, recording):
+        self.poses = recording.poses[recording.activation_index :]
 
     def horizon(self, k):
         return self.poses[np.asarray(k, dtype=int)]
@@ -348,10 +352,11 @@ class ContinuationOracle:
 
 def test_replaying_the_continuation_scores_no_period_and_no_shape_error():
     case = chirp_case(start_period_s=1.0, end_period_s=1.0, noise_mm=0.0, horizon_s=12.0)
+    longer = chirp_case(start_period_s=1.0, end_period_s=1.0, noise_mm=0.0, horizon_s=16.0)
     truth = continuation_truth(case.continuation[:, 1:3], T)
-    row = score_real(ContinuationOracle(case), case, truth)
-    assert abs(row["period_error_pct"]) < 0.2
-    assert row["shape_error_pct"] < 1.0
+    row = score_real(ContinuationOracle(longer), case, truth)
+    assert abs(row["period_error_pct"]) < 0.01
+    assert row["shape_error_pct"] < 0.1
     assert row["decision_correct"]
 
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from teleweld.evaluate._metrics import (
+    SETTLE_SAMPLES,
     align_periods,
     analyse_output,
     truth_at_activation,
@@ -286,7 +287,7 @@ def plot_shapes(
     activation_index: int,
     path: str | Path,
     *,
-    settle_samples: int = 250,
+    settle_samples: int = SETTLE_SAMPLES,
     title: str = "",
 ) -> Path:
     """One output period of each method against the true figure, phase-aligned (y-z).
@@ -382,7 +383,7 @@ def write_figures(
         window, model, weld.truth[ia:], out / "fig5_spline.png", title=f"Fig. 5 — paper, {label}"
     )
     figures.append(("fig5_spline.png", "Fig. 5: extrapolated path and the spline per axis"))
-    k = np.arange(round(config.horizon_s / T) + 1)
+    k = np.arange(round((config.settle_s + config.horizon_s) / T) + 1)
     outputs = {
         name: m.fit(weld.poses[: ia + 1]).horizon(k)  # type: ignore[attr-defined]
         for name, m in methods.items()

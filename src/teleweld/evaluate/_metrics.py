@@ -13,10 +13,14 @@ Conventions
   activation instant itself (the model's value there, which a blended model makes equal to the
   last measured sample).
 * Only y and z are scored (the weld plane); x and the angles are held by every method.
-* Transients of the blend die out within ``settle_samples`` (default 250 samples = 1 s:
-  e^(−τk) = e^(−5) for the paper's τ = 0.02); the period, speed, width, shape and path-speed
-  metrics use the output after it. Every method compared here forecasts "line + periodic
-  part", so any whole period after the settling time is representative.
+* Transients of the transition die out within ``settle_samples`` (:data:`SETTLE_SAMPLES`,
+  2.5 s: the default method's quintic transition lasts at most ``transition_max_s`` = 2 s,
+  the paper's blend e^(−τk) is e^(−12.5) for τ = 0.02); the period, speed, width, shape and
+  path-speed metrics use the output after it. Every method compared here forecasts "line +
+  periodic part", so any whole period after the settling time is representative, and the
+  output analysed is the model read over as many samples after settling as the scored
+  horizon has (a model is a function of k: it is read on beyond the horizon rather than
+  cut to its last seconds, where two or three periods of a slow weave are all that is left).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from scipy.signal import welch
 from teleweld.motion import SyntheticWeld, WeavePattern, travel_axis, weave_axis
 
 __all__ = [
+    "SETTLE_SAMPLES",
     "ActivationTruth",
     "OutputAnalysis",
     "activation_jump",
@@ -40,10 +45,15 @@ __all__ = [
     "excess_velocity_jump",
     "output_period",
     "path_speed_profile_error",
+    "repeat_misfit",
     "shape_error",
     "tremor_power_ratio",
     "truth_at_activation",
 ]
+
+SETTLE_SAMPLES = 625
+"""Samples after activation that the period and shape metrics skip (2.5 s at 4 ms): longer
+than any compared method's transition onto its model."""
 
 PHASE_POINTS = 512
 """Points per period on which shapes and path-speed profiles are compared."""
@@ -165,9 +175,16 @@ def output_period(yz: np.ndarray, *, min_lag: int = 25) -> float:
 
     The ACF of the detrended y and z (summed over both axes, divided by the overlap so every
     multiple of the period stands as high as the first) gives a first period P1: the first
-    local maximum whose value is at least 0.8 of the highest. The lag is then refined at the
-    peak nearest q·P1, with q the largest multiple whose overlap is still half the output,
-    by a parabola through the three samples around it: P = lag_q / q (q periods of lever arm).
+    local maximum whose value is at least 0.8 of the highest, and the peak nearest q·P1, q
+    the largest multiple whose overlap is still half the output. That peak is only a first
+    guess: on an output of two or three periods of a sharp shape, the overlap normalisation
+    and the travel left over by the line fit bend the ACF, and its peak (even refined by a
+    parabola) can miss q·P by a percent. The lag is therefore refined to where the output
+    repeats itself best (:func:`repeat_misfit`: the mean squared difference between the
+    output and itself shifted by the lag, the travel's constant offset removed), searched
+    within ±3 % of P1 around the peak: P = lag_q / q (q periods of lever arm). For an output
+    that is a line plus an exactly periodic part, the misfit is zero at q·P, so the period is
+    exact up to the linear interpolation between samples, whatever the shape.
 
     Parameters
     ----------
@@ -200,7 +217,55 @@ def output_period(yz: np.ndarray, *, min_lag: int = 25) -> float:
     q = max(1, int(max_lag // p1))
     lo, hi = max(1, round(q * p1 - 0.25 * p1)), min(max_lag - 1, round(q * p1 + 0.25 * p1))
     j = lo + int(np.argmax(psi[lo : hi + 1]))
-    return _parabolic_peak(psi, j) / q
+    return _least_misfit_lag(r, _parabolic_peak(psi, j), 0.03 * p1, max_lag) / q
+
+
+def repeat_misfit(r: np.ndarray, lag: float) -> float:
+    """How badly a signal repeats itself after ``lag`` samples.
+
+    Parameters
+    ----------
+    r : ndarray, shape (M, c)
+        The signal.
+    lag : float
+        The shift (samples, fractional: r(k + lag) by linear interpolation), 1 ≤ lag ≤ M − 3.
+
+    Returns
+    -------
+    float
+        mean over k of ‖d(k) − d̄‖², d(k) = r(k + lag) − r(k), d̄ its mean over k: zero for
+        a line plus a part that repeats every ``lag`` samples (the line's travel over the lag
+        is the constant d̄).
+    """
+    n = r.shape[0]
+    if not 1.0 <= lag <= n - 3:
+        raise ValueError(f"lag must be in [1, {n - 3}] samples, got {lag!r}")
+    whole = math.floor(lag)
+    frac = lag - whole
+    m = n - whole - 1
+    d = (1.0 - frac) * r[whole : whole + m] + frac * r[whole + 1 : whole + 1 + m] - r[:m]
+    d -= d.mean(axis=0)
+    return float(np.mean(np.sum(d * d, axis=1)))
+
+
+def _least_misfit_lag(r: np.ndarray, guess: float, reach: float, max_lag: int) -> float:
+    """The lag of least :func:`repeat_misfit` within ``reach`` of ``guess``.
+
+    A quarter-sample grid, then a bounded scalar minimisation between the grid minimum's
+    neighbours.
+    """
+    step = 0.25
+    lo, hi = max(1.0, guess - max(reach, 2.0)), min(float(max_lag), guess + max(reach, 2.0))
+    grid = np.arange(lo, hi + 0.5 * step, step)
+    misfit = np.array([repeat_misfit(r, float(lag)) for lag in grid])
+    i = int(np.argmin(misfit))
+    a, b = float(grid[max(0, i - 1)]), float(grid[min(grid.size - 1, i + 1)])
+    if b <= a:
+        return float(grid[i])
+    res = minimize_scalar(
+        lambda lag: repeat_misfit(r, lag), bounds=(a, b), method="bounded", options={"xatol": 1e-4}
+    )
+    return float(res.x)
 
 
 def _resample_period(signal: np.ndarray, start: float, period: float, n: int) -> np.ndarray:
@@ -516,7 +581,7 @@ def analyse_output(
     output_yz: np.ndarray,
     sample_time: float,
     *,
-    settle_samples: int = 250,
+    settle_samples: int = SETTLE_SAMPLES,
     fallback_period: float = math.nan,
     fallback_direction_deg: float = 0.0,
     n: int = PHASE_POINTS,

@@ -10,6 +10,7 @@ import numpy as np
 
 from teleweld.evaluate._metrics import (
     PHASE_POINTS,
+    SETTLE_SAMPLES,
     activation_jump,
     align_periods,
     analyse_output,
@@ -117,7 +118,11 @@ def continuation_truth(
 
 
 def score_real(
-    model: Any, case: RealCase, truth: ContinuationTruth, *, settle_samples: int = 250
+    model: Any,
+    case: RealCase,
+    truth: ContinuationTruth,
+    *,
+    settle_samples: int = SETTLE_SAMPLES,
 ) -> dict[str, Any]:
     """Score one fitted model against the continuation of a real case.
 
@@ -130,7 +135,8 @@ def score_real(
     truth : ContinuationTruth
         From :func:`continuation_truth` on ``case.continuation``.
     settle_samples : int
-        Samples after activation skipped by the period and shape metrics.
+        Samples after activation skipped by the period and shape metrics; the output they
+        read is the model over as many samples after them as the continuation has.
 
     Returns
     -------
@@ -154,8 +160,9 @@ def score_real(
         "true_period_s": truth.period_samples * T,
         "true_width_mm": truth.width_mm,
     }
+    settled = model.horizon(np.arange(settle_samples, settle_samples + horizon + 1))
     analysis = analyse_output(
-        out[:, 1:3], T, settle_samples=settle_samples, fallback_period=truth.period_samples
+        settled[:, 1:3], T, settle_samples=0, fallback_period=truth.period_samples
     )
     row["output_period_s"] = analysis.period_samples * T
     if is_pattern:

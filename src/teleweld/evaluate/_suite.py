@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from teleweld.evaluate._metrics import (
+    SETTLE_SAMPLES,
     activation_jump,
     activation_step_ratio,
     analyse_output,
@@ -96,7 +97,8 @@ class SuiteConfig:
     horizon_s : float
         Extrapolated time that is scored (s).
     settle_s : float
-        Time after activation skipped by the period/shape metrics (the blend's transient).
+        Time after activation skipped by the period/shape metrics (the transition onto the
+        model: the default's lasts at most 2 s).
     """
 
     patterns: tuple[str, ...]
@@ -105,7 +107,7 @@ class SuiteConfig:
     fit_window_s: float = 15.0
     activation_s: float = 30.0
     horizon_s: float = 30.0
-    settle_s: float = 1.0
+    settle_s: float = 2.5
     operator: dict[str, float] = field(default_factory=dict)
 
 
@@ -188,7 +190,7 @@ def evaluate_model(
     activation_index: int,
     fit_window_samples: int,
     horizon_samples: int,
-    settle_samples: int = 250,
+    settle_samples: int = SETTLE_SAMPLES,
 ) -> dict[str, Any]:
     """Score a fitted model on a synthetic weld: every metric, as a flat dict.
 
@@ -205,7 +207,8 @@ def evaluate_model(
     horizon_samples : int
         Samples extrapolated after activation.
     settle_samples : int
-        Samples skipped by the period and shape metrics.
+        Samples skipped by the period and shape metrics; the output they read is the model
+        over ``horizon_samples`` after them.
 
     Returns
     -------
@@ -224,9 +227,9 @@ def evaluate_model(
     p_jump, v_jump = activation_jump(measured, out, T)
     true_period = truth.period_s / T if truth.is_pattern else math.nan
     analysis = analyse_output(
-        out[:, 1:3],
+        model.horizon(np.arange(settle_samples, settle_samples + horizon_samples + 1))[:, 1:3],
         T,
-        settle_samples=settle_samples,
+        settle_samples=0,
         fallback_period=true_period,
         fallback_direction_deg=truth.direction_deg,
     )
