@@ -255,6 +255,8 @@ def _least_misfit_lag(r: np.ndarray, guess: float, reach: float, max_lag: int) -
     neighbours.
     """
     step = 0.25
+    # an ACF maximum at its search window's edge has a parabola vertex anywhere: clamp it
+    guess = min(max(guess, 1.0), float(max_lag))
     lo, hi = max(1.0, guess - max(reach, 2.0)), min(float(max_lag), guess + max(reach, 2.0))
     grid = np.arange(lo, hi + 0.5 * step, step)
     misfit = np.array([repeat_misfit(r, float(lag)) for lag in grid])
