@@ -72,7 +72,26 @@ def test_real_suite_scores_every_method_on_recorded_motion(tmp_path):
     # Each pattern source is scored on its own, refusals listed with their reasons.
     per_source = report.split("## Per source")[1].split("\n## ")[0]
     for source in patterns:
-        assert per_source.count(f"| {source} |") == 3  # period, shape and verdict tables
+        # period, shape and verdict tables, and two rows (period, shape) of the paired one
+        assert per_source.count(f"| {source} |") == 5
+    # The paired table's wins are the cases of results.csv where the default is the lower.
+    assert "### How sure: the default against the best peer, case by case" in per_source
+    for source, per in summary["paired"].items():
+        for key, c in per.items():
+            mine = {r["case"]: r[key] for r in rows if r["method"] == "teleweld"}
+            theirs = {r["case"]: r[key] for r in rows if r["method"] == c["peer"]}
+            pairs = [
+                (float(mine[case]), float(theirs[case]))
+                for case in mine
+                if case in theirs
+                and next(r["source"] for r in rows if r["case"] == case) == source
+                and mine[case] not in ("", "nan")
+                and theirs[case] not in ("", "nan")
+            ]
+            assert c["n"] == len(pairs), (source, key)
+            assert c["wins"] == sum(a < b for a, b in pairs), (source, key)
+            if c["low"] is not None:
+                assert c["low"] <= c["difference"] <= c["high"]
     assert "### Refusals, with their reasons" in per_source
     for m, items in summary["refusals"].items():
         for text in items:

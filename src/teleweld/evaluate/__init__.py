@@ -23,6 +23,7 @@ from teleweld.evaluate._metrics import (
     tremor_power_ratio,
     truth_at_activation,
 )
+from teleweld.evaluate._paired import PairedComparison, paired_comparison
 from teleweld.evaluate._peers import (
     PEERS,
     HoltWinters,
@@ -113,6 +114,7 @@ __all__ = [
     "ContinuationTruth",
     "HoltWinters",
     "OutputAnalysis",
+    "PairedComparison",
     "PeerModel",
     "RealCase",
     "RealDataUnavailableError",
@@ -142,6 +144,7 @@ __all__ = [
     "lasa_case",
     "load_real_track",
     "output_period",
+    "paired_comparison",
     "parse_geneactiv_csv",
     "parse_lasa_mat",
     "parse_polhemus_trial",

@@ -8,6 +8,7 @@ report, :func:`write_real_report`: the same files, scored against each case's co
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -16,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from teleweld.evaluate._paired import paired_comparison
 
 __all__ = [
     "METRICS",
@@ -593,6 +596,7 @@ def summarise_real(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         for source in sources
     }
     summary["default_per_source"] = default_per_source(summary["per_source"])
+    summary["paired"] = _paired_per_source(rows, summary["default_per_source"])
     summary["decisions"] = {
         m: {
             "wrong": sum(1 for r in rows if r["method"] == m and not r.get("decision_correct")),
@@ -650,12 +654,103 @@ def default_per_source(
     return out
 
 
+def _paired_per_source(
+    rows: Sequence[Mapping[str, Any]],
+    verdicts: Mapping[str, Mapping[str, Mapping[str, Any]]],
+    default: str = "teleweld",
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """Per source and metric: the default against the best peer, case by case.
+
+    :func:`~teleweld.evaluate.paired_comparison` over the source's pattern cases.
+
+    Returns
+    -------
+    dict
+        ``{source: {metric: {"peer", "n", "wins", "difference", "low", "high",
+        "confidence", "verdict"}}}`` (nan as None).
+    """
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for source, per in verdicts.items():
+        cases = list(
+            dict.fromkeys(
+                r["case"] for r in rows if r["source"] == source and r["kind"] == "pattern"
+            )
+        )
+        out[source] = {}
+        for key, verdict in per.items():
+            peer = verdict["peer"]
+            if peer is None:
+                continue
+
+            c = paired_comparison(
+                _case_errors(rows, default, key, cases), _case_errors(rows, peer, key, cases)
+            )
+            out[source][key] = {
+                "peer": peer,
+                **{
+                    k: (None if isinstance(v, float) and math.isnan(v) else v)
+                    for k, v in dataclasses.asdict(c).items()
+                },
+                "verdict": c.verdict,
+            }
+    return out
+
+
+def _case_errors(
+    rows: Sequence[Mapping[str, Any]], method: str, key: str, cases: Sequence[str]
+) -> list[float]:
+    """One method's ``key`` on each of ``cases``, in their order (nan where it has none)."""
+    found = {r["case"]: r.get(key) for r in rows if r["method"] == method}
+    return [_as_float(found.get(case)) for case in cases]
+
+
+def _as_float(value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _paired_lines(summary: Mapping[str, Any]) -> list[str]:
+    """How sure each per-source verdict is: wins and the bootstrap interval, per metric."""
+    paired = summary.get("paired", {})
+    if not paired:
+        return []
+    labels = {key: label.replace("|", "\\|") for key, _, label in _REAL_METRICS}
+    words = {
+        "ahead": "ahead",
+        "behind": "**behind**",
+        "open": "not settled by these cases",
+    }
+    lines = [
+        "### How sure: the default against the best peer, case by case",
+        "",
+        "Over the cases both scored: on how many the default's error was the lower, the "
+        "difference of the two medians (default − peer; negative: the default ahead) and its "
+        "90 % percentile-bootstrap interval over cases (each case resampled with both "
+        "results on it). Ahead or behind only where the whole interval is on one side of 0.",
+        "",
+        "| source | metric | best peer | wins / n | difference | 90 % interval | verdict |",
+        "|---|---|---|---:|---:|---|---|",
+    ]
+    for source, per in paired.items():
+        for key, c in per.items():
+            interval = "too few cases"
+            if c["low"] is not None:
+                interval = f"{_fmt(c['low'])} … {_fmt(c['high'])}"
+            lines.append(
+                f"| {source} | {labels[key]} | {c['peer']} | {c['wins']} / {c['n']} | "
+                f"{_fmt(c['difference'])} | {interval} | {words[c['verdict']]} |"
+            )
+    return [*lines, ""]
+
+
 def _verdict_lines(summary: Mapping[str, Any]) -> list[str]:
     """The default against the best peer per source, period and shape."""
     verdicts = summary.get("default_per_source", {})
     if not verdicts:
         return []
-    labels = {key: label for key, _, label in _REAL_METRICS}
+    labels = {key: label.replace("|", "\\|") for key, _, label in _REAL_METRICS}
     lines = [
         "### The default against every peer",
         "",
@@ -701,6 +796,7 @@ def _per_source_lines(summary: Mapping[str, Any]) -> list[str]:
             lines.append(f"| {source} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += _verdict_lines(summary)
+    lines += _paired_lines(summary)
     lines += ["### Refusals, with their reasons", ""]
     refusals = [(m, text) for m, items in summary["refusals"].items() for text in items]
     lines += [f"- {m}: {text}" for m, text in refusals] or ["- none"]

@@ -1,0 +1,67 @@
+"""The paired comparison of two methods' errors against truths known in closed form."""
+
+import math
+
+import numpy as np
+import pytest
+
+from teleweld.evaluate import paired_comparison
+
+
+def test_a_peer_worse_by_exactly_one_on_every_case_is_behind_by_one_for_certain():
+    default = np.array([3.0, 7.5, 1.2, 9.9, 4.4, 6.1])
+    result = paired_comparison(default, default + 1.0)
+    assert result.n == 6 and result.wins == 6
+    assert result.difference == pytest.approx(-1.0)
+    # every resample of the pairs differs by exactly 1 as well
+    assert result.low == pytest.approx(-1.0) and result.high == pytest.approx(-1.0)
+    assert result.verdict == "ahead"
+
+
+def test_cases_either_method_did_not_score_are_left_out():
+    default = [1.0, math.nan, 3.0, 4.0, 10.0]
+    peer = [2.0, 0.5, math.nan, 3.5, 12.0]
+    result = paired_comparison(default, peer)
+    # pairs (1, 2), (4, 3.5), (10, 12): medians 4 and 3.5, the default lower on two
+    assert result.n == 3 and result.wins == 2
+    assert math.isnan(result.low)  # three cases: no interval
+    assert result.difference == pytest.approx(0.5)
+
+
+def test_fewer_than_six_cases_give_no_interval():
+    result = paired_comparison([1.0, 2.0, 4.0, 5.0, 6.0], [2.0, 3.0, 5.0, 6.0, 7.0])
+    assert result.n == 5 and result.wins == 5
+    assert math.isnan(result.low) and math.isnan(result.high)
+    assert result.verdict == "open"
+    empty = paired_comparison([math.nan], [1.0])
+    assert empty.n == 0 and math.isnan(empty.difference)
+
+
+def test_the_interval_is_as_wide_as_the_statistic_really_varies_and_covers_the_truth():
+    # Cases of shared difficulty x, each method's own error on top: the two error
+    # distributions are shifts of each other by delta, so their medians differ by delta.
+    rng = np.random.default_rng(7)
+    delta, n = 0.4, 25
+
+    def draw():
+        x = rng.exponential(3.0, n)
+        return x + rng.normal(0.0, 1.0, n), x + delta + rng.normal(0.0, 1.0, n)
+
+    # the oracle: how the difference of medians varies over fresh sets of 25 cases
+    fresh = [np.median(a) - np.median(b) for a, b in (draw() for _ in range(4000))]
+    true_width = float(np.diff(np.quantile(fresh, [0.05, 0.95]))[0])
+    widths, covered, trials = [], 0, 160
+    for trial in range(trials):
+        r = paired_comparison(*draw(), resamples=1000, seed=trial)
+        widths.append(r.high - r.low)
+        covered += r.low <= -delta <= r.high
+    # a percentile interval of a median is a little wide (about 1.1x here, 95 % covered)
+    assert 0.8 <= np.mean(widths) / true_width <= 1.3
+    assert 0.80 <= covered / trials <= 0.99
+
+
+def test_bad_arguments_name_the_parameter():
+    with pytest.raises(ValueError, match="one length"):
+        paired_comparison([1.0, 2.0], [1.0])
+    with pytest.raises(ValueError, match="confidence"):
+        paired_comparison([1.0], [1.0], confidence=1.5)
