@@ -18,10 +18,12 @@ from teleweld.evaluate._metrics import (
     excess_velocity_jump,
     output_period,
     path_speed_profile_error,
+    repeat_misfit,
     shape_error,
     tremor_power_ratio,
     truth_at_activation,
 )
+from teleweld.evaluate._paired import PairedComparison, paired_comparison
 from teleweld.evaluate._peers import (
     PEERS,
     HoltWinters,
@@ -112,6 +114,7 @@ __all__ = [
     "ContinuationTruth",
     "HoltWinters",
     "OutputAnalysis",
+    "PairedComparison",
     "PeerModel",
     "RealCase",
     "RealDataUnavailableError",
@@ -141,6 +144,7 @@ __all__ = [
     "lasa_case",
     "load_real_track",
     "output_period",
+    "paired_comparison",
     "parse_geneactiv_csv",
     "parse_lasa_mat",
     "parse_polhemus_trial",
@@ -152,6 +156,7 @@ __all__ = [
     "real_report_notes",
     "real_report_sections",
     "register_peers",
+    "repeat_misfit",
     "resample_uniform",
     "rhythm_study",
     "run_case",
