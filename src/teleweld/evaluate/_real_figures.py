@@ -9,7 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from teleweld.evaluate._metrics import PHASE_POINTS, align_periods, analyse_output
+from teleweld.evaluate._metrics import (
+    PHASE_POINTS,
+    SETTLE_SAMPLES,
+    align_periods,
+    analyse_output,
+)
 from teleweld.evaluate._real_cases import RealCase
 from teleweld.evaluate._real_track import RealTrack, truth_of
 from teleweld.extrapolation import ExtrapolationError, Method
@@ -68,7 +73,12 @@ def _draw_case(
         ax.plot(k * T, y[:, 1], color="tab:red", lw=0.9, label=name)
         ax.set_ylabel("y (mm)")
         ax.legend(loc="upper right", fontsize=7, ncol=3)
-        analysis = analyse_output(y[:, 1:3], T, fallback_period=truth.period_samples)
+        # the output the score reads (score_real): the model over as many samples after
+        # settling as the continuation has, not the continuation's span minus the settling
+        settled = model.horizon(np.arange(SETTLE_SAMPLES, SETTLE_SAMPLES + k.size))
+        analysis = analyse_output(
+            settled[:, 1:3], T, settle_samples=0, fallback_period=truth.period_samples
+        )
         shift, _ = align_periods(analysis.period_yz, truth.shape)
         idx = (np.arange(PHASE_POINTS) + shift) % PHASE_POINTS
         pos = np.column_stack(
