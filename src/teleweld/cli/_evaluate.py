@@ -117,8 +117,9 @@ def evaluate(
         f"from {seed}; methods {', '.join(methods)}; {len(rows)} fits in {elapsed:.1f} s.",
         f"Fit window {next(iter(methods.values())).params.fit_window_s:g} s, activation at "
         f"{config.activation_s:g} s, {config.horizon_s:g} s of extrapolation scored against "
-        f"the truth at the activation sample; period, width, shape and speed metrics skip the "
-        f"first {config.settle_s:g} s (the blend). Medians and worst cases over all cases; "
+        "the truth at the activation sample; period, width, shape and speed metrics read the "
+        f"model over {config.horizon_s:g} s from {config.settle_s:g} s after activation (past "
+        "the transition onto the model). Medians and worst cases over all cases; "
         "errors a straight line does not have are left out (n counts the cases).",
     ]
     write_report(rows, output, title="teleweld evaluation", notes=notes, figures=drawn)

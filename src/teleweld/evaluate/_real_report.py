@@ -106,11 +106,12 @@ def real_report_notes(track: RealTrack, elapsed_s: float, fits: int) -> list[str
         f"shaping |\n|---|---|---|---:|---:|---|\n{table}",
         "Truth: what the person did next. Every method is fitted on the 15 s before the "
         "activation sample; the continuation after it is never seen by the fit. Its period is "
-        "the harness's ACF period of the continuation; its shape the mean of all its whole "
-        "periods folded onto one phase grid; the output's mean period, read over as many "
-        "samples as the continuation has after 2.5 s of settling (the transition onto the "
-        "model), is compared with it after the best cyclic phase alignment (RMS over the "
-        "continuation's width).",
+        "the lag at which the continuation repeats itself best (refined from its ACF peak); "
+        "its shape the mean of all its whole periods folded onto one phase grid. The output "
+        "is read over as many samples as the continuation has, after 2.5 s of settling (the "
+        "transition onto the model): its period by the same estimator, and its first whole "
+        "period compared with the truth's shape after the best cyclic phase alignment (RMS "
+        "over the continuation's width).",
         f"{fits} fits in {elapsed_s:.1f} s.",
         *track.notes,
     ]
