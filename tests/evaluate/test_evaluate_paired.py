@@ -18,6 +18,15 @@ def test_a_peer_worse_by_exactly_one_on_every_case_is_behind_by_one_for_certain(
     assert result.verdict == "ahead"
 
 
+def test_a_default_worse_on_every_case_is_behind_and_equal_results_give_a_point():
+    default = np.linspace(2.0, 9.0, 8)
+    behind = paired_comparison(default, default - 0.5)
+    assert behind.wins == 0 and behind.verdict == "behind"
+    assert behind.low == pytest.approx(0.5) and behind.high == pytest.approx(0.5)
+    same = paired_comparison(np.full(7, 3.0), np.full(7, 2.0))
+    assert (same.difference, same.low, same.high) == (1.0, 1.0, 1.0)
+
+
 def test_cases_either_method_did_not_score_are_left_out():
     default = [1.0, math.nan, 3.0, 4.0, 10.0]
     peer = [2.0, 0.5, math.nan, 3.5, 12.0]
@@ -65,3 +74,7 @@ def test_bad_arguments_name_the_parameter():
         paired_comparison([1.0, 2.0], [1.0])
     with pytest.raises(ValueError, match="confidence"):
         paired_comparison([1.0], [1.0], confidence=1.5)
+    with pytest.raises(ValueError, match="resamples"):
+        paired_comparison([1.0], [1.0], resamples=10)
+    with pytest.raises(ValueError, match="min_cases"):
+        paired_comparison([1.0], [1.0], min_cases=1)

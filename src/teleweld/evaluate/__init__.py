@@ -9,6 +9,7 @@ builds a peer exactly as it builds a core method.
 """
 
 from teleweld.evaluate._metrics import (
+    SETTLE_S,
     ActivationTruth,
     OutputAnalysis,
     activation_jump,
@@ -19,6 +20,7 @@ from teleweld.evaluate._metrics import (
     output_period,
     path_speed_profile_error,
     repeat_misfit,
+    settle_samples_at,
     shape_error,
     tremor_power_ratio,
     truth_at_activation,
@@ -106,6 +108,7 @@ __all__ = [
     "PEERS",
     "REAL_METHODS",
     "REAL_SOURCES",
+    "SETTLE_S",
     "STILL_SPEED_MM_S",
     "SUITES",
     "TRAVEL_MM_S",
@@ -164,6 +167,7 @@ __all__ = [
     "run_suite",
     "score_real",
     "sensor_case",
+    "settle_samples_at",
     "shape_error",
     "still_line_case",
     "still_part",

@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 
 from teleweld.evaluate._metrics import (
-    SETTLE_SAMPLES,
     align_periods,
     analyse_output,
     truth_at_activation,
@@ -287,7 +286,7 @@ def plot_shapes(
     activation_index: int,
     path: str | Path,
     *,
-    settle_samples: int = SETTLE_SAMPLES,
+    settle_samples: int | None = None,
     title: str = "",
 ) -> Path:
     """One output period of each method against the true figure, phase-aligned (y-z).
@@ -302,8 +301,8 @@ def plot_shapes(
         The activation sample.
     path : str or Path
         PNG to write.
-    settle_samples : int
-        Samples skipped after activation.
+    settle_samples : int, optional
+        Samples skipped after activation (default :data:`~teleweld.evaluate.SETTLE_S`).
     title : str
         Figure title.
 

@@ -13,9 +13,10 @@ Conventions
   activation instant itself (the model's value there, which a blended model makes equal to the
   last measured sample).
 * Only y and z are scored (the weld plane); x and the angles are held by every method.
-* Transients of the transition die out within ``settle_samples`` (:data:`SETTLE_SAMPLES`,
-  2.5 s: the default method's quintic transition lasts at most ``transition_max_s`` = 2 s,
-  the paper's blend e^(−τk) is e^(−12.5) for τ = 0.02); the period, speed, width, shape and
+* Transients of the transition die out within the settling time (:data:`SETTLE_S`, 2.5 s;
+  ``settle_samples`` at the output's sample time): the default method's quintic transition
+  lasts at most ``transition_max_s`` = 2 s, the paper's blend e^(−τk) at 4 ms is e^(−12.5)
+  for τ = 0.02 per sample. The period, speed, width, shape and
   path-speed metrics use the output after it. Every method compared here forecasts "line +
   periodic part", so any whole period after the settling time is representative, and the
   output analysed is the model read over as many samples after settling as the scored
@@ -35,7 +36,7 @@ from scipy.signal import welch
 from teleweld.motion import SyntheticWeld, WeavePattern, travel_axis, weave_axis
 
 __all__ = [
-    "SETTLE_SAMPLES",
+    "SETTLE_S",
     "ActivationTruth",
     "OutputAnalysis",
     "activation_jump",
@@ -51,9 +52,19 @@ __all__ = [
     "truth_at_activation",
 ]
 
-SETTLE_SAMPLES = 625
-"""Samples after activation that the period and shape metrics skip (2.5 s at 4 ms): longer
-than any compared method's transition onto its model."""
+SETTLE_S = 2.5
+"""Time after activation (s) that the period and shape metrics skip: longer than any compared
+method's transition onto its model (the default's lasts at most ``transition_max_s`` = 2 s).
+A method that is not "line + periodic part" after it would be scored on what it does later:
+every method compared here is."""
+
+
+def settle_samples_at(sample_time: float) -> int:
+    """:data:`SETTLE_S` in samples of ``sample_time`` (s)."""
+    if not sample_time > 0:
+        raise ValueError(f"sample_time must be > 0, got {sample_time!r}")
+    return round(SETTLE_S / sample_time)
+
 
 PHASE_POINTS = 512
 """Points per period on which shapes and path-speed profiles are compared."""
@@ -583,7 +594,7 @@ def analyse_output(
     output_yz: np.ndarray,
     sample_time: float,
     *,
-    settle_samples: int = SETTLE_SAMPLES,
+    settle_samples: int | None = None,
     fallback_period: float = math.nan,
     fallback_direction_deg: float = 0.0,
     n: int = PHASE_POINTS,
@@ -596,8 +607,9 @@ def analyse_output(
         y and z of the output from k = 0.
     sample_time : float
         T in seconds.
-    settle_samples : int
-        Samples skipped at the start (the blend's transient).
+    settle_samples : int, optional
+        Samples skipped at the start (the transition onto the model); by default
+        :data:`SETTLE_S` at ``sample_time``.
     fallback_period : float
         Period (samples) used to cut "one period" when the output has none of its own
         (a line output on a pattern is compared over the true period).
@@ -614,6 +626,8 @@ def analyse_output(
     yz = np.asarray(output_yz, dtype=float)
     if yz.ndim != 2 or yz.shape[1] != 2:
         raise ValueError(f"output_yz must have shape (M, 2), got {yz.shape}")
+    if settle_samples is None:
+        settle_samples = settle_samples_at(sample_time)
     if not 0 <= settle_samples < yz.shape[0] // 2:
         raise ValueError(
             f"settle_samples must be in [0, {yz.shape[0] // 2 - 1}] for {yz.shape[0]} samples, "

@@ -1,8 +1,8 @@
 """How sure a per-source verdict is: the default against a peer, case by case.
 
-A source of the real track holds 4 to 26 cases. Its median is a verdict on those cases, and
-a lead of 0.02 % of period or 0.2 % of width in a median of four walks says nothing about
-the next four. :func:`paired_comparison` puts beside each median verdict what the cases
+A source of the real track holds a few to a few dozen cases. Its median is a verdict on
+those cases, and a lead of 0.02 % of period or 0.2 % of width in a median of four walks says
+nothing about the next four. :func:`paired_comparison` puts beside each median verdict what the cases
 themselves say: on how many cases the default was the better, and how far the difference of
 the two medians could move had other cases of the same kind been recorded (the percentile
 bootstrap over cases, each case resampled with both methods' results on it, so that a hard
@@ -78,9 +78,9 @@ def paired_comparison(
     seed : int
         Seed of the resampling (the report is reproducible).
     min_cases : int
-        Fewest cases for an interval: below six, a resample of n cases takes one of only
-        C(2n − 1, n) ≤ 252 distinct sets, and a percentile interval of a median from so few
-        is no interval (four cases of one walk give four distinct medians).
+        Fewest cases for an interval (≥ 2): below six, a resample of n cases is one of only
+        C(2n − 1, n) ≤ 126 distinct multisets, and a percentile interval of a median from so
+        few is no interval (a resample of four cases has at most ten distinct medians).
 
     Returns
     -------
@@ -92,13 +92,17 @@ def paired_comparison(
         raise ValueError(f"need two sequences of one length, got {a.shape} and {b.shape}")
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    if resamples < 100:
+        raise ValueError(f"resamples must be >= 100, got {resamples!r}")
+    if min_cases < 2:
+        raise ValueError(f"min_cases must be >= 2, got {min_cases!r}")
     both = np.isfinite(a) & np.isfinite(b)
     a, b = a[both], b[both]
     if a.size == 0:
         return PairedComparison(0, 0, np.nan, np.nan, np.nan, confidence)
     difference = float(np.median(a) - np.median(b))
     low = high = np.nan
-    if a.size >= max(min_cases, 2):
+    if a.size >= min_cases:
         if np.all(a == a[0]) and np.all(b == b[0]):  # every resample gives the same
             low = high = difference
         else:
@@ -118,4 +122,5 @@ def paired_comparison(
 
 
 def _median_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """median(a) − median(b) along ``axis`` (vectorised for :func:`scipy.stats.bootstrap`)."""
     return np.median(a, axis=axis) - np.median(b, axis=axis)

@@ -11,9 +11,9 @@ import numpy as np
 
 from teleweld.evaluate._metrics import (
     PHASE_POINTS,
-    SETTLE_SAMPLES,
     align_periods,
     analyse_output,
+    settle_samples_at,
 )
 from teleweld.evaluate._real_cases import RealCase
 from teleweld.evaluate._real_track import RealTrack, truth_of
@@ -75,7 +75,8 @@ def _draw_case(
         ax.legend(loc="upper right", fontsize=7, ncol=3)
         # the output the score reads (score_real): the model over as many samples after
         # settling as the continuation has, not the continuation's span minus the settling
-        settled = model.horizon(np.arange(SETTLE_SAMPLES, SETTLE_SAMPLES + k.size))
+        settle = settle_samples_at(T)
+        settled = model.horizon(np.arange(settle, settle + k.size))
         analysis = analyse_output(
             settled[:, 1:3], T, settle_samples=0, fallback_period=truth.period_samples
         )

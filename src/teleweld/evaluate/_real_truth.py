@@ -10,11 +10,11 @@ import numpy as np
 
 from teleweld.evaluate._metrics import (
     PHASE_POINTS,
-    SETTLE_SAMPLES,
     activation_jump,
     align_periods,
     analyse_output,
     output_period,
+    settle_samples_at,
 )
 from teleweld.evaluate._real_cases import RealCase
 
@@ -122,7 +122,7 @@ def score_real(
     case: RealCase,
     truth: ContinuationTruth,
     *,
-    settle_samples: int = SETTLE_SAMPLES,
+    settle_samples: int | None = None,
 ) -> dict[str, Any]:
     """Score one fitted model against the continuation of a real case.
 
@@ -134,8 +134,9 @@ def score_real(
         The case.
     truth : ContinuationTruth
         From :func:`continuation_truth` on ``case.continuation``.
-    settle_samples : int
-        Samples after activation skipped by the period and shape metrics; the output they
+    settle_samples : int, optional
+        Samples after activation (default :data:`~teleweld.evaluate.SETTLE_S` at the case's
+        sample time) skipped by the period and shape metrics; the output they
         read is the model over as many samples after them as the continuation has.
 
     Returns
@@ -160,6 +161,8 @@ def score_real(
         "true_period_s": truth.period_samples * T,
         "true_width_mm": truth.width_mm,
     }
+    if settle_samples is None:
+        settle_samples = settle_samples_at(T)
     settled = model.horizon(np.arange(settle_samples, settle_samples + horizon + 1))
     analysis = analyse_output(
         settled[:, 1:3], T, settle_samples=0, fallback_period=truth.period_samples

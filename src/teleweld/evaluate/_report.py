@@ -681,7 +681,6 @@ def _paired_per_source(
             peer = verdict["peer"]
             if peer is None:
                 continue
-
             c = paired_comparison(
                 _case_errors(rows, default, key, cases), _case_errors(rows, peer, key, cases)
             )
@@ -728,7 +727,9 @@ def _paired_lines(summary: Mapping[str, Any]) -> list[str]:
         "Over the cases both scored: on how many the default's error was the lower, the "
         "difference of the two medians (default − peer; negative: the default ahead) and its "
         "90 % percentile-bootstrap interval over cases (each case resampled with both "
-        "results on it). Ahead or behind only where the whole interval is on one side of 0.",
+        "results on it). Ahead or behind only where the whole interval is on one side of 0. "
+        "The best peer is the one of lowest median, chosen on these same cases, which "
+        "leans a little towards 'behind'.",
         "",
         "| source | metric | best peer | wins / n | difference | 90 % interval | verdict |",
         "|---|---|---|---:|---:|---|---|",

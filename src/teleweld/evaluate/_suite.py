@@ -18,12 +18,13 @@ from typing import Any
 import numpy as np
 
 from teleweld.evaluate._metrics import (
-    SETTLE_SAMPLES,
+    SETTLE_S,
     activation_jump,
     activation_step_ratio,
     analyse_output,
     excess_velocity_jump,
     path_speed_profile_error,
+    settle_samples_at,
     shape_error,
     tremor_power_ratio,
     truth_at_activation,
@@ -107,7 +108,7 @@ class SuiteConfig:
     fit_window_s: float = 15.0
     activation_s: float = 30.0
     horizon_s: float = 30.0
-    settle_s: float = 2.5
+    settle_s: float = SETTLE_S
     operator: dict[str, float] = field(default_factory=dict)
 
 
@@ -190,7 +191,7 @@ def evaluate_model(
     activation_index: int,
     fit_window_samples: int,
     horizon_samples: int,
-    settle_samples: int = SETTLE_SAMPLES,
+    settle_samples: int | None = None,
 ) -> dict[str, Any]:
     """Score a fitted model on a synthetic weld: every metric, as a flat dict.
 
@@ -206,9 +207,10 @@ def evaluate_model(
         Samples of the fit window (the input of the tremor ratio).
     horizon_samples : int
         Samples extrapolated after activation.
-    settle_samples : int
-        Samples skipped by the period and shape metrics; the output they read is the model
-        over ``horizon_samples`` after them.
+    settle_samples : int, optional
+        Samples skipped by the period and shape metrics (default
+        :data:`~teleweld.evaluate.SETTLE_S` at the weld's sample time); the output they read
+        is the model over ``horizon_samples`` after them.
 
     Returns
     -------
@@ -221,6 +223,8 @@ def evaluate_model(
     """
     truth = truth_at_activation(weld, activation_index)
     T = weld.sample_time
+    if settle_samples is None:
+        settle_samples = settle_samples_at(T)
     k = np.arange(horizon_samples + 1)
     out = model.horizon(k)
     measured = weld.poses[activation_index - fit_window_samples + 1 : activation_index + 1]
