@@ -3,11 +3,10 @@
 A source of the real track holds a few to a few dozen cases. Its median is a verdict on
 those cases, and a lead of 0.02 % of period or 0.2 % of width in a median of four walks says
 nothing about the next four. :func:`paired_comparison` puts beside each median verdict what
-the cases
-themselves say: on how many cases the default was the better, and how far the difference of
-the two medians could move had other cases of the same kind been recorded (the percentile
-bootstrap over cases, each case resampled with both methods' results on it, so that a hard
-case counts against both).
+the cases themselves say: on how many cases the default was the better, and how far the
+difference of the two medians could move had other cases of the same kind been recorded (the
+percentile bootstrap over cases, each case resampled with both methods' results on it, so
+that a hard case counts against both).
 """
 
 from __future__ import annotations
