@@ -265,6 +265,18 @@ def test_each_refusal_of_the_controller_speaks_in_units_and_says_what_to_do(name
         drive.c.close()
 
 
+def test_a_second_press_while_fitting_says_the_longest_the_switch_can_still_take():
+    # The switch comes fit_delay_cycles after the press, or once the fit is done, and a fit
+    # not done 1 s after that is refused: one cycle after the press, (delay - 1) cycles + 1 s.
+    drive = Drive(fit_delay_cycles=10, fit_worker="inline")
+    try:
+        _already_fitting(drive)
+        (ms,) = re.findall(r"within (\d+) ms", drive.only_refusal())
+        assert int(ms) == round(((10 - 1) * T + 1.0) * 1e3)
+    finally:
+        drive.c.close()
+
+
 def test_every_refusal_site_of_the_controller_has_a_driven_case():
     source = Path(controller_module.__file__).read_text()
     sites = source.count("self._refuse(") + source.count("EventKind.REFUSED,")

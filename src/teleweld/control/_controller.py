@@ -38,11 +38,11 @@ Deviations from the paper, each on purpose:
   √e_max (0.45°).
 - The fit does not run inside a cycle (``fit_delay_cycles``): the press snapshots the fit
   window (activation sample = the last command before the press) and a worker thread fits
-  it while the robot keeps tracking; d cycles later the controller switches, evaluating the
-  model from k = d on, plus a correction that makes the switch continuous in position and
-  velocity with the command actually sent meanwhile:
-  c_j = Δp·e^(−τj) + (Δv + τ·Δp)·j·e^(−λj), Δp and Δv the position and per-cycle velocity
-  differences at the switch. No cycle waits for a fit.
+  it while the robot keeps tracking; d cycles later (or in the first cycle after the fit is
+  done, if it takes longer) the controller switches, evaluating the model from the cycles
+  passed since the snapshot on, through a C2 transition (``transition_onto``) from the
+  command actually sent meanwhile, within the hand's own per-step velocity change over its
+  last second. No cycle waits for a fit.
 """
 
 from __future__ import annotations
@@ -124,8 +124,11 @@ class ControllerParams:
     fit_delay_cycles : int
         The fit runs outside the 4 ms cycle: the press takes a snapshot of the fit window and
         hands it to a worker thread, the robot keeps tracking, and the switch to the
-        extrapolation happens this many cycles after the press (10: 40 ms, far more than a
-        fit takes), re-blended to the command of that cycle (see the module docstring).
+        extrapolation happens this many cycles after the press (10: 40 ms) or, where the fit
+        takes longer (the default method's median is about 35 ms on a 2-core machine, its
+        p99 a few hundred under load), in the first cycle after it is done, re-blended to
+        the command of that cycle (see the module docstring); a fit not done 1 s after that
+        is refused.
         0 fits inside the press cycle, as the paper does.
     fit_worker : {"inline", "thread", "process"}
         Where the fit runs. ``"process"`` (started with the controller) keeps it off the
@@ -418,7 +421,10 @@ class HandoverController:
 
     def _press(self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]) -> None:
         if self.state is ControlState.TRACKING and self._pending is not None:
-            self._refuse(t, "already fitting: the switch follows within 40 ms", out)
+            _, _, switch_cycle, _ = self._pending
+            left = max(0, switch_cycle + _FIT_TIMEOUT_CYCLES - self.cycle)
+            ms = math.ceil(left * self.sample_time * 1e3)
+            self._refuse(t, f"already fitting: the switch follows within {ms} ms", out)
         elif self.state is ControlState.TRACKING:
             self._start_extrapolation(t, out)
         elif self.state is ControlState.EXTRAPOLATING:
