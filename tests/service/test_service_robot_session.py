@@ -94,6 +94,37 @@ def test_queued_packets_read_back_to_back_are_no_fast_robot():
     assert session.cycle_estimate == pytest.approx(0.004, rel=0.01)
 
 
+def test_sender_stalls_on_a_4_ms_cycle_are_no_other_cycle():
+    # A 4 ms robot (arrivals 1.5 ms early and late in turn, one packet in 100 lost) whose
+    # sender stalls twice and goes on with its next IPOC, no catch-up: 0.3 s, below the
+    # 0.5 s timeout, adds 0.3 s to the 512 steps' 2.048 s (15 %, under the 20 %); 0.9 s is
+    # beyond it, a resumed session, not a cycle. Nothing else is off the 4 ms grid.
+    session = locked(timeout_s=0.5)
+    shift = 0
+    for k in range(3, 4000):
+        shift += {1550: 300, 2550: 900}.get(k, 0) * MS
+        if k % 100 == 0:
+            continue  # lost on the way
+        jitter = 3 * MS // 2 if k % 2 else -3 * MS // 2
+        session.advance(100 + 4 * k, 4 * k * MS + shift + jitter, 0)
+        if k % 64 == 0:
+            assert session.cycle_alarm() == "", k
+    assert session.resumed == 1
+    assert session.cycle_estimate == pytest.approx(0.004, rel=0.01)
+
+
+def test_a_robot_slower_on_average_is_named_with_its_cycle():
+    # IPOC +4 per packet, but the packets come 4, 4, 4 and 20 ms apart: 32 ms per four
+    # steps, 8 ms per step, twice the configured cycle. The typical interval (4 ms, the
+    # median) is no measure of that; the steps' time is.
+    session = locked()
+    t_ns = 8 * MS
+    for k in range(3, 1000):
+        t_ns += (20 if k % 4 == 3 else 4) * MS
+        session.advance(100 + 4 * k, t_ns)
+    assert "the robot sends every 8.00 ms, the configured cycle is 4 ms" in session.cycle_alarm()
+
+
 @pytest.mark.parametrize(
     ("ipoc", "t_ns", "why"),
     [

@@ -25,10 +25,11 @@ caller's monotonic clock (ns):
   is deterministic, replayable); a 2.76 ms sender claiming 4 ms gets real time, and the
   cell's controller, which steps at most once per packet and only when its next step is
   due on this time, moves no faster than its limits in mm/s. The robot's cycle is also
-  estimated from the clock over packets whose IPOC advanced by one step; one differing by
-  more than 20 % from the configured one is a condition the cell raises as an alarm naming
-  both. The IPOC's own step is learnt in the handshake: ``cycle_time`` in ms (KUKA), or 1
-  (a cycle counter, as FZI's simulator sends).
+  measured on the clock: the time its last 512 IPOC steps took (arrival to arrival, a
+  packet whose IPOC advanced by n steps counting n; a silence beyond ``timeout_s`` left
+  out), divided by 512; one differing by more than 20 % from the configured one is a
+  condition the cell raises as an alarm naming both. The IPOC's own step is learnt in the
+  handshake: ``cycle_time`` in ms (KUKA), or 1 (a cycle counter, as FZI's simulator sends).
 * **Delay.** The robot's late count is believed only as a monotonic counter that grows by
   at most the robot cycles elapsed since its previous packet; anything else is refused
   and counted (one ``<Delay D="1e18">`` cannot make it look stopped, one ``D="0"`` cannot
@@ -42,7 +43,6 @@ caller's monotonic clock (ns):
 from __future__ import annotations
 
 import math
-import statistics
 from collections import deque
 
 __all__ = ["DELAY_RESYNC", "RobotSession", "SessionStep"]
@@ -53,12 +53,19 @@ DELAY_RESYNC = 8
 _MAX_IPOC_STEP_MS = 1000
 _MAX_FOREIGN = 64
 _CYCLE_TOLERANCE = 0.2
-_CYCLE_MIN_SAMPLES = 64
-_CYCLE_WINDOW = 128
-"""Arrival intervals whose median is the robot's measured cycle: a median, not a running mean,
-because a host that held the service off the CPU reads the robot's queued packets back to back
-(a 100 ms stall: one long interval and 25 short ones, which pulled a running mean to 2.6 ms
-and raised a false robot-cycle alarm); up to 63 of 128 such intervals leave the median alone."""
+_CYCLE_WINDOW = 512
+"""IPOC steps over which the robot's cycle is measured: their total time over their number.
+
+A rate, neither a running mean of the intervals nor their median. A host that held the
+service off the CPU for 100 ms reads the robot's queued packets back to back (one long
+interval and 25 short ones): a running mean fell to 2.6 ms and raised a false robot-cycle
+alarm; the steps' total time is the same as without the stall, and a stall moves it by its
+own length over the window's (0.1 s of 2 s, 5 %: a stall must last 0.41 s to reach the 20 %).
+The median of the intervals took the typical interval for the rate: a 4 ms robot whose packets
+arrive 1 ms and 7 ms apart read 5.9 to 7 ms as soon as the long intervals outnumbered the short
+ones (one stall of its sender, one pair read together: false alarm), and a robot sending
+every 8 ms on average, four packets 4, 4, 4 and 20 ms apart, read 4 ms (missed alarm).
+Judged only once the window is full (2 s at 4 ms, 6 s at 12 ms)."""
 
 
 class SessionStep:
@@ -129,7 +136,11 @@ class RobotSession:
         self.session = 0
         self.ipoc_step: int | None = None
         self.foreign: dict[str, int] = {}
-        self._intervals: deque[float] = deque(maxlen=_CYCLE_WINDOW)
+        self._intervals: deque[tuple[int, int]] = deque()
+        """(ns, IPOC steps) from each packet's arrival to the next one's, the last
+        :data:`_CYCLE_WINDOW` steps."""
+        self._window_ns = 0
+        self._window_steps = 0
         self.step = SessionStep()
         self._cycle_ns = cycle_time * 1e9
         self._candidates: dict[tuple, tuple[int, int, list[int]]] = {}
@@ -286,10 +297,21 @@ class RobotSession:
         t = self._t + max(0, robot_ns - self._robot_ns) / 1e9
         self._robot_ns = max(self._robot_ns, robot_ns)
         step.t = self._t = t
-        if not step.gap:
-            self._intervals.append(silent_ns / 1e9)
+        if not resumed:
+            self._measure(silent_ns, cycles)
         self._last_ipoc, self._last_ns = ipoc, t_ns
         return step
+
+    def _measure(self, elapsed_ns: int, steps: int) -> None:
+        """Add one interval to the cycle's window, dropping what falls out of its steps."""
+        window = self._intervals
+        window.append((elapsed_ns, steps))
+        self._window_ns += elapsed_ns
+        self._window_steps += steps
+        while self._window_steps - window[0][1] >= _CYCLE_WINDOW:
+            old_ns, old_steps = window.popleft()
+            self._window_ns -= old_ns
+            self._window_steps -= old_steps
 
     def _still_running(self, delta: int, unit: int, delay: int | None) -> str:
         """Why a robot silent beyond the timeout is still in its RSI session (``""``: not).
@@ -360,8 +382,10 @@ class RobotSession:
 
     @property
     def cycle_estimate(self) -> float | None:
-        """The robot's measured cycle (s): the median of its last arrival intervals."""
-        return statistics.median(self._intervals) if self._intervals else None
+        """The robot's measured cycle (s): its last IPOC steps' time over their number."""
+        if not self._window_steps:
+            return None
+        return self._window_ns / self._window_steps / 1e9
 
     def cycle_alarm(self) -> str:
         """Why the robot's cycle differs from the configured one (``""`` when it does not)."""
@@ -373,7 +397,7 @@ class RobotSession:
                 f"{c_ms:g} ms (KUKA: IPO_FAST 4 ms, IPO 12 ms)"
             )
         est = self.cycle_estimate
-        if est is None or len(self._intervals) < _CYCLE_MIN_SAMPLES:
+        if est is None or self._window_steps < _CYCLE_WINDOW:
             return ""
         if abs(est - self.cycle_time) <= _CYCLE_TOLERANCE * self.cycle_time:
             return ""
