@@ -4,6 +4,8 @@ Prints the demo's children before, its exit code and last lines, and any process
 cell left alive afterwards (it should leave none).
 
     .venv/bin/python benchmarks/attack_live/demo_kill.py [robot-sim|serve|pose-sim|fit] [AFTER_S]
+        [joints|pose]   (the demo's --robot: the simulator drives the KR 6 R900's joints, or
+                         is the bare stand-in; default joints)
 """
 
 from __future__ import annotations
@@ -64,10 +66,21 @@ def pick(which: str, pids: list[int]) -> int | None:
 def main() -> int:
     which = sys.argv[1] if len(sys.argv) > 1 else "robot-sim"
     after = float(sys.argv[2]) if len(sys.argv) > 2 else 10.0
+    robot = sys.argv[3] if len(sys.argv) > 3 else "joints"
     outdir = tempfile.mkdtemp(prefix="attack-demo-")
     log = open(f"{outdir}/demo.txt", "w")  # a file: orphans holding a pipe would hang us
     demo = subprocess.Popen(
-        [str(BIN), "demo", "--headless", "--duration", "40", "--output-dir", outdir],
+        [
+            str(BIN),
+            "demo",
+            "--headless",
+            "--duration",
+            "40",
+            "--robot",
+            robot,
+            "--output-dir",
+            outdir,
+        ],
         stdout=log,
         stderr=subprocess.STDOUT,
     )
@@ -89,6 +102,7 @@ def main() -> int:
         json.dumps(
             {
                 "killed": which,
+                "robot": robot,
                 "victim": victim,
                 "children": [a[:120] for _p, a in children],
                 "exit": demo.returncode,
