@@ -62,10 +62,13 @@ def _delay(k: int) -> int:
 class HandScript:
     """Stands in for the pose socket: a frame every 20 ms of a hand moving at SPEED in y."""
 
-    def drain(self, cycle_input: CycleInput, t_read: float) -> None:
+    def drain_before_reply(self, cycle_input: CycleInput, t_read: float) -> None:
         k = round(t_read / DT)
         if k % 5 == 0:
             cycle_input.add_frame(t_read, t_read, (150.0, SPEED * t_read, 0.0, 0.0, 15.0, 0.0))
+
+    def drain_after_reply(self, t_read: float) -> None:
+        """Nothing waits after the reply: the script's one frame was read before it."""
 
 
 def test_rsi_link_records_the_robots_clock_pose_and_late_count(tmp_path):

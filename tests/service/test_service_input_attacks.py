@@ -239,3 +239,39 @@ def test_telemetry_stays_strict_json_and_counts_what_was_dropped_and_from_whom()
     assert rejected == 8  # the six absurd frames' kinds, each refused by the filter's gates
     assert last["filter_accepted"] == summary.pose["filter"]["accepted"] > 0
     assert summary.pose["refused_from"] and all(":" in a for a in summary.pose["refused_from"])
+
+
+def test_a_flood_waiting_at_a_robot_packet_is_read_after_the_reply_not_before():
+    """What the telemetry of each cycle (sent after the reply) counts as read so far."""
+    from teleweld.service._inputs import BEFORE_REPLY, MAX_PER_CYCLE
+
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    receiver.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+    receiver.settimeout(1.0)
+    flood = 300
+    with running(keyed_config(telemetry_port=receiver.getsockname()[1])) as (client, service, _):
+        flooder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        client.exchange(0)  # the first drain: the start-up backlog
+        client.exchange(4)
+        for _ in range(flood):  # queued between two robot packets
+            flooder.sendto(b"junk", service.addresses["pose"])
+        time.sleep(0.2)
+        for k in (2, 3, 4):
+            client.exchange(4 * k)
+        flooder.close()
+    received = []
+    try:
+        while True:
+            body = unseal(KEY, "telemetry", receiver.recv(65536))
+            received.append(json.loads(body)["link"]["inputs"]["pose_received"])
+    except TimeoutError:
+        pass
+    receiver.close()
+    # telemetry of the cycles at 4, 8, 12 and 16 ms: the flood arrived before the one at 8
+    before, *flooded = received[-4:]
+    assert np.diff([before, *flooded]).tolist() == [
+        BEFORE_REPLY,  # read before the reply at 8 ms; the rest of its budget after it
+        MAX_PER_CYCLE,  # 248 of the 8 ms cycle after its telemetry, 8 of the 12 ms before
+        flood - MAX_PER_CYCLE - BEFORE_REPLY,  # the last 36
+    ]

@@ -2,10 +2,16 @@
 
 :class:`InputSockets` drains both non-blocking sockets completely once per cycle (bounded:
 at most :data:`MAX_PER_CYCLE` datagrams per socket and cycle; a cycle that hits the bound
-is counted as ``budget_exhausted``), admits each datagram through a
-:class:`teleweld.wire.InputGate` (size, MAC, parse, replay window, per-source rate,
-``docs/security.md``), takes a press once per ``(source, seq)`` and hands frames and presses
-to a :class:`~teleweld.cell.CycleInput`, stamped with the cycle's time.
+is counted as ``budget_exhausted``), in two parts: at most :data:`BEFORE_REPLY` before the
+cycle's reply (what arrived since the last cycle: a camera sends one frame per cycle or
+less), the rest of the budget after the reply is sent, held for the next cycle and handed
+to it, stamped with its time, as if read then (as they would have been: the session log's
+replay reads every frame at its cycle's time). A flood on an input port then costs the
+robot's replies nothing but the few datagrams read before them; the genuine frames it
+buries reach the cell one cycle (4 ms) later. It admits
+each datagram through a :class:`teleweld.wire.InputGate` (size, MAC, parse, replay window,
+per-source rate, ``docs/security.md``), takes a press once per ``(source, seq)`` and hands
+frames and presses to a :class:`~teleweld.cell.CycleInput`, stamped with the cycle's time.
 
 Every refusal is counted by reason and by sender (the sender's address before the datagram
 is authenticated: a forged ``source`` is never believed), and logged at most once per
@@ -26,13 +32,17 @@ from typing import Any
 from teleweld.cell import CycleInput
 from teleweld.wire import InputGate, InputRefusedError
 
-__all__ = ["ADMITTED_STRIKES", "FLOOD_STRIKES", "MAX_PER_CYCLE", "InputSockets"]
+__all__ = ["ADMITTED_STRIKES", "BEFORE_REPLY", "FLOOD_STRIKES", "MAX_PER_CYCLE", "InputSockets"]
 
 _log = logging.getLogger("teleweld.service")
 
 MAX_PER_CYCLE = 256
 """Datagrams read per socket and cycle at most (a flooder's costs about 1 µs, a bad MAC 4:
 about 1 ms of the 4 ms cycle per port at worst; a camera sends one per cycle or less)."""
+BEFORE_REPLY = 8
+"""Datagrams read per socket before a cycle's reply; the rest of :data:`MAX_PER_CYCLE` after
+it. Eight covers a camera's frame and a press with their repeats; under a flood, draining the
+whole budget before the reply took 0.4-0.7 ms of the cycle and made replies late."""
 FLOOD_STRIKES = 50
 """Refusals per second after which a never-admitted sender address is shunned."""
 ADMITTED_STRIKES = 200
@@ -115,19 +125,31 @@ class _Port:
             )
             self._last_log, self._unlogged = now, 0
 
-    def datagrams(self, sock: socket.socket, limit: int) -> Iterator[tuple[bytes, Any]]:
-        """What is waiting on ``sock``, at most ``limit`` datagrams, counted."""
+    def datagrams(
+        self, sock: socket.socket, limit: int, *, last: bool = True
+    ) -> Iterator[tuple[bytes, Any]]:
+        """What is waiting on ``sock``, at most ``limit`` datagrams, counted.
+
+        ``last``: this read ends the cycle's budget (reaching ``limit`` then counts as
+        ``budget_exhausted``); False for the part read before the reply.
+        """
         for _ in range(limit):
             item = _recv(sock)
             if item is None:
                 return
             self.counts["received"] += 1
             yield item
-        self.counts["budget_exhausted"] += 1
+        if last:
+            self.counts["budget_exhausted"] += 1
 
-    def messages(self, sock: socket.socket, now: float) -> Iterator[tuple[Any, Any]]:
-        """The datagrams on ``sock`` that pass the gate, with their sender (refusals counted)."""
-        for datagram, address in self.datagrams(sock, MAX_PER_CYCLE):
+    def messages(
+        self, sock: socket.socket, now: float, limit: int = MAX_PER_CYCLE, *, last: bool = True
+    ) -> Iterator[tuple[Any, Any]]:
+        """The datagrams on ``sock`` that pass the gate, with their sender (refusals counted).
+
+        At most ``limit`` read; ``last`` as for :meth:`datagrams`.
+        """
+        for datagram, address in self.datagrams(sock, limit, last=last):
             if self.shunned(address, now):
                 continue
             try:
@@ -197,19 +219,70 @@ class InputSockets:
         self._started = False
         self.discard_backlog()
         self._seen: dict[str, tuple[list[int], set[int]]] = {}
+        self._read = (0, 0)  # datagrams received per port when this cycle's drain began
+        self._held = CycleInput()  # read after the last reply: the next cycle's
 
     def drain(self, cycle_input: CycleInput, t_read: float) -> None:
-        """Move what has arrived into ``cycle_input``, read at ``t_read`` (the cycle's time)."""
-        now = self._clock()
+        """Move what has arrived into ``cycle_input``, read at ``t_read`` (the cycle's time).
+
+        The whole cycle's budget at once, for a caller without a reply in between:
+        :meth:`drain_before_reply`, :meth:`drain_after_reply`, and what that held.
+        """
+        self.drain_before_reply(cycle_input, t_read)
+        self.drain_after_reply(t_read)
+        self._hand_held(cycle_input, t_read)
+
+    def drain_before_reply(self, cycle_input: CycleInput, t_read: float) -> None:
+        """Start a cycle: what the last reply's drain held, and up to eight new datagrams.
+
+        What :meth:`drain_after_reply` held, then at most :data:`BEFORE_REPLY` datagrams per
+        socket, into ``cycle_input``, all stamped ``t_read``. The first call drops the
+        backlog queued before it.
+        """
         if not self._started:
             self._started = True
             self.discard_backlog()
+        self._hand_held(cycle_input, t_read)
+        self._read = (self._pose.counts["received"], self._foot.counts["received"])
+        self._take(cycle_input, t_read, (BEFORE_REPLY, BEFORE_REPLY), last=False)
+
+    def drain_after_reply(self, t_read: float) -> None:
+        """The rest of this cycle's :data:`MAX_PER_CYCLE` per socket, held for the next cycle.
+
+        Called after the reply is sent: what a flood left waiting is read while the robot
+        has its answer; the frames and presses found are handed to the next
+        :meth:`drain_before_reply` (``t_read``: this cycle's time, for the rate limits).
+        """
+        pose, foot = (
+            MAX_PER_CYCLE - (port.counts["received"] - before)
+            for port, before in zip((self._pose, self._foot), self._read, strict=True)
+        )
+        self._take(self._held, t_read, (pose, foot), last=True)
+
+    def _hand_held(self, cycle_input: CycleInput, t_read: float) -> None:
+        """Move what :meth:`drain_after_reply` held into ``cycle_input``, stamped ``t_read``."""
+        held = self._held
+        for t_sender, _, pose in held.frames:
+            cycle_input.add_frame(t_sender, t_read, pose)
+        for source, _ in held.presses:
+            cycle_input.add_press(source, t_read)
+        for source, _ in held.holds:
+            cycle_input.add_hold(source, t_read)
+        held.frames.clear()
+        held.presses.clear()
+        held.holds.clear()
+
+    def _take(
+        self, cycle_input: CycleInput, t_read: float, limits: tuple[int, int], *, last: bool
+    ) -> None:
+        """Read up to ``limits`` (pose, footswitch) datagrams through the gates."""
+        now = self._clock()
         port = self._pose
-        for message, address in port.messages(self.pose_sock, now):
+        for message, address in port.messages(self.pose_sock, now, limits[0], last=last):
             port.admitted(address, message.source or _sender(address))
             cycle_input.add_frame(message.t, t_read, message.pose)
         port = self._foot
-        for press, address in port.messages(self.foot_sock, now):
+        for press, address in port.messages(self.foot_sock, now, limits[1], last=last):
             if port.gate.authenticated or self._first_time(press.source, press.seq, port):
                 port.admitted(address, press.source)
                 self.foot["presses"] += 1

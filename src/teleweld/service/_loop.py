@@ -3,12 +3,15 @@
 The robot is the clock. :meth:`Service.run` binds nothing itself (the constructor did),
 warms every code path up by running a :class:`~teleweld.cell.CellCycle` on a synthetic
 hand, and then serves: for every packet the :class:`~teleweld.service.RsiLink` returns
-(newest wins, bad packets counted and answered with a hold or dropped), it drains the pose
-and footswitch sockets into the cycle's input (:class:`~teleweld.service.InputSockets`),
-runs one :meth:`CellCycle.update <teleweld.cell.CellCycle.update>`, replies, and only then
-journals the cycle, sends one ``telemetry`` datagram without blocking and hands the cycle's
-records to the session log (:class:`~teleweld.service.CycleReporter`; the log is written by
-a :class:`~teleweld.sessionlog.SessionLogSink`'s own thread, ``[log] path``).
+(newest wins, bad packets counted and answered with a hold or dropped), it reads the few
+pose and footswitch datagrams that arrived since the last cycle into the cycle's input
+(:class:`~teleweld.service.InputSockets`), runs one :meth:`CellCycle.update
+<teleweld.cell.CellCycle.update>`, replies, and only then journals the cycle, sends one
+``telemetry`` datagram without blocking, hands the cycle's records to the session log
+(:class:`~teleweld.service.CycleReporter`; the log is written by a
+:class:`~teleweld.sessionlog.SessionLogSink`'s own thread, ``[log] path``) and drains what
+else waits on the input sockets for the next cycle (a flood is read while the robot has its
+answer, not before it).
 """
 
 from __future__ import annotations
@@ -461,7 +464,7 @@ class Service:
             silent_logged = False
             if end_ns is not None and packet.t_recv_ns >= end_ns:
                 self._stop_reason = "duration"
-            inputs.drain(cycle_input, packet.t)
+            inputs.drain_before_reply(cycle_input, packet.t)
             cycle_input.take_packet(packet, clamped)
             cycle_input.log_error = reporter.log_error
             reporter.take_inputs(cycle_input)
@@ -478,6 +481,7 @@ class Service:
             counts = inputs.telemetry(cycle.filter.counters) if reporter.sender else None
             reporter.report(out, counters, cycle_input, counts)
             timing.telemetry(perf() - t2)
+            inputs.drain_after_reply(packet.t)  # the robot has its answer
             if gc_every and t2 - last_gc > gc_every:
                 gc.collect(0)
                 last_gc = perf()
