@@ -23,31 +23,26 @@ import multiprocessing
 import os
 import re
 import socket
-import subprocess
 import sys
 import time
 
 import httpx
 import websockets
 from live import (
-    BIN,
     Hand,
     Robot,
     brief,
     check_motion,
     check_replies,
     free_ports,
+    gui,
+    rss_kb,
     seal,
     serve,
     y_travel,
 )
 
 KEY = bytes(range(32))
-
-
-def rss_kb(pid: int) -> int:
-    with open(f"/proc/{pid}/status") as f:
-        return next(int(x.split()[1]) for x in f if x.startswith("VmRSS"))
 
 
 def busy(stop) -> None:
@@ -151,25 +146,7 @@ def main() -> int:
     token = "attack-live-token-0123456789"
     rows, ws_out = [], {}
     with serve(env=env) as s:
-        gui = subprocess.Popen(
-            [
-                str(BIN),
-                "gui",
-                "--port",
-                str(http),
-                "--telemetry-port",
-                str(s.telemetry),
-                "--footswitch-port",
-                str(s.footswitch),
-                "--pose-port",
-                str(s.pose),
-                "--token",
-                token,
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=open(f"{s.workdir}/gui.txt", "w"),
-            env={**os.environ, **env},
-        )
+        gui_proc = gui(s, http, token=token, env=env)
         base = f"http://127.0.0.1:{http}"
         for _ in range(100):
             try:
@@ -187,7 +164,7 @@ def main() -> int:
         ctx = multiprocessing.get_context("fork")
         for name, seconds in (("quiet", 4.0), ("cpu", 5.0), ("flood", flood_s), ("after", 5.0)):
             k0, late0 = robot.k, robot.late
-            rss0 = (s.rss_kb(), rss_kb(gui.pid))
+            rss0 = (s.rss_kb(), rss_kb(gui_proc.pid))
             stop = ctx.Event()
             procs = []
             if name == "cpu":
@@ -224,10 +201,10 @@ def main() -> int:
                     "robot_late": robot.late - late0,
                     "y_travel_mm": round(y_travel(robot.replies, k0, k1), 1),
                     "serve_rss_kb": [rss0[0], s.rss_kb()],
-                    "gui_rss_kb": [rss0[1], rss_kb(gui.pid)],
+                    "gui_rss_kb": [rss0[1], rss_kb(gui_proc.pid)],
                 }
             )
-        gui_alive = gui.poll() is None
+        gui_alive = gui_proc.poll() is None
         try:
             status = httpx.get(
                 f"{base}/api/status", headers={"X-Teleweld-Token": token}, timeout=5
@@ -235,8 +212,8 @@ def main() -> int:
         except httpx.HTTPError as exc:
             status = repr(exc)
         robot.join()
-        gui.terminate()
-        gui.wait(10)
+        gui_proc.terminate()
+        gui_proc.wait(10)
     sm = s.summary or {}
     print(
         json.dumps(

@@ -13,20 +13,23 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import re
-import subprocess
 import sys
 import time
 
 import httpx
 import websockets
-from live import BIN, Hand, Robot, brief, check_motion, check_replies, free_ports, serve
-
-
-def rss_kb(pid: int) -> int:
-    with open(f"/proc/{pid}/status") as f:
-        return next(int(x.split()[1]) for x in f if x.startswith("VmRSS"))
+from live import (
+    Hand,
+    Robot,
+    brief,
+    check_motion,
+    check_replies,
+    free_ports,
+    gui,
+    rss_kb,
+    serve,
+)
 
 
 async def ws_try(url, origin, token):
@@ -69,23 +72,7 @@ def main() -> int:
     http_port = free_ports(1)[0]
     out: dict = {}
     with serve() as s:
-        gui = subprocess.Popen(
-            [
-                str(BIN),
-                "gui",
-                "--port",
-                str(http_port),
-                "--telemetry-port",
-                str(s.telemetry),
-                "--footswitch-port",
-                str(s.footswitch),
-                "--pose-port",
-                str(s.pose),
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=open(f"{s.workdir}/gui.txt", "w"),
-            env=dict(os.environ),
-        )
+        gui_proc = gui(s, http_port)
         base, wsurl, origin = (
             f"http://127.0.0.1:{http_port}",
             f"ws://127.0.0.1:{http_port}/ws",
@@ -127,7 +114,7 @@ def main() -> int:
             headers={**j, "X-Teleweld-Token": token},
             content=b'{"kind": "' + b"a" * 50_000_000 + b'"}',
         ).status_code
-        out["gui_rss_after_huge_kb"] = rss_kb(gui.pid)
+        out["gui_rss_after_huge_kb"] = rss_kb(gui_proc.pid)
         out["ws_evil_origin"] = asyncio.run(ws_try(wsurl, "http://evil.example", token))
         out["ws_no_token"] = asyncio.run(ws_try(wsurl, origin, None))
         out["ws_ok"] = asyncio.run(ws_try(wsurl, origin, token))
@@ -137,12 +124,12 @@ def main() -> int:
             base + "/api/status", headers={**j, "X-Teleweld-Token": token}
         ).json()
         out["gui_status_before_flood_presses"] = presses0.get("footswitch_presses")
-        r0 = rss_kb(gui.pid)
+        r0 = rss_kb(gui_proc.pid)
         asyncio.run(slow(wsurl, origin, token, 50, 15.0))
-        out["gui_rss_slow_ws_kb"] = [r0, rss_kb(gui.pid)]
+        out["gui_rss_slow_ws_kb"] = [r0, rss_kb(gui_proc.pid)]
         robot.join()
-        gui.terminate()
-        gui.wait(10)
+        gui_proc.terminate()
+        gui_proc.wait(10)
     sm = s.summary
     out["service"] = brief(sm)
     out["service_presses"] = sm["footswitch"].get("presses")

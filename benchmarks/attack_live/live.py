@@ -111,6 +111,26 @@ def pose_sim(served: Served, duration: float, *, env=None, presses=()) -> subpro
     )
 
 
+def rss_kb(pid: int) -> int:
+    """Resident memory of process ``pid`` (kB, from /proc)."""
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(x.split()[1]) for x in f if x.startswith("VmRSS"))
+
+
+def gui(served: Served, http_port: int, *, token: str | None = None, env=None) -> subprocess.Popen:
+    """``teleweld gui`` on ``http_port`` for a running serve (its stderr in the workdir)."""
+    args = [str(BIN), "gui", "--port", str(http_port), "--telemetry-port", str(served.telemetry)]
+    args += ["--footswitch-port", str(served.footswitch), "--pose-port", str(served.pose)]
+    if token is not None:
+        args += ["--token", token]
+    return subprocess.Popen(
+        args,
+        stdout=subprocess.DEVNULL,
+        stderr=open(f"{served.workdir}/gui.txt", "w"),
+        env={**os.environ, **(env or {})},
+    )
+
+
 def fmt(v: float) -> str:
     return f"{v:.4f}" if isinstance(v, float) and math.isfinite(v) else str(v)
 
