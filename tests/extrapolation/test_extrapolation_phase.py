@@ -183,3 +183,11 @@ def test_the_summary_says_which_phase_the_shape_follows() -> None:
         assert flag == (model.axis("y").period.phase_deviation is not None)
         tracked.append(flag)
     assert any(tracked)
+
+
+def test_the_phase_design_of_some_rows_is_those_rows_of_the_whole_design():
+    rng = np.random.default_rng(4)
+    theta = np.cumsum(rng.normal(0.0, 0.01, 900))
+    rows = np.sort(rng.choice(900, 200, replace=False))
+    whole = phase_design(theta, 123.4, 5)
+    assert np.array_equal(phase_design(theta, 123.4, 5, rows=rows), whole[rows])

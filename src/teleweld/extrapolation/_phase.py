@@ -90,7 +90,9 @@ def rhythm_phase(y: np.ndarray, lag: float) -> np.ndarray:
     return np.unwrap(np.angle(combined))
 
 
-def phase_design(theta: np.ndarray, lag: float, harmonics: int) -> np.ndarray:
+def phase_design(
+    theta: np.ndarray, lag: float, harmonics: int, rows: np.ndarray | None = None
+) -> np.ndarray:
     """Columns [1, k/N, cos φ, sin φ, …, cos Hφ, sin Hφ] with φ_k = 2πk/P + θ_k.
 
     Parameters
@@ -101,21 +103,25 @@ def phase_design(theta: np.ndarray, lag: float, harmonics: int) -> np.ndarray:
         P (samples), > 0.
     harmonics : int
         H ≥ 1.
+    rows : ndarray of int, optional
+        Only these samples' rows (a fit that uses every ``decimation``-th sample need not
+        build the others); all N by default.
 
     Returns
     -------
-    ndarray, shape (N, 2 + 2H)
+    ndarray, shape (N, 2 + 2H) or (len(rows), 2 + 2H)
         In the column order of :func:`~teleweld.extrapolation.line_harmonic_design` (k
-        divided by N here, as the default method scales it).
+        divided by N here, as the default method scales it); the rows of the whole design.
     """
     theta = np.asarray(theta, dtype=float)
     if not lag > 0 or harmonics < 1:
         raise ValueError(f"need lag > 0 and harmonics >= 1, got {lag!r}, {harmonics!r}")
     n = theta.shape[0]
-    k = np.arange(n) - (n - 1.0)
-    phi = 2.0 * math.pi * np.mod(k, lag) / lag + theta
+    index = np.arange(n) if rows is None else np.asarray(rows)
+    k = index - (n - 1.0)
+    phi = 2.0 * math.pi * np.mod(k, lag) / lag + theta[index]
     angle = np.multiply.outer(phi, np.arange(1, harmonics + 1))
-    out = np.empty((n, 2 + 2 * harmonics))
+    out = np.empty((index.shape[0], 2 + 2 * harmonics))
     out[:, 0] = 1.0
     out[:, 1] = k / n
     out[:, 2::2] = np.cos(angle)

@@ -703,11 +703,18 @@ def tracking_forecasts(
             root = np.exp2((train - (first - 1)) * sample_time / (2.0 * chosen.half_life_s))
         theta = rhythm_phase(y[:first], chosen.lag)  # measured before the origin only
         phase = phase_design(
-            np.concatenate([theta, np.full(n - first, theta[-1])]), chosen.lag, top
+            np.concatenate([theta, np.full(n - first, theta[-1])]),
+            chosen.lag,
+            top,
+            rows=np.concatenate([train, test]),  # the rows the fit and forecast use only
+        )[:, along]
+        designs = (
+            (clock[train], clock[test]),
+            (phase[: train.size], phase[train.size :]),
         )
-        for column, design in enumerate((clock, phase[:, along])):
-            coef, *_ = np.linalg.lstsq(design[train] * root[:, None], y[train] * root[:, None])
-            sse[column] += float(np.sum((y[test] - design[test] @ coef) ** 2))
+        for column, (fitted, forecast) in enumerate(designs):
+            coef, *_ = np.linalg.lstsq(fitted * root[:, None], y[train] * root[:, None])
+            sse[column] += float(np.sum((y[test] - forecast @ coef) ** 2))
     return float(sse[0]), float(sse[1])
 
 
