@@ -17,8 +17,16 @@ import pytest
 
 from teleweld.cell import CellCycle, CycleInput, RobotLink, ScriptedLink, write_packet_log
 from teleweld.robot import DEFAULT_START_POSE, RobotSimulator, default_rsi_config
-from teleweld.service import CycleReporter, RsiLink, Service, cell_settings, parse_config
+from teleweld.service import (
+    CycleReporter,
+    InputSockets,
+    RsiLink,
+    Service,
+    cell_settings,
+    parse_config,
+)
 from teleweld.service._loop import _Timing
+from teleweld.wire import encode_footswitch
 
 DT = 0.004
 N = 400
@@ -103,3 +111,58 @@ def test_a_scripted_link_drives_the_service_loop(tmp_path):
     assert late[0]["t"] == pytest.approx((LATE_AT + 1 - NO_POSE) * DT)  # cell time of that cycle
     y = np.array([c[1] for _, c in link.answers[NO_POSE:]])
     assert np.mean(np.diff(y[-100:])) / DT == pytest.approx(SPEED, rel=0.05)
+
+
+class PressAfterReply(ScriptedLink):
+    """The recorded session, and one footswitch press sent right after the reply to packet ``at``.
+
+    The press reaches the service's footswitch socket while that cycle is still running
+    (after its reply, before the next packet): the next cycle takes it, if there is one.
+    """
+
+    def __init__(self, path, foot_address, at: int, **options) -> None:
+        super().__init__(path, **options)
+        self._foot, self._at, self._sender = foot_address, at, socket.socket(type=socket.SOCK_DGRAM)
+
+    def reply(self, packet, correction):
+        clamped = super().reply(packet, correction)
+        self._answered()
+        return clamped
+
+    def hold(self, packet):
+        super().hold(packet)
+        self._answered()
+
+    def _answered(self):
+        if len(self.answers) == self._at:
+            self._sender.sendto(encode_footswitch(7, "pedal"), self._foot)
+
+
+@pytest.mark.parametrize(("at", "taken"), [(N // 2, 1), (N, 0)])
+def test_the_service_counts_a_press_only_when_a_cycle_takes_it(tmp_path, at, taken):
+    """A press after the last reply reaches no cycle: the summary must not count it.
+
+    Truth: by construction, a press sent after the reply to packet ``N // 2`` is taken by
+    the next cycle; one sent after the reply to the last packet by none (the old loop left
+    it unread in the socket).
+    """
+    record_session(tmp_path / "robot.jsonl")
+    config = parse_config(
+        {"link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False}},
+        source="test",
+    )
+    with Service(config) as service:
+        link = PressAfterReply(
+            tmp_path / "robot.jsonl", service.addresses["footswitch"], at, on_end=service.stop
+        )
+        cycle = CellCycle(cell_settings(config))
+        inputs = InputSockets(service.pose_sock, service.foot_sock)
+        try:
+            service._serve(link, cycle, inputs, CycleReporter(config.box, None), _Timing(N), None)
+        finally:
+            cycle.close()
+    assert len(link.answers) == N
+    assert cycle.counters.presses + cycle.counters.presses_waiting == taken
+    _, footswitch = inputs.summary(0, 0, 0)
+    assert footswitch["received"] == 1  # read either way: after the reply it was sent behind
+    assert footswitch["presses"] == taken

@@ -170,7 +170,8 @@ def test_a_flood_on_both_ports_starves_neither_the_camera_nor_the_presses():
                 if k % 5 == 0:
                     camera.sendto(seal_pose(KEY, seq0 + k, 0.004 * k, HAND, "camera"), pose_address)
                     frames += 1
-                if k % 300 == 0:
+                if k % 300 == 150:  # a press the flood buries reaches the cell a cycle late:
+                    # none at the last packet, which no cycle follows
                     camera.sendto(seal_footswitch(KEY, seq0 + k, "pedal"), foot_address)
                     presses += 1
                 client.exchange(4 * k)

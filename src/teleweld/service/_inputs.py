@@ -6,9 +6,10 @@ is counted as ``budget_exhausted``), in two parts: at most :data:`BEFORE_REPLY` 
 cycle's reply (what arrived since the last cycle: a camera sends one frame per cycle or
 less), the rest of the budget after the reply is sent, held for the next cycle and handed
 to it, stamped with its time, as if read then (as they would have been: the session log's
-replay reads every frame at its cycle's time). A flood on an input port then costs the
-robot's replies nothing but the few datagrams read before them; the genuine frames it
-buries reach the cell one cycle (4 ms) later. It admits
+replay reads every frame at its cycle's time); their presses are counted then, so what the
+last cycle held when the service stops, which no cycle takes, is not. A flood on an input
+port then costs the robot's replies nothing but the few datagrams read before them; the
+genuine frames and presses it buries reach the cell one cycle (4 ms) later. It admits
 each datagram through a :class:`teleweld.wire.InputGate` (size, MAC, parse, replay window,
 per-source rate, ``docs/security.md``), takes a press once per ``(source, seq)`` and hands
 frames and presses to a :class:`~teleweld.cell.CycleInput`, stamped with the cycle's time.
@@ -221,6 +222,7 @@ class InputSockets:
         self._seen: dict[str, tuple[list[int], set[int]]] = {}
         self._read = (0, 0)  # datagrams received per port when this cycle's drain began
         self._held = CycleInput()  # read after the last reply: the next cycle's
+        self._held_presses = 0  # admitted into _held: counted when a cycle takes them
 
     def drain(self, cycle_input: CycleInput, t_read: float) -> None:
         """Move what has arrived into ``cycle_input``, read at ``t_read`` (the cycle's time).
@@ -244,20 +246,23 @@ class InputSockets:
             self.discard_backlog()
         self._hand_held(cycle_input, t_read)
         self._read = (self._pose.counts["received"], self._foot.counts["received"])
-        self._take(cycle_input, t_read, (BEFORE_REPLY, BEFORE_REPLY), last=False)
+        self.foot["presses"] += self._take(
+            cycle_input, t_read, (BEFORE_REPLY, BEFORE_REPLY), last=False
+        )
 
     def drain_after_reply(self, t_read: float) -> None:
         """The rest of this cycle's :data:`MAX_PER_CYCLE` per socket, held for the next cycle.
 
         Called after the reply is sent: what a flood left waiting is read while the robot
         has its answer; the frames and presses found are handed to the next
-        :meth:`drain_before_reply` (``t_read``: this cycle's time, for the rate limits).
+        :meth:`drain_before_reply` (``t_read``: this cycle's time, for the rate limits),
+        and their presses counted then: a service that stops first took none of them.
         """
         pose, foot = (
             MAX_PER_CYCLE - (port.counts["received"] - before)
             for port, before in zip((self._pose, self._foot), self._read, strict=True)
         )
-        self._take(self._held, t_read, (pose, foot), last=True)
+        self._held_presses += self._take(self._held, t_read, (pose, foot), last=True)
 
     def _hand_held(self, cycle_input: CycleInput, t_read: float) -> None:
         """Move what :meth:`drain_after_reply` held into ``cycle_input``, stamped ``t_read``."""
@@ -271,12 +276,18 @@ class InputSockets:
         held.frames.clear()
         held.presses.clear()
         held.holds.clear()
+        self.foot["presses"] += self._held_presses
+        self._held_presses = 0
 
     def _take(
         self, cycle_input: CycleInput, t_read: float, limits: tuple[int, int], *, last: bool
-    ) -> None:
-        """Read up to ``limits`` (pose, footswitch) datagrams through the gates."""
+    ) -> int:
+        """Read up to ``limits`` (pose, footswitch) datagrams through the gates.
+
+        Returns how many presses and holds were admitted (the caller counts them).
+        """
         now = self._clock()
+        taken = 0
         port = self._pose
         for message, address in port.messages(self.pose_sock, now, limits[0], last=last):
             port.admitted(address, message.source or _sender(address))
@@ -285,12 +296,13 @@ class InputSockets:
         for press, address in port.messages(self.foot_sock, now, limits[1], last=last):
             if port.gate.authenticated or self._first_time(press.source, press.seq, port):
                 port.admitted(address, press.source)
-                self.foot["presses"] += 1
+                taken += 1
                 if press.action == "hold":
                     cycle_input.add_hold(press.source, t_read)
                 else:
                     cycle_input.add_press(press.source, t_read)
                 _log.info("footswitch press %d from %s", press.seq, press.source)
+        return taken
 
     def discard_backlog(self) -> int:
         """Drop the pose datagrams waiting now, unread (counted ``stale``); return how many.
