@@ -83,3 +83,37 @@ def test_a_cycle_reads_at_most_its_budget(sockets):
     time.sleep(0.05)
     list(port.messages(receiver, 0.0))
     assert port.counts["received"] == MAX_PER_CYCLE and port.counts["budget_exhausted"] == 1
+
+
+def test_the_after_reply_drain_reads_only_within_a_begun_cycle_and_its_budget():
+    from teleweld.cell import CycleInput
+    from teleweld.service import InputSockets
+
+    pose, foot = (
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM),
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM),
+    )
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        for s in (pose, foot):
+            s.bind(("127.0.0.1", 0))
+            s.setblocking(False)
+        inputs = InputSockets(pose, foot)
+        for k in range(2 * MAX_PER_CYCLE):
+            sender.sendto(b"x%d" % k, pose.getsockname())
+        time.sleep(0.05)
+        inputs.drain_after_reply(0.0)  # before any cycle: nothing read (the backlog is stale)
+        assert inputs.pose["received"] == 0
+        inputs.drain_before_reply(CycleInput(), 0.0)  # drops the backlog of 512 unread
+        for k in range(MAX_PER_CYCLE + 50):
+            sender.sendto(b"y%d" % k, pose.getsockname())
+        time.sleep(0.05)
+        start = inputs.pose["received"]
+        inputs.drain_before_reply(CycleInput(), 0.004)
+        inputs.drain_after_reply(0.004)
+        inputs.drain_after_reply(0.004)  # a second call in the same cycle: its budget is spent
+        assert inputs.pose["received"] - start == MAX_PER_CYCLE
+        assert inputs.pose["budget_exhausted"] == 1
+    finally:
+        for s in (pose, foot, sender):
+            s.close()

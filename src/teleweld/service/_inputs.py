@@ -134,6 +134,8 @@ class _Port:
         ``last``: this read ends the cycle's budget (reaching ``limit`` then counts as
         ``budget_exhausted``); False for the part read before the reply.
         """
+        if limit <= 0:  # this cycle's budget is spent already
+            return
         for _ in range(limit):
             item = _recv(sock)
             if item is None:
@@ -258,6 +260,8 @@ class InputSockets:
         :meth:`drain_before_reply` (``t_read``: this cycle's time, for the rate limits),
         and their presses counted then: a service that stops first took none of them.
         """
+        if not self._started:  # no cycle began: its first drain drops the backlog unread
+            return
         pose, foot = (
             MAX_PER_CYCLE - (port.counts["received"] - before)
             for port, before in zip((self._pose, self._foot), self._read, strict=True)

@@ -3,8 +3,9 @@
 The robot is the clock. :meth:`Service.run` binds nothing itself (the constructor did),
 warms every code path up by running a :class:`~teleweld.cell.CellCycle` on a synthetic
 hand, and then serves: for every packet the :class:`~teleweld.service.RsiLink` returns
-(newest wins, bad packets counted and answered with a hold or dropped), it reads the few
-pose and footswitch datagrams that arrived since the last cycle into the cycle's input
+(newest wins, bad packets counted and answered with a hold or dropped), it hands the cycle
+what the last cycle read after its reply and the few pose and footswitch datagrams that
+arrived since, into the cycle's input
 (:class:`~teleweld.service.InputSockets`), runs one :meth:`CellCycle.update
 <teleweld.cell.CellCycle.update>`, replies, and only then journals the cycle, sends one
 ``telemetry`` datagram without blocking, hands the cycle's records to the session log
@@ -445,7 +446,7 @@ class Service:
         timing: _Timing,
         end_ns: int | None,
     ) -> tuple[CycleOutput, int]:
-        """The loop: receive → cycle.update → reply → telemetry, until stopped."""
+        """The loop: receive → cycle.update → reply → telemetry → drain inputs, until stopped."""
         cycle_input, out = CycleInput(), CycleOutput()
         counters = link.counters()
         perf = time.perf_counter_ns
