@@ -255,6 +255,7 @@ def test_a_flood_waiting_at_a_robot_packet_is_read_after_the_reply_not_before():
         flooder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         client.exchange(0)  # the first drain: the start-up backlog
         client.exchange(4)
+        time.sleep(0.2)  # the 4 ms cycle's own after-reply drain is done: the loop waits
         for _ in range(flood):  # queued between two robot packets
             flooder.sendto(b"junk", service.addresses["pose"])
         time.sleep(0.2)
