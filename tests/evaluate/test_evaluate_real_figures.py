@@ -16,14 +16,14 @@ def test_a_short_continuation_is_drawn_with_the_period_the_score_reports(tmp_pat
     truth = continuation_truth(case.continuation[:, 1:3], case.sample_time)
     scored = score_real(model, case, truth)["output_period_s"]
     drawn_periods = []
-    analyse = _real_figures.analyse_output
+    analyse = _real_figures.analyse_settled
 
     def spy(*args, **kwargs):
         result = analyse(*args, **kwargs)
         drawn_periods.append(result.period_samples * case.sample_time)
         return result
 
-    monkeypatch.setattr(_real_figures, "analyse_output", spy)
+    monkeypatch.setattr(_real_figures, "analyse_settled", spy)
     track = RealTrack(cases=(case,), tremor={}, sources=())
     drawn = _real_figures.write_real_figures(track, {"teleweld": method}, tmp_path)
     assert [name for name, _ in drawn] == [

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -43,6 +44,7 @@ __all__ = [
     "activation_step_ratio",
     "align_periods",
     "analyse_output",
+    "analyse_settled",
     "excess_velocity_jump",
     "output_period",
     "path_speed_profile_error",
@@ -279,6 +281,48 @@ def _least_misfit_lag(r: np.ndarray, guess: float, reach: float, max_lag: int) -
         lambda lag: repeat_misfit(r, lag), bounds=(a, b), method="bounded", options={"xatol": 1e-4}
     )
     return float(res.x)
+
+
+def analyse_settled(
+    model: Any,
+    samples: int,
+    sample_time: float,
+    *,
+    settle_samples: int | None = None,
+    fallback_period: float = math.nan,
+    fallback_direction_deg: float = 0.0,
+) -> OutputAnalysis:
+    """:func:`analyse_output` of a model read over ``samples`` samples after settling.
+
+    The output every score reads: the model's y and z at k = S … S + samples − 1, S the
+    settling (default :data:`SETTLE_S` at ``sample_time``), not the scored horizon minus S.
+
+    Parameters
+    ----------
+    model : Model
+        Anything with ``horizon(k)`` returning poses of shape (len(k), 6).
+    samples : int
+        Samples read after settling.
+    sample_time : float
+        T in seconds.
+    settle_samples : int, optional
+        S.
+    fallback_period, fallback_direction_deg : float
+        As for :func:`analyse_output`.
+
+    Returns
+    -------
+    OutputAnalysis
+    """
+    settle = settle_samples_at(sample_time) if settle_samples is None else settle_samples
+    out = model.horizon(np.arange(settle, settle + samples))
+    return analyse_output(
+        out[:, 1:3],
+        sample_time,
+        settle_samples=0,
+        fallback_period=fallback_period,
+        fallback_direction_deg=fallback_direction_deg,
+    )
 
 
 def _resample_period(signal: np.ndarray, start: float, period: float, n: int) -> np.ndarray:

@@ -12,8 +12,7 @@ import numpy as np
 from teleweld.evaluate._metrics import (
     PHASE_POINTS,
     align_periods,
-    analyse_output,
-    settle_samples_at,
+    analyse_settled,
 )
 from teleweld.evaluate._real_cases import RealCase
 from teleweld.evaluate._real_track import RealTrack, truth_of
@@ -75,11 +74,7 @@ def _draw_case(
         ax.legend(loc="upper right", fontsize=7, ncol=3)
         # the output the score reads (score_real): the model over as many samples after
         # settling as the continuation has, not the continuation's span minus the settling
-        settle = settle_samples_at(T)
-        settled = model.horizon(np.arange(settle, settle + k.size))
-        analysis = analyse_output(
-            settled[:, 1:3], T, settle_samples=0, fallback_period=truth.period_samples
-        )
+        analysis = analyse_settled(model, k.size, T, fallback_period=truth.period_samples)
         shift, _ = align_periods(analysis.period_yz, truth.shape)
         idx = (np.arange(PHASE_POINTS) + shift) % PHASE_POINTS
         pos = np.column_stack(

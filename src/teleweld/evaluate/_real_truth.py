@@ -12,9 +12,8 @@ from teleweld.evaluate._metrics import (
     PHASE_POINTS,
     activation_jump,
     align_periods,
-    analyse_output,
+    analyse_settled,
     output_period,
-    settle_samples_at,
 )
 from teleweld.evaluate._real_cases import RealCase
 
@@ -161,11 +160,12 @@ def score_real(
         "true_period_s": truth.period_samples * T,
         "true_width_mm": truth.width_mm,
     }
-    if settle_samples is None:
-        settle_samples = settle_samples_at(T)
-    settled = model.horizon(np.arange(settle_samples, settle_samples + horizon + 1))
-    analysis = analyse_output(
-        settled[:, 1:3], T, settle_samples=0, fallback_period=truth.period_samples
+    analysis = analyse_settled(
+        model,
+        horizon + 1,
+        T,
+        settle_samples=settle_samples,
+        fallback_period=truth.period_samples,
     )
     row["output_period_s"] = analysis.period_samples * T
     if is_pattern:

@@ -21,10 +21,9 @@ from teleweld.evaluate._metrics import (
     SETTLE_S,
     activation_jump,
     activation_step_ratio,
-    analyse_output,
+    analyse_settled,
     excess_velocity_jump,
     path_speed_profile_error,
-    settle_samples_at,
     shape_error,
     tremor_power_ratio,
     truth_at_activation,
@@ -223,17 +222,16 @@ def evaluate_model(
     """
     truth = truth_at_activation(weld, activation_index)
     T = weld.sample_time
-    if settle_samples is None:
-        settle_samples = settle_samples_at(T)
     k = np.arange(horizon_samples + 1)
     out = model.horizon(k)
     measured = weld.poses[activation_index - fit_window_samples + 1 : activation_index + 1]
     p_jump, v_jump = activation_jump(measured, out, T)
     true_period = truth.period_s / T if truth.is_pattern else math.nan
-    analysis = analyse_output(
-        model.horizon(np.arange(settle_samples, settle_samples + horizon_samples + 1))[:, 1:3],
+    analysis = analyse_settled(
+        model,
+        horizon_samples + 1,
         T,
-        settle_samples=0,
+        settle_samples=settle_samples,
         fallback_period=true_period,
         fallback_direction_deg=truth.direction_deg,
     )
