@@ -117,6 +117,53 @@ def test_a_harmonic_below_its_noise_is_left_out_one_above_is_kept():
     assert risk_selected_harmonics(pairs, variance, 2.0) == (1, 2, 3)
 
 
+def _pairs_with_ratios(ratios, v=0.01):
+    # Harmonic h gets power ratio · 2·Σ_axes v on the first axis's cosine: two axes, v each.
+    pairs = np.zeros((len(ratios), 2, 2))
+    pairs[:, 0, 0] = np.sqrt(np.asarray(ratios) * 2.0 * 2.0 * v)
+    return pairs, np.full((len(ratios), 2), v)
+
+
+def test_the_harmonic_above_a_strong_one_is_judged_by_the_neighbour_threshold():
+    # Known powers over variance: h2 strong (6 ≥ 5), h3 at 2.5 passes 2 but not 3, h4 at
+    # 2.5 follows h3, which is not strong, so it faces 3 again.
+    pairs, variance = _pairs_with_ratios([1000.0, 6.0, 2.5, 2.5])
+    assert risk_selected_harmonics(pairs, variance, 3.0) == (1, 2)
+    assert risk_selected_harmonics(pairs, variance, 3.0, neighbour_threshold=2.0) == (1, 2, 3)
+    # A strong fundamental does not lower the bar for h2: every shape has a fundamental.
+    pairs, variance = _pairs_with_ratios([1000.0, 2.5, 2.5])
+    assert risk_selected_harmonics(pairs, variance, 3.0, neighbour_threshold=2.0) == (1,)
+    # A strong run continues while each harmonic is strong: 6, 6, then 2.5 is kept.
+    pairs, variance = _pairs_with_ratios([1000.0, 6.0, 6.0, 2.5, 2.5])
+    got = risk_selected_harmonics(pairs, variance, 3.0, neighbour_threshold=2.0)
+    assert got == (1, 2, 3, 4)
+    # Strong but not kept (a threshold above ``strong``) lowers nothing.
+    pairs, variance = _pairs_with_ratios([1000.0, 5.5, 2.5])
+    assert risk_selected_harmonics(pairs, variance, 6.0, neighbour_threshold=2.0) == (1,)
+
+
+def test_noise_next_to_a_strong_harmonic_passes_at_the_chi_square_rate():
+    # Oracle: with the variance known, Σ over two axes of (a² + b²)/v ~ χ²₄ for a harmonic
+    # with no power. Beside a strong h2 the noise-only h3 faces 2 (P(χ²₄ > 8)), h5 and
+    # above face 3 (P(χ²₄ > 12)) unless the one below passed strongly (P(χ²₄ > 20), rare).
+    from scipy import stats
+
+    rng = np.random.default_rng(7)
+    draws, v = 4000, 0.01
+    passed = np.zeros(8)
+    for _ in range(draws):
+        pairs = rng.normal(0.0, math.sqrt(v), (8, 2, 2))
+        pairs[0, 0, 0] += 5.0
+        pairs[1, 0, 0] += 2.0  # h2: power 4 against 2·2·0.01, strong
+        kept = risk_selected_harmonics(
+            pairs, np.full((8, 2), v), 3.0, neighbour_threshold=2.0, strong=5.0
+        )
+        passed[np.asarray(kept) - 1] += 1
+    for h, rate in ((3, stats.chi2.sf(8.0, 4)), (6, stats.chi2.sf(12.0, 4))):
+        spread = math.sqrt(draws * rate * (1 - rate))
+        assert abs(passed[h - 1] - draws * rate) < 4 * spread, (h, passed[h - 1], draws * rate)
+
+
 def test_rolling_origin_sse_equals_refitting_on_every_prefix():
     # Oracle: numpy.linalg.lstsq on the samples before each origin, weighted, scored plainly.
     rng = np.random.default_rng(3)
@@ -163,6 +210,16 @@ def test_block_statistics_drop_the_leading_rows_that_fill_no_block():
         (
             lambda: risk_selected_harmonics(np.zeros((2, 1, 2)), np.zeros((2, 1)), -1.0),
             "threshold must be >= 0",
+        ),
+        (
+            lambda: risk_selected_harmonics(
+                np.zeros((2, 1, 2)), np.zeros((2, 1)), neighbour_threshold=-1.0
+            ),
+            "neighbour_threshold must be >= 0",
+        ),
+        (
+            lambda: risk_selected_harmonics(np.zeros((2, 1, 2)), np.zeros((2, 1)), strong=-1.0),
+            "strong must be >= 0",
         ),
         (lambda: BlockStatistics.of(np.ones((3, 1)), np.ones((3, 1)), 5), "at least one block"),
     ],

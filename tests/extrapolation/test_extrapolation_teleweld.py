@@ -215,6 +215,8 @@ def test_transition_onto_a_model_later_is_c2_and_ends_on_the_model():
         ("holdout_s", math.nan, "holdout_s must be finite"),
         ("folds", 1.5, "folds must be an integer"),
         ("harmonic_threshold", -1.0, "harmonic_threshold must be >= 0"),
+        ("neighbour_threshold", -0.5, "neighbour_threshold must be >= 0"),
+        ("strong_harmonic", -2.0, "strong_harmonic must be >= 0"),
         ("folds", "2", "folds must be an integer"),
         ("max_harmonics", math.inf, "max_harmonics must be an integer"),
         ("block_s", True, "block_s must be a number"),

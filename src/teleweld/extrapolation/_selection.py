@@ -11,9 +11,11 @@ least squares with the design of :func:`~teleweld.extrapolation.line_harmonic_de
   method asks for 3 (:class:`~teleweld.extrapolation.TeleweldParams`): among a dozen
   harmonics tried, those that pass by chance are the ones whose noise happened to be
   large, so a plain C_p keeps too many (a noise-only pair passes with P(χ²₄ > 8) = 9 %
-  at 2, 1.7 % at 3). A hand's
-  wobble is not white: at 1-3.5 Hz it hides a zigzag's third harmonic, above it the fifth
-  stands out; so v comes from the residual's periodogram around h·f0, not from one σ².
+  at 2, 1.7 % at 3). The harmonic just above a strong one (not the fundamental) is no
+  blind try, and a plain C_p judges it (``neighbour_threshold``): sharp shapes' spectra
+  fall off gradually. A hand's wobble is not white: at 1-3.5 Hz it hides a zigzag's third
+  harmonic, above it the fifth stands out; so v comes from the residual's periodogram
+  around h·f0, not from one σ².
 - :class:`BlockStatistics` and :func:`rolling_origin_sse`: time-series cross-validation
   without refitting sample by sample. The Gram matrix, moments and energy of each block of
   the window are summed once; a fit on every block before an origin and its squared error
@@ -130,7 +132,12 @@ def harmonic_variance(
 
 
 def risk_selected_harmonics(
-    coefficients: np.ndarray, variance: np.ndarray, threshold: float = 2.0
+    coefficients: np.ndarray,
+    variance: np.ndarray,
+    threshold: float = 2.0,
+    *,
+    neighbour_threshold: float | None = None,
+    strong: float = 5.0,
 ) -> tuple[int, ...]:
     """The harmonics whose estimates lower the expected squared error of the shape.
 
@@ -140,6 +147,16 @@ def risk_selected_harmonics(
     The fundamental is always kept (a period whose fundamental is absent is a multiple,
     which the period search judges).
 
+    A threshold above 2 guards against the dozen blind tries: among many harmonics with
+    no power, some pass a plain C_p by chance. The harmonic just above a *strong* one is
+    no blind try: a shape with a strong h-th harmonic (not the fundamental, which every
+    shape has) is a sharp one, and the spectra of sharp shapes fall off gradually, so its
+    (h+1)-th is likely there too. With ``neighbour_threshold`` given, harmonic h + 1 is
+    judged by it instead when harmonic h ≥ 2 was kept with power at least ``strong``
+    times its variance (5: noise alone reaches that with P(χ²₄ > 20) = 0.05 % on two
+    axes). Harmonics are judged in ascending order, so a run of harmonics continues only
+    while each is strong.
+
     Parameters
     ----------
     coefficients : ndarray, shape (H, m, 2)
@@ -148,6 +165,10 @@ def risk_selected_harmonics(
         Their variance (:func:`harmonic_variance`).
     threshold : float
         Power over variance, per degree of freedom, needed to keep a harmonic.
+    neighbour_threshold : float, optional
+        The same for the harmonic just above a strong one (None: ``threshold``).
+    strong : float
+        Power over variance of a strong harmonic.
 
     Returns
     -------
@@ -160,11 +181,21 @@ def risk_selected_harmonics(
         raise ValueError(
             f"need coefficients (H, m, 2) and variance (H, m), got {c.shape}, {v.shape}"
         )
-    if not threshold >= 0:
-        raise ValueError(f"threshold must be >= 0, got {threshold!r}")
+    for name, value in (("threshold", threshold), ("strong", strong)):
+        if not value >= 0:
+            raise ValueError(f"{name} must be >= 0, got {value!r}")
+    if neighbour_threshold is None:
+        neighbour_threshold = threshold
+    elif not neighbour_threshold >= 0:
+        raise ValueError(f"neighbour_threshold must be >= 0, got {neighbour_threshold!r}")
     power = np.sum(c**2, axis=(1, 2))
     cost = 2.0 * np.sum(v, axis=1)
-    return (1, *(h + 1 for h in range(1, c.shape[0]) if power[h] > threshold * cost[h]))
+    kept = [1]
+    for i in range(1, c.shape[0]):  # harmonic i + 1
+        below_strong = i >= 2 and kept[-1] == i and power[i - 1] >= strong * cost[i - 1]
+        if power[i] > (neighbour_threshold if below_strong else threshold) * cost[i]:
+            kept.append(i + 1)
+    return tuple(kept)
 
 
 @dataclass(frozen=True)

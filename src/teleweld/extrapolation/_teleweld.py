@@ -15,9 +15,9 @@ for, continuing the motion into time it has not seen:
    (8 Hz, below physiological tremor) are fitted on the whole window, and a harmonic is kept
    only where its estimated power stands ``harmonic_threshold`` times above the variance it
    adds, that variance read from the residual's own spectrum next to the harmonic
-   (:func:`judge_period`, :func:`risk_selected_harmonics`, :func:`harmonic_variance`): a
-   zigzag under a 1-3.5 Hz wobble keeps its fundamental, a Christmas tree the harmonics
-   its corners need;
+   (:func:`judge_period`, :func:`risk_selected_harmonics`, :func:`harmonic_variance`), or
+   ``neighbour_threshold`` times just above a strong harmonic: a zigzag under a 1-3.5 Hz
+   wobble keeps its fundamental, a Christmas tree the harmonics its corners need;
 4. that model is judged by forecasts: fitted on everything before an origin and scored on
    the ``holdout_s`` after it, from every ``block_s`` over the last ``folds`` ×
    ``holdout_s`` (rolling origin, in closed form from per-block sums,
@@ -129,6 +129,14 @@ class TeleweldParams:
         adds, per degree of freedom (2 is Mallows' C_p; 3, because the harmonics that pass
         by chance among a dozen tried are those whose noise was large,
         :func:`risk_selected_harmonics`).
+    neighbour_threshold : float
+        The same for the harmonic just above a strong one (not the fundamental): 2, plain
+        C_p, since a sharp shape's spectrum falls off gradually and that harmonic is no
+        blind try. On recorded handwriting, a threshold of 3 dropped third and fourth
+        harmonics that the person's next strokes had.
+    strong_harmonic : float
+        Power over variance of a strong harmonic (5: noise alone reaches it with
+        P(χ²₄ > 20) = 0.05 % on two axes).
     block_s : float
         Block length (s): the step between forecast origins.
     period_tolerance : float
@@ -169,6 +177,8 @@ class TeleweldParams:
     holdout_s: float = 2.5
     folds: int = 2
     harmonic_threshold: float = 3.0
+    neighbour_threshold: float = 2.0
+    strong_harmonic: float = 5.0
     block_s: float = 0.5
     period_tolerance: float = 0.1
     finalists: int = 3
@@ -202,8 +212,9 @@ class TeleweldParams:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        if not self.harmonic_threshold >= 0:
-            raise ValueError(f"harmonic_threshold must be >= 0, got {self.harmonic_threshold!r}")
+        for name in ("harmonic_threshold", "neighbour_threshold", "strong_harmonic"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("period_tolerance", "min_predicted_share", "max_drift"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"{name} must be in [0, 1), got {getattr(self, name)!r}")
@@ -432,6 +443,17 @@ class Trial:
     sse: float
 
 
+def _selected(pairs: np.ndarray, variance: np.ndarray, settings: TeleweldParams) -> tuple[int, ...]:
+    """:func:`risk_selected_harmonics` with the thresholds of ``settings``."""
+    return risk_selected_harmonics(
+        pairs,
+        variance,
+        settings.harmonic_threshold,
+        neighbour_threshold=settings.neighbour_threshold,
+        strong=settings.strong_harmonic,
+    )
+
+
 def judge_period(
     y: np.ndarray,
     lag: float,
@@ -502,7 +524,7 @@ def judge_period(
             values - design @ coef, lag / settings.decimation, top, weights
         )
         pairs = coef[2:].reshape(top, 2, -1).transpose(0, 2, 1)
-        kept = risk_selected_harmonics(pairs, variance, settings.harmonic_threshold)
+        kept = _selected(pairs, variance, settings)
         sse = rolling_origin_sse(
             train, plain, harmonic_columns(kept), layout.origins, layout.horizon
         )
@@ -774,7 +796,7 @@ def phase_tracked_harmonics(
         return None, ()
     variance = harmonic_variance(uniform, uniform_lag, top, uniform_weights)
     pairs = coef[2:].reshape(top, 2, -1).transpose(0, 2, 1)
-    return theta, risk_selected_harmonics(pairs, variance, settings.harmonic_threshold)
+    return theta, _selected(pairs, variance, settings)
 
 
 def _is_divisor(lag: float, of: float) -> bool:
