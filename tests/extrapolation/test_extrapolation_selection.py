@@ -140,6 +140,21 @@ def test_the_harmonic_above_a_strong_one_is_judged_by_the_neighbour_threshold():
     # Strong but not kept (a threshold above ``strong``) lowers nothing.
     pairs, variance = _pairs_with_ratios([1000.0, 5.5, 2.5])
     assert risk_selected_harmonics(pairs, variance, 6.0, neighbour_threshold=2.0) == (1,)
+    # ``strong`` itself: 4.9 is not strong at 5, 5.1 is, 6 is not at 7.
+    for ratios, strong, want in (
+        ([1000.0, 4.9, 2.5], 5.0, (1, 2)),
+        ([1000.0, 5.1, 2.5], 5.0, (1, 2, 3)),
+        ([1000.0, 6.0, 2.5], 7.0, (1, 2)),
+    ):
+        pairs, variance = _pairs_with_ratios(ratios)
+        got = risk_selected_harmonics(pairs, variance, 3.0, neighbour_threshold=2.0, strong=strong)
+        assert got == want, (ratios, strong)
+    # Strength is each harmonic's own power over its own variance: h2's power 6 × its cost,
+    # but h3's variance 10× larger, still passes at 2.5 × its own cost.
+    pairs, variance = _pairs_with_ratios([1000.0, 6.0, 2.5])
+    pairs[2] *= math.sqrt(10.0)
+    variance[2] *= 10.0
+    assert risk_selected_harmonics(pairs, variance, 3.0, neighbour_threshold=2.0) == (1, 2, 3)
 
 
 def test_noise_next_to_a_strong_harmonic_passes_at_the_chi_square_rate():

@@ -252,3 +252,26 @@ def test_a_wobble_band_hides_the_harmonics_inside_it():
         )
         assert {1, 3, 5} <= set(clean.axis("y").period.harmonic_set)
     assert in_band <= 3
+
+
+def test_both_harmonic_choices_use_the_settings_thresholds(monkeypatch):
+    # The clock's choice (judge_period) and the phase's (phase_tracked_harmonics) both hand
+    # the three thresholds of TeleweldParams to risk_selected_harmonics.
+    from teleweld.extrapolation import _teleweld
+
+    seen = []
+    real = _teleweld.risk_selected_harmonics
+
+    def spy(pairs, variance, threshold, **kwargs):
+        seen.append((threshold, kwargs))
+        return real(pairs, variance, threshold, **kwargs)
+
+    monkeypatch.setattr(_teleweld, "risk_selected_harmonics", spy)
+    settings = TeleweldParams(harmonic_threshold=3.5, neighbour_threshold=1.5, strong_harmonic=8.0)
+    t = _time()
+    y = np.column_stack([7.0 * np.sin(2 * np.pi * t / 1.2), 3.0 * np.cos(4 * np.pi * t / 1.2)])
+    y += np.random.default_rng(4).normal(0, 0.3, y.shape)
+    _teleweld.judge_period(y, 1.2 / T, T, settings)
+    _teleweld.phase_tracked_harmonics(y, 1.2 / T, T, settings)
+    assert len(seen) == 3  # two weightings on the clock, one along the phase
+    assert all(s == (3.5, {"neighbour_threshold": 1.5, "strong": 8.0}) for s in seen)

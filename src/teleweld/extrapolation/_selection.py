@@ -153,9 +153,10 @@ def risk_selected_harmonics(
     shape has) is a sharp one, and the spectra of sharp shapes fall off gradually, so its
     (h+1)-th is likely there too. With ``neighbour_threshold`` given, harmonic h + 1 is
     judged by it instead when harmonic h ≥ 2 was kept with power at least ``strong``
-    times its variance (5: noise alone reaches that with P(χ²₄ > 20) = 0.05 % on two
-    axes). Harmonics are judged in ascending order, so a run of harmonics continues only
-    while each is strong.
+    times the variance it brings (2·Σ_axes v_h; 5: noise alone reaches that with
+    P(χ²₄ > 20) = 0.05 % on two axes, with v known; estimated, the tail is a little
+    heavier). Harmonics are judged in ascending order: the lowered bar carries up a run
+    only while each harmonic in it is strong.
 
     Parameters
     ----------
@@ -163,12 +164,13 @@ def risk_selected_harmonics(
         (a_h, b_h) per harmonic and axis.
     variance : ndarray, shape (H, m)
         Their variance (:func:`harmonic_variance`).
-    threshold : float
+    threshold : float, optional
         Power over variance, per degree of freedom, needed to keep a harmonic.
-    neighbour_threshold : float, optional
+    neighbour_threshold : float or None, optional
         The same for the harmonic just above a strong one (None: ``threshold``).
-    strong : float
-        Power over variance of a strong harmonic.
+    strong : float, optional
+        Power over variance, per degree of freedom, from which a kept harmonic (not the
+        fundamental) counts as strong.
 
     Returns
     -------

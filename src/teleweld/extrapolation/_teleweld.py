@@ -132,8 +132,9 @@ class TeleweldParams:
     neighbour_threshold : float
         The same for the harmonic just above a strong one (not the fundamental): 2, plain
         C_p, since a sharp shape's spectrum falls off gradually and that harmonic is no
-        blind try. On recorded handwriting, a threshold of 3 dropped third and fourth
-        harmonics that the person's next strokes had.
+        blind try. On the real track's handwriting (``teleweld evaluate --suite real``),
+        3 there dropped third and fourth harmonics that the person's next strokes had:
+        median shape error 9.45 % with 3, 9.03 % with 2.
     strong_harmonic : float
         Power over variance of a strong harmonic (5: noise alone reaches it with
         P(χ²₄ > 20) = 0.05 % on two axes).
@@ -468,7 +469,8 @@ def judge_period(
     For each weighting (the latest periods most, ``recent_half_life_s``, or uniform) the line
     and ``H`` harmonics (``H`` up to ``max_harmonics`` and ``max_harmonic_hz``) are fitted on
     the whole window, the harmonics that lower the expected shape error are kept
-    (:func:`risk_selected_harmonics` with :func:`harmonic_variance`, ``harmonic_threshold``),
+    (:func:`risk_selected_harmonics` with :func:`harmonic_variance`, ``harmonic_threshold``,
+    ``neighbour_threshold`` above a strong harmonic),
     and that model is scored by forecasts of ``holdout_s`` from every block of the last
     ``folds`` × ``holdout_s``, each fitted on everything before it (:func:`rolling_origin_sse`).
 
@@ -753,8 +755,8 @@ def phase_tracked_harmonics(
     along φ_k = 2πk/P + θ_k (:func:`~teleweld.extrapolation._phase.rhythm_phase`), weighted
     as the final fit is; the residual, read at equal steps of φ, gives each harmonic's noise
     (:func:`harmonic_variance`), and a harmonic is kept when its power stands
-    ``harmonic_threshold`` times above the variance it adds
-    (:func:`risk_selected_harmonics`).
+    ``harmonic_threshold`` times (``neighbour_threshold`` above a strong harmonic) above
+    the variance it adds (:func:`risk_selected_harmonics`).
 
     Parameters
     ----------
