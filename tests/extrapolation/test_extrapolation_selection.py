@@ -140,6 +140,10 @@ def test_the_harmonic_above_a_strong_one_is_judged_by_the_neighbour_threshold():
     # Strong but not kept (a threshold above ``strong``) lowers nothing.
     pairs, variance = _pairs_with_ratios([1000.0, 5.5, 2.5])
     assert risk_selected_harmonics(pairs, variance, 6.0, neighbour_threshold=2.0) == (1,)
+    # A gap below a strong harmonic (a triangle: h3 strong, h2 absent) keeps the bar at 3:
+    # its h4 is zero by symmetry.
+    pairs, variance = _pairs_with_ratios([1000.0, 0.5, 6.0, 2.5])
+    assert risk_selected_harmonics(pairs, variance, 3.0, neighbour_threshold=2.0) == (1, 3)
     # ``strong`` itself: 4.9 is not strong at 5, 5.1 is, 6 is not at 7.
     for ratios, strong, want in (
         ([1000.0, 4.9, 2.5], 5.0, (1, 2)),

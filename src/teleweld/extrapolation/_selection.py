@@ -151,9 +151,11 @@ def risk_selected_harmonics(
     no power, some pass a plain C_p by chance. The harmonic just above a *strong* one is
     no blind try: a shape with a strong h-th harmonic (not the fundamental, which every
     shape has) is a sharp one, and the spectra of sharp shapes fall off gradually, so its
-    (h+1)-th is likely there too. With ``neighbour_threshold`` given, harmonic h + 1 is
-    judged by it instead when harmonic h ≥ 2 was kept with power at least ``strong``
-    times the variance it brings (2·Σ_axes v_h; 5: noise alone reaches that with
+    (h+1)-th is likely there too, unless harmonic h − 1 is missing: a shape whose
+    alternate harmonics vanish is half-wave symmetric (a zigzag, a triangle), and its
+    (h+1)-th is zero by symmetry. With ``neighbour_threshold`` given, harmonic h + 1 is
+    judged by it instead when harmonics h − 1 and h ≥ 2 were both kept, h with power at
+    least ``strong`` times the variance it brings (2·Σ_axes v_h; 5: noise alone reaches that with
     P(χ²₄ > 20) = 0.05 % on two axes, with v known; estimated, the tail is a little
     heavier). Harmonics are judged in ascending order: the lowered bar carries up a run
     only while each harmonic in it is strong.
@@ -194,7 +196,7 @@ def risk_selected_harmonics(
     cost = 2.0 * np.sum(v, axis=1)
     kept = [1]
     for i in range(1, c.shape[0]):  # harmonic i + 1
-        below_strong = i >= 2 and kept[-1] == i and power[i - 1] >= strong * cost[i - 1]
+        below_strong = i >= 2 and kept[-2:] == [i - 1, i] and power[i - 1] >= strong * cost[i - 1]
         if power[i] > (neighbour_threshold if below_strong else threshold) * cost[i]:
             kept.append(i + 1)
     return tuple(kept)

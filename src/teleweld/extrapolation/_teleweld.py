@@ -130,7 +130,8 @@ class TeleweldParams:
         by chance among a dozen tried are those whose noise was large,
         :func:`risk_selected_harmonics`).
     neighbour_threshold : float
-        The same for the harmonic just above a strong one (not the fundamental): 2, plain
+        The same for the harmonic just above a strong one (not the fundamental, and with no
+        gap below it, :func:`risk_selected_harmonics`): 2, plain
         C_p, since a sharp shape's spectrum falls off gradually and that harmonic is no
         blind try. On the real track's handwriting (``teleweld evaluate --suite real``),
         3 there dropped third and fourth harmonics that the person's next strokes had:
