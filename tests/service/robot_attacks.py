@@ -99,7 +99,7 @@ class Robot(threading.Thread):
                     applied = got
                     self.on_time += 1
                     if self.first_restart_correction is None and self.restart_at is not None:
-                        if k == self.restart_at + 1:
+                        if k > self.restart_at:  # the first reply it gets, late or not
                             self.first_restart_correction = got.copy()
             if self.restart_at is not None and k == self.restart_at:
                 # A KUKA controller restarting RSI is silent for longer than its late limit
