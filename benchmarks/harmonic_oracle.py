@@ -25,6 +25,7 @@ rule without its neighbour threshold.
 
 Run: .venv/bin/python benchmarks/harmonic_oracle.py [--max-harmonic 8] [--tolerance 0.3]
      [--set neighbour_threshold=3] [--no-standard] [--no-real]
+     [--seed 100 --seeds 9 --patterns christmas-tree,crescent]
 """
 
 from __future__ import annotations
@@ -104,11 +105,15 @@ def real_cases() -> Iterator[tuple[str, str, Scorer]]:
         yield case.source, case.name, score
 
 
-def standard_cases() -> Iterator[tuple[str, str, Scorer]]:
+def standard_cases(
+    seed: int = 0, seeds: int | None = None, patterns: tuple[str, ...] = ()
+) -> Iterator[tuple[str, str, Scorer]]:
     """The same for the standard suite's pattern cases, grouped by wobble."""
     config = SUITES["standard"]
-    for case in suite_cases(config):
-        if case.pattern == "line":
+    if seeds is not None:
+        config = dataclasses.replace(config, seeds=seeds)
+    for case in suite_cases(config, seed):
+        if case.pattern == "line" or (patterns and case.pattern not in patterns):
             continue
         weld = synthesize_case(case, config, 0.004)
 
@@ -176,6 +181,9 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--no-standard", action="store_true")
     parser.add_argument("--no-real", action="store_true")
+    parser.add_argument("--seed", type=int, default=0, help="standard suite: first seed")
+    parser.add_argument("--seeds", type=int, default=None, help="standard suite: how many")
+    parser.add_argument("--patterns", default="", help="standard suite: e.g. christmas-tree")
     args = parser.parse_args()
     logging.disable(logging.WARNING)
     overrides = {}
@@ -189,7 +197,9 @@ def main() -> None:
     if not args.no_real:
         judge(real_cases(), settings, args.max_harmonic, args.tolerance, groups)
     if not args.no_standard:
-        judge(standard_cases(), settings, args.max_harmonic, args.tolerance, groups)
+        patterns = tuple(p for p in args.patterns.split(",") if p)
+        cases = standard_cases(args.seed, args.seeds, patterns)
+        judge(cases, settings, args.max_harmonic, args.tolerance, groups)
     print()
     print(
         f"{'source':20s} {'cases':>5s} {'judged':>6s} {'missed':>6s} {'false':>6s} "
