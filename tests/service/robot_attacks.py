@@ -228,12 +228,18 @@ class Hand(threading.Thread):
         sock.close()
 
 
-def config(**rsi):
+def config(link=None, **rsi):
     """The attacked service's configuration (ephemeral ports, the paper's method)."""
     from teleweld.service import parse_config
 
     table = {
-        "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
+        "link": {
+            "rsi_port": 0,
+            "pose_port": 0,
+            "footswitch_port": 0,
+            "telemetry": False,
+            **(link or {}),
+        },
         "extrapolation": {"fit_window_s": 2.0},
         # the paper's method continues a 2 s window (the default refuses one as too short)
         "controller": {"fit_worker": "thread", "method": "paper"},
@@ -258,9 +264,9 @@ def press(address, after_s: float, seq: int = 1) -> threading.Timer:
 
 
 def attack(robot_kwargs, strangers=(), *, hand=True, before_robot=(), rsi=None, amplitude=60.0,
-           press_at=None, period=1.5):  # fmt: skip
+           press_at=None, period=1.5, link=None):  # fmt: skip
     """Run one attack; returns (robot, strangers, summary)."""
-    with serving(config(**(rsi or {}))) as (service, result):
+    with serving(config(link, **(rsi or {}))) as (service, result):
         robot, others = _attack(service, robot_kwargs, strangers, hand, before_robot, amplitude,
                                 press_at, period)  # fmt: skip
     return robot, others, result["summary"]

@@ -74,7 +74,15 @@ def test_a_robot_restart_starts_from_its_pose_with_zero_correction():
 
 
 def test_one_absurd_delay_does_not_latch_a_stop():
-    _, _, summary = ra.attack({"cycles": 250, "delay_at": 100})
+    # The robot's late limit is its 250 packets: in 250 cycles it can count at most 249
+    # genuine late replies (a loaded machine answers many late, and at the default limit of
+    # 100 the robot rightly stops), so a late-limit alarm here can only be the absurd one
+    # (1e18) believed. The session timeout fits the limit (1.25 x 250 x 4 ms).
+    _, _, summary = ra.attack(
+        {"cycles": 250, "delay_at": 100},
+        link={"max_late": 250},
+        rsi={"session_timeout_s": 1.25},
+    )
     assert "late-limit" not in ra.alarm_kinds(summary)
     assert summary.robot["delay_refused"] >= 1
 
