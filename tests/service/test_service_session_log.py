@@ -35,9 +35,22 @@ PRESSES = (20.0, 38.0)
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     path = tmp_path_factory.mktemp("service-log") / "session.mcap"
+    # The inline fit stops the loop while it computes; on a loaded machine that is longer
+    # than the default 0.1 s watchdog and filter dropout, and the cell then rightly refuses
+    # the press (the hand was lost while the handover was prepared): under load both presses
+    # were refused and no fit was logged. A stall of the test's own making, so the hand may
+    # be silent for 2 s before it counts as lost; this test is about the log, not the
+    # watchdog (tests/service/test_service_cell.py and tests/cell have the watchdog's).
     config = parse_config(
         {
-            "link": {"rsi_port": 0, "pose_port": 0, "footswitch_port": 0, "telemetry": False},
+            "link": {
+                "rsi_port": 0,
+                "pose_port": 0,
+                "footswitch_port": 0,
+                "telemetry": False,
+                "watchdog_timeout_s": 2.0,
+            },
+            "filter": {"max_dropout_s": 2.0},
             "controller": {"fit_worker": "inline"},
             "log": {"path": str(path)},
         },
