@@ -98,7 +98,15 @@ def test_footswitch_press_over_udp_switches_to_extrapolating():
 def test_pose_source_killed_mid_weld_raises_the_watchdog_and_the_robot_holds():
     with TelemetryReceiver() as gui:
         config = cell_config(gui.port)
-        with Cell(config, duration=5.0, pattern="line", kill_pose_source_after=2.5) as cell:
+        # the robot runs through a loaded machine's late replies (at its default limit of
+        # 100 it stopped before the kill): the watchdog is the subject here
+        with Cell(
+            config,
+            duration=5.0,
+            pattern="line",
+            kill_pose_source_after=2.5,
+            robot_options={"max_late": 10_000},
+        ) as cell:
             result = cell.wait()
     service, robot = result.service, result.robot
     assert result.pose_source is None  # killed
