@@ -64,7 +64,9 @@ class Robot(threading.Thread):
         self.delay_at, self.delay_value = delay_at, delay_value  # one odd <Delay D> at k
         self.pause_at = pause_at  # silent for 0.3 s (under the 0.4 s late limit), no restart
         self.glitch_at = glitch_at  # one packet reports its pose 30 mm off in y
-        self.absurd_at = absurd_at  # one packet reports RIst X = 1e20 (finite, absurd)
+        # one packet reports RIst X = 1e20 (finite, absurd); the next ones too while the
+        # service skips them as superseded (a loaded machine): until one of them is answered
+        self.absurd_at, self.absurd_sent = absurd_at, 0
         # pause_counts: through the pause RSI runs on (a lost link, not a stall): the IPOC
         # advances with the clock and every missed cycle is a late reply in <Delay>
         self.pause_s, self.pause_counts = pause_s, pause_counts
@@ -76,27 +78,34 @@ class Robot(threading.Thread):
         self.sock.bind(("127.0.0.1", 0))
         self.sock.setblocking(False)
         self.positions: list[np.ndarray] = []
+        self.applied: list[bool] = []  # per cycle: a reply came in time and was applied
         self.sent_at: list[float] = []
         self.replies = self.on_time = self.late = self.foreign_replies = 0
         self.first_restart_correction: np.ndarray | None = None
+        self.service_drops = 0  # what the kernel dropped at the service's socket (attack())
 
     def run(self) -> None:
         origin, applied, delay, ipoc = START.copy(), np.zeros(6), self.start_delay, 1000
         if self.held is not None:
             applied = np.array(self.held, dtype=float)
         waiting = None
+        absurd = waiting_absurd = False
         t0 = time.perf_counter()
         for k in range(self.cycles):
             wait = t0 + k * self.period - time.perf_counter()
             if wait > 0:
                 time.sleep(wait)
             got = self._collect(waiting)
+            self.applied.append(False)
+            if got is not None and waiting_absurd:
+                absurd = False  # the service answered an absurd packet (with a hold)
             if waiting is not None:
                 if got is None or (self.drop_every and k % self.drop_every == 0):
                     delay += 1
                     self.late += 1
                 else:
                     applied = got
+                    self.applied[-1] = True
                     self.on_time += 1
                     if self.first_restart_correction is None and self.restart_at is not None:
                         if k > self.restart_at:  # the first reply it gets, late or not
@@ -122,8 +131,11 @@ class Robot(threading.Thread):
             reported = pos.copy()
             if self.glitch_at is not None and k == self.glitch_at:
                 reported[1] += 30.0
-            if self.absurd_at is not None and k == self.absurd_at:
+            absurd = absurd or k == self.absurd_at
+            if absurd:
                 reported[0] = 1e20
+                self.absurd_sent += 1
+            waiting_absurd = absurd
             self.sock.sendto(rob(ipoc, reported, d), self.address)
             if self.junk is not None:  # one junk byte queued right behind the robot's packet
                 self.junk.sendto(b"\x00", self.address)
@@ -158,6 +170,19 @@ class Robot(threading.Thread):
         n = max(2, round(0.25 / self.period))
         d = np.linalg.norm(p[n:] - p[:-n], axis=1) / (t[n:] - t[:-n])
         return float(d.max())
+
+
+def kernel_drops(port: int) -> int:
+    """Datagrams the kernel dropped at the loopback UDP socket on ``port`` (its receive
+    buffer was full: on a loaded machine the service reads late). From /proc/net/udp's
+    ``drops`` column; 0 where there is no such file."""
+    try:
+        with open("/proc/net/udp", encoding="ascii") as table:
+            lines = table.read().splitlines()[1:]
+    except OSError:
+        return 0
+    local = f"0100007F:{port:04X}"
+    return sum(int(line.split()[-1]) for line in lines if line.split()[1] == local)
 
 
 class Stranger(threading.Thread):
@@ -228,8 +253,9 @@ class Hand(threading.Thread):
         sock.close()
 
 
-def config(link=None, **rsi):
-    """The attacked service's configuration (ephemeral ports, the paper's method)."""
+def config(link=None, tables=None, **rsi):
+    """The attacked service's configuration (ephemeral ports, the paper's method); ``link``
+    adds to its ``[link]``, ``tables`` are further tables (``{"filter": {...}}``)."""
     from teleweld.service import parse_config
 
     table = {
@@ -246,6 +272,7 @@ def config(link=None, **rsi):
     }
     if rsi:
         table["rsi"] = rsi
+    table.update(tables or {})
     return parse_config(table, source="attack")
 
 
@@ -264,9 +291,9 @@ def press(address, after_s: float, seq: int = 1) -> threading.Timer:
 
 
 def attack(robot_kwargs, strangers=(), *, hand=True, before_robot=(), rsi=None, amplitude=60.0,
-           press_at=None, period=1.5, link=None):  # fmt: skip
+           press_at=None, period=1.5, link=None, tables=None):  # fmt: skip
     """Run one attack; returns (robot, strangers, summary)."""
-    with serving(config(link, **(rsi or {}))) as (service, result):
+    with serving(config(link, tables, **(rsi or {}))) as (service, result):
         robot, others = _attack(service, robot_kwargs, strangers, hand, before_robot, amplitude,
                                 press_at, period)  # fmt: skip
     return robot, others, result["summary"]
@@ -296,6 +323,7 @@ def _attack(service, robot_kwargs, strangers, hand, before_robot, amplitude, pre
         for s in others:
             s.stop_flag.set()
             s.join(5)
+        robot.service_drops = kernel_drops(address[1])  # before the service closes it
     finally:
         if feeder is not None:
             feeder.stop_flag.set()
