@@ -20,6 +20,10 @@ from teleweld.service import Cell, parse_config
 START = np.array(DEFAULT_START_POSE)
 TOTAL = np.array([300.0] * 3 + [15.0] * 3)  # the service's default correction limits
 STEP = np.array([1.0] * 3 + [0.5] * 3)
+RUNS_THROUGH = {"robot_options": {"max_late": 10_000}}
+"""The robot simulator runs through a loaded machine's late replies: at its default limit of
+100 it stopped after 3 s of such a run, before the press (or the pose source's kill) the test
+is about. The stalled-service test counts them."""
 
 
 class TelemetryReceiver:
@@ -79,7 +83,9 @@ def check_within_limits(robot):
 
 def test_footswitch_press_over_udp_switches_to_extrapolating():
     with TelemetryReceiver() as gui:
-        with Cell(cell_config(gui.port), duration=5.0, presses=(3.0,), pattern="line") as cell:
+        with Cell(
+            cell_config(gui.port), duration=5.0, presses=(3.0,), pattern="line", **RUNS_THROUGH
+        ) as cell:
             result = cell.wait()
     service, robot = result.service, result.robot
     assert service.footswitch["presses"] == 1  # sent 3 times, taken once
@@ -98,14 +104,8 @@ def test_footswitch_press_over_udp_switches_to_extrapolating():
 def test_pose_source_killed_mid_weld_raises_the_watchdog_and_the_robot_holds():
     with TelemetryReceiver() as gui:
         config = cell_config(gui.port)
-        # the robot runs through a loaded machine's late replies (at its default limit of
-        # 100 it stopped before the kill): the watchdog is the subject here
         with Cell(
-            config,
-            duration=5.0,
-            pattern="line",
-            kill_pose_source_after=2.5,
-            robot_options={"max_late": 10_000},
+            config, duration=5.0, pattern="line", kill_pose_source_after=2.5, **RUNS_THROUGH
         ) as cell:
             result = cell.wait()
     service, robot = result.service, result.robot
@@ -155,7 +155,7 @@ def test_with_a_key_the_cell_seals_every_datagram_and_the_press_is_taken():
             },
             source="test",
         )  # fmt: skip
-        with Cell(config, duration=5.0, presses=(3.0,), pattern="line") as cell:
+        with Cell(config, duration=5.0, presses=(3.0,), pattern="line", **RUNS_THROUGH) as cell:
             result = cell.wait()
     service = result.service
     assert service.pose["authenticated"] and service.footswitch["authenticated"]

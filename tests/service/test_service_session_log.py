@@ -94,7 +94,8 @@ def _check(by_topic, summary):
     assert set(by_topic) <= set(TOPICS)
     for topic, count in _expected_counts(summary, by_topic).items():
         assert len(by_topic.get(topic, [])) == count, topic
-    assert summary.footswitch["presses"] == 2 and len(by_topic["/teleweld/fit"]) >= 1
+    refusals = [e["message"] for e in summary.events if e["kind"] == "refused"]
+    assert summary.footswitch["presses"] == 2 and len(by_topic["/teleweld/fit"]) >= 1, refusals
     seconds = summary.cycles * 0.004
     assert abs(len(by_topic["/diagnostics"]) - seconds) <= 2  # about 1 Hz of cell time
     assert len(by_topic["/teleweld/seam"]) >= seconds - 2
