@@ -114,6 +114,18 @@ def test_a_fast_sender_does_not_run_the_cell_fast():
         assert cycle and "configured cycle is 4 ms" in cycle[0]["message"]
 
 
+def test_a_fast_sender_does_not_catch_up_lost_replies_fast():
+    """40 replies in a row lost: the limiter holds the offset back while the command moves on
+    (each unconfirmed step is kept within one step of every offset since the last
+    confirmed). The backlog is paid off one step per cell cycle, not one per packet: a
+    2.76 ms sender answered with a step on every packet moved 347 mm/s here."""
+    robot, _, _ = ra.attack(
+        {"cycles": 1100, "period": 0.00276, "drop_run": (400, 40)}, amplitude=100.0
+    )
+    assert robot.late >= 40
+    assert robot.speed() <= 250.0 * 1.058  # the bound of the test above, for the same reasons
+
+
 def test_an_ipoc_counting_cycles_is_named_and_not_a_gap():
     robot, _, summary = ra.attack({"cycles": 250, "ipoc_step": 1})
     locked = [e for e in summary.events if e["kind"] == "robot"]

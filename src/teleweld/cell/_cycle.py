@@ -211,7 +211,7 @@ class CellCounters:
 
     def __init__(self) -> None:
         self.early = 0
-        """Packets before the controller's next step was due (answered with the same correction)."""
+        """Packets before the controller's next step was due (answered with the held correction)."""
         self.frames = 0
         self.frames_accepted = 0
         self.frames_rejected = 0

@@ -453,6 +453,7 @@ class Service:
         gc_every = self._gc_interval_ns()
         last_gc = perf()
         clamped, missing, silent_logged = "", 0, False
+        stepped_at = -1  # the controller cycle of the last new correction sent
         while self._stop_reason is None:
             packet = link.receive(_RECV_TIMEOUT_S)
             if packet is None:
@@ -475,7 +476,14 @@ class Service:
                 link.hold(packet)
                 missing += 1
                 clamped = ""
+            elif out.cycle == stepped_at:
+                # A packet before the cell's next step (a sender faster than the cycle, or
+                # a burst after a stall): the same correction, held. A reply would let the
+                # limiter pay off a backlog of late cycles at the packet rate, faster than
+                # one step per cycle of real time.
+                link.hold(packet)
             else:
+                stepped_at = out.cycle
                 clamped = link.reply(packet, out.correction)
             t2 = perf()
             timing.cycle(packet.t_recv_ns, t1, t2)
