@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
-import math
 import statistics
 from collections import defaultdict
 from collections.abc import Callable, Iterator, Mapping
@@ -71,10 +70,7 @@ class SwitchedHarmonic(CrossValidatedPattern):
         out = super().estimate(residuals, params)
         choice = next(iter(out.values()))
         self.kept = tuple(choice.harmonic_set)
-        lag_s = choice.lag * params.sample_time
-        self.top = max(
-            1, min(self.settings.max_harmonics, math.floor(self.settings.max_harmonic_hz * lag_s))
-        )
+        self.top = self.settings.harmonics_tried(choice.lag * params.sample_time)
         if self.switch is None:
             return out
         switched = tuple(sorted(set(self.kept) ^ {self.switch}))

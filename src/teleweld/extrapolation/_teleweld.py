@@ -193,6 +193,21 @@ class TeleweldParams:
     transition_max_s: float = 2.0
     phase_tracked: bool = True
 
+    def harmonics_tried(self, period_s: float) -> int:
+        """H for a period: ``max_harmonics``, fewer where they would pass ``max_harmonic_hz``.
+
+        Parameters
+        ----------
+        period_s : float
+            The period (s).
+
+        Returns
+        -------
+        int
+            At least 1.
+        """
+        return max(1, min(self.max_harmonics, math.floor(self.max_harmonic_hz * period_s)))
+
     def __post_init__(self) -> None:
         _check_number_fields(self, finite=True)
         if not 0 < self.min_period_s < self.max_period_s:
@@ -500,9 +515,7 @@ def judge_period(
     """
     n = y.shape[0]
     layout = _layout(n, sample_time, settings)
-    top = max(
-        1, min(settings.max_harmonics, math.floor(settings.max_harmonic_hz * lag * sample_time))
-    )
+    top = settings.harmonics_tried(lag * sample_time)
     design = line_harmonic_design(layout.index - (n - 1.0), lag, top)
     design[:, 1] /= n  # k in units of the window keeps the normal equations well scaled
     values = y[layout.index]
@@ -782,9 +795,7 @@ def phase_tracked_harmonics(
     """
     n = y.shape[0]
     theta = rhythm_phase(y, lag)
-    top = max(
-        1, min(settings.max_harmonics, math.floor(settings.max_harmonic_hz * lag * sample_time))
-    )
+    top = settings.harmonics_tried(lag * sample_time)
     k = np.arange(n) - (n - 1.0)
     weights = None if math.isinf(half_life_s) else np.exp2(k * sample_time / half_life_s)
     root = np.ones(n) if weights is None else np.sqrt(weights)
