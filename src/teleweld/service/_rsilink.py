@@ -277,7 +277,9 @@ class RsiLink:
                     refused = refused or (exc, data, sender)
                     continue
             self._skipped(mine, i)
-            return self._accepted(parsed, sender, t_ns, fresh=mine[i][3] is not None)
+            return self._accepted(
+                parsed, sender, t_ns, fresh=mine[i][3] is not None, older=mine[:i]
+            )
         if refused is not None and refused[0].reason == "bad-value":
             self._hold_bad(refused[1], refused[2])
         return None
@@ -356,7 +358,13 @@ class RsiLink:
     # -- one accepted packet ---------------------------------------------------------------------
 
     def _accepted(
-        self, packet: RobotPacket, sender: tuple, t_ns: int, *, fresh: bool
+        self,
+        packet: RobotPacket,
+        sender: tuple,
+        t_ns: int,
+        *,
+        fresh: bool,
+        older: Sequence[tuple[bytes, tuple, int, RobotPacket | None]] = (),
     ) -> LinkPacket:
         counters, session = self._counters, self.session
         locking, self._locking = self._locking, False
@@ -383,7 +391,7 @@ class RsiLink:
             _log.warning("%s; its correction goes on within its limits", step.resumed)
             events.append((EventKind.ROBOT, f"{step.resumed}; its correction goes on"))
         if reason:
-            self._new_session(packet)
+            self._new_session(packet, _first_delay(packet, older, self._max_packet))
             if reason == "handshake":
                 events.append((EventKind.ROBOT, session.lock_text()))
             if reason != "handshake" or session.session > 1:  # locked again after silence
@@ -465,9 +473,13 @@ class RsiLink:
             far.append(f"its orientation is {turn:.1f} deg from where the last correction put it")
         return "; ".join(far)
 
-    def _new_session(self, packet: RobotPacket) -> None:
-        """Zero correction from the robot's reported pose (joints, in joint mode)."""
-        self._stale = _stale_text(packet.delay)
+    def _new_session(self, packet: RobotPacket, first_delay: int | None) -> None:
+        """Zero correction from the robot's reported pose (joints, in joint mode).
+
+        ``first_delay`` is the ``<Delay>`` of the session's first packet read (see
+        :func:`_first_delay`): what the robot had counted before this service could answer.
+        """
+        self._stale = _stale_text(first_delay)
         if self._stale:
             _log.warning("%s", self._stale)
         self.responder.limiter.reset()
@@ -606,6 +618,32 @@ class RsiLink:
             "delay_resyncs": s.delay_resyncs,
             "unanswered_stale": self._unanswered,
         }
+
+
+def _first_delay(
+    packet: RobotPacket,
+    older: Sequence[tuple[bytes, tuple, int, RobotPacket | None]],
+    max_packet: int,
+) -> int | None:
+    """The robot's late count at the first of its packets queued with ``packet``.
+
+    A session's first packets may be read together (the service busy or descheduled as
+    RSI started, a catch-up burst): each one before the newest went unanswered, so the
+    newest has counted them all as late, and its ``<Delay>`` says nothing about whether
+    the robot had counted late replies *before* this service could answer it. The oldest
+    well-formed packet of the robot queued with it does (read only at a session's start;
+    without one, or without a ``<Delay>`` in it, the newest's).
+    """
+    for data, _sender, _t, parsed in older:
+        if parsed is None:
+            try:
+                parsed = parse_robot_packet(data, max_size=max_packet)
+            except RsiPacketError:
+                continue
+        if parsed.delay is not None and packet.delay is not None:
+            return min(parsed.delay, packet.delay)
+        break
+    return packet.delay
 
 
 def _stale_text(delay: int | None) -> str:
