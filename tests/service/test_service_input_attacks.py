@@ -277,3 +277,29 @@ def test_a_flood_waiting_at_a_robot_packet_is_read_after_the_reply_not_before():
         MAX_PER_CYCLE,  # 248 of the 8 ms cycle after its telemetry, 8 of the 12 ms before
         flood - MAX_PER_CYCLE - BEFORE_REPLY,  # the last 36
     ]
+
+
+@pytest.mark.parametrize("others", [0, 32])
+def test_without_a_key_32_other_sources_do_not_cut_the_pages_hold(others):
+    """docs/security.md: a HOLD is never cut. Another local process names 32 footswitch
+    sources (the keyless table's size, never evicted) before the page ever sent anything;
+    the page's first HOLD must still stop the robot (as it does with no other source)."""
+    with running(make_config()) as (client, service, result):
+        address = service.addresses["footswitch"]
+        pedal = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        client.exchange(0)
+        for n in range(others):  # paced within the footswitch's limit (50/s, burst 10)
+            pedal.sendto(encode_footswitch(1, f"panel-{n}"), address)
+            if n % 2 == 1:
+                time.sleep(0.15)
+                client.exchange(8 + n)
+        for _ in range(3):  # the page's hold, as it sends it (3 copies)
+            pedal.sendto(encode_footswitch(7, "gui", "hold"), address)
+        time.sleep(0.05)
+        for k in range(5):
+            client.exchange(200 + 4 * k)
+        pedal.close()
+    summary = result["summary"]
+    holds = [e for e in summary.events if e["kind"] == "hold"]
+    assert any("hold requested" in e["message"] for e in holds), summary.events
+    assert summary.footswitch["refused_reasons"].get("table-full", 0) == 0

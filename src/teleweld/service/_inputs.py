@@ -298,10 +298,11 @@ class InputSockets:
             cycle_input.add_frame(message.t, t_read, message.pose)
         port = self._foot
         for press, address in port.messages(self.foot_sock, now, limits[1], last=last):
-            if port.gate.authenticated or self._first_time(press.source, press.seq, port):
+            hold = press.action == "hold"
+            if port.gate.authenticated or self._first_time(press.source, press.seq, port, hold):
                 port.admitted(address, press.source)
                 taken += 1
-                if press.action == "hold":
+                if hold:
                     cycle_input.add_hold(press.source, t_read)
                 else:
                     cycle_input.add_press(press.source, t_read)
@@ -322,10 +323,17 @@ class InputSockets:
             _log.info("dropped %d pose datagrams queued before start", dropped)
         return dropped
 
-    def _first_time(self, source: str, seq: int, port: _Port) -> bool:
-        """Keyless de-duplication: a bounded table that never evicts a source."""
+    def _first_time(self, source: str, seq: int, port: _Port, hold: bool = False) -> bool:
+        """Keyless de-duplication: a bounded table that never evicts a source.
+
+        A ``hold`` from a source the full table has no room for is taken all the same,
+        unrecorded (docs/security.md: a HOLD is never cut; a repeated one changes nothing),
+        so 32 names another local process sent first cannot keep the page from stopping.
+        """
         entry = self._seen.get(source)
         if entry is None:
+            if hold and len(self._seen) >= _MAX_SOURCES:
+                return True
             if len(self._seen) >= _MAX_SOURCES:
                 port.counts["refused"] += 1
                 port.reasons["table-full"] += 1
