@@ -392,3 +392,91 @@ def report(robot, summary: dict | None, fields: dict) -> int:
     }
     print(json.dumps({**fields, **checks}, indent=1))
     return 0
+
+
+class TimedRobot(Robot):
+    """A :class:`Robot` that sends on a schedule: ``gap(k, robot)`` is the wait (s) before
+    packet k (0: back to back), and it records each packet's send time (``times``, s from
+    its start, one per entry of ``positions``). Replies apply as in :class:`Robot`: only the
+    one to the packet it last sent, read just before the next packet goes out. It stops
+    after ``cycles`` packets or ``until`` s, whichever comes first; ``late_cycles`` are
+    the packets before which the reply to the previous one had not come.
+    """
+
+    def __init__(self, port, cycles, gap, *, until=math.inf, **kwargs):
+        super().__init__(port, cycles, **kwargs)
+        self.gap, self.until = gap, until
+        self.times: list[float] = []
+        self.late_cycles: set[int] = set()
+
+    def run(self) -> None:
+        t0 = time.perf_counter()
+        due, waiting = t0, None
+        for k in range(self.cycles):
+            self.k = k
+            due += self.gap(k, self)
+            if due - t0 > self.until:
+                break
+            wait = due - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            got = self.collect(waiting)
+            if waiting is not None and got is None:
+                self.delay += 1
+                self.late += 1
+                self.late_cycles.add(k)
+            elif got is not None:
+                self.applied = got
+            data = self.hook(k, self) if self.hook else None
+            self.positions.append(self.position())
+            self.times.append(time.perf_counter() - t0)
+            if data is False:
+                waiting = None
+                continue
+            self.sock.sendto(data if data is not None else self.packet(), self.address)
+            waiting = self.ipoc
+            self.ipoc += 4
+        time.sleep(0.02)
+        self.collect(None)
+        self.sock.close()
+
+
+def speeds(times, positions, window=0.1) -> dict:
+    """Fastest translation of a robot over any ``window`` s of its own clock (mm/s).
+
+    ``path``: the length of the path it moved (sum of its per-packet moves) over the window;
+    ``net``: the distance between where it stood at the window's two ends. Both are held
+    to serve's motion limit (250 mm/s by default). Also its largest move between two
+    packets (translation norm) and the time between them.
+    """
+    steps = [0.0] + [math.dist(a[:3], b[:3]) for a, b in itertools.pairwise(positions)]
+    cum = list(itertools.accumulate(steps))
+    best_path = best_net = 0.0
+    where = None
+    j = 0
+    for i in range(len(times)):
+        while times[i] - times[j] > window:
+            j += 1
+        span = times[i] - times[j]
+        if span < 0.5 * window:
+            continue
+        path = (cum[i] - cum[j]) / span
+        net = math.dist(positions[i][:3], positions[j][:3]) / span
+        if path > best_path:
+            best_path, where = path, round(times[j], 3)
+        best_net = max(best_net, net)
+    big = max(range(len(steps)), key=steps.__getitem__, default=0)
+    return {
+        "window_s": window,
+        "max_step_norm_mm": round(steps[big], 4) if steps else 0.0,
+        "its_interval_ms": round((times[big] - times[big - 1]) * 1e3, 2) if big else None,
+        "max_path_mm_s": round(best_path, 1),
+        "max_net_mm_s": round(best_net, 1),
+        "at_s": where,
+    }
+
+
+def nonfinite_replies(robot) -> int:
+    """Replies whose correction holds a NaN or an infinity, or that did not parse."""
+    bad = sum(not all(math.isfinite(v) for v in values) for *_x, values in robot.replies)
+    return bad + len(robot.bad_replies)
