@@ -43,6 +43,7 @@ here. ``src/teleweld/service/data/cell.toml`` lists every key with its default.
 from __future__ import annotations
 
 import dataclasses
+import ipaddress
 import math
 import tomllib
 from collections.abc import Mapping
@@ -297,19 +298,37 @@ class RsiSettings:
         return CorrectionLimits(self.correction_total, self.correction_step)
 
     def robot(self) -> tuple[str, int] | None:
-        """The configured robot address (port 0: any port of the host), or None."""
+        """The configured robot address (port 0: any port of the host), or None.
+
+        The host must be a numeric IP address (``a.b.c.d``, an IPv6 address, or
+        ``[IPv6]:port``): packets are matched by their source address, which a name never
+        is. An IPv4-mapped IPv6 address is its IPv4 host.
+        """
         text = self.robot_address
+        wrong = f"robot_address must be 'host' or 'host:port' with a numeric IP host, got {text!r}"
         if not isinstance(text, str):
-            raise ValueError(f"robot_address must be 'host' or 'host:port', got {text!r}")
+            raise ValueError(wrong)
         text = text.strip()
         if not text:
             return None
-        host, sep, port = text.rpartition(":") if text.count(":") == 1 else (text, "", "")
-        if not sep:
+        if text.startswith("["):  # [IPv6]:port
+            host, sep, rest = text[1:].partition("]")
+            port = rest[1:] if sep and rest.startswith(":") else ("0" if sep and not rest else "")
+        elif text.count(":") == 1:
+            host, _, port = text.partition(":")
+        else:
             host, port = text, "0"
-        if not host or not (port.isdigit() and int(port) <= 65535):
-            raise ValueError(f"robot_address must be 'host' or 'host:port', got {text!r}")
-        return host, int(port)
+        try:
+            ip = ipaddress.ip_address(host)
+        except ValueError:
+            raise ValueError(
+                f"{wrong} (the robot's packets are matched by their source address: a name "
+                "never matches)"
+            ) from None
+        if not (port.isdigit() and int(port) <= 65535):
+            raise ValueError(wrong)
+        mapped = getattr(ip, "ipv4_mapped", None)
+        return str(mapped or ip), int(port)
 
     def session_options(self) -> dict[str, Any]:
         """The robot-session keyword arguments of :class:`~teleweld.service.RsiLink`."""

@@ -168,7 +168,10 @@ class RobotSession:
         robot = self.configured
         if robot is None:
             return None
-        if sender[0] == robot[0] and robot[1] in (0, sender[1]):
+        host = sender[0]
+        if host.startswith("::ffff:") and "." in host:  # IPv4 behind a dual-stack socket
+            host = host[7:]
+        if host == robot[0] and robot[1] in (0, sender[1]):
             return None
         return False
 
