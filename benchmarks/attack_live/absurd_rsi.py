@@ -122,7 +122,7 @@ def main() -> int:
             r.ipoc -= st["modulus"]
             st["modulus"] = None
         if 3.0 <= t < 36.0 and k % 40 == 0:
-            st["replaced"][r.ipoc] = (k // 40) % 4
+            st["replaced"][k] = (r.ipoc, (k // 40) % 4)
             st["sent"][(k // 40) % 4] += 1
             return replaced(k, r)
         return None
@@ -137,10 +137,12 @@ def main() -> int:
         robot.join()
         rss1 = s.rss_kb()
         ps.wait(30)
+    read_at: dict[int, list[int]] = {}  # IPOC -> the cycles its replies were read in
+    for j, ipoc, _t, _v in robot.replies:
+        read_at.setdefault(ipoc, []).append(j)
     answered = {0: 0, 1: 0, 2: 0, 3: 0}
-    for _k, ipoc, _t, _v in robot.replies:
-        kind = st["replaced"].pop(ipoc, None)
-        if kind is not None:
+    for k, (ipoc, kind) in st["replaced"].items():  # a reply read within 3 cycles of it
+        if any(k < j <= k + 3 for j in read_at.get(ipoc, ())):
             answered[kind] += 1
     sm = s.summary or {}
     return report(

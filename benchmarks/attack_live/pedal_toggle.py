@@ -99,13 +99,19 @@ def worst_accel(robot) -> dict:
     every three cycles.
     """
     worst = {"on_time": 0.0, "all": 0.0}
-    p, late = robot.positions, robot.late_cycles
+    p, late, at = robot.positions, robot.late_cycles, None
     for k in range(2, len(p)):
         d = math.dist([p[k][i] - 2 * p[k - 1][i] + p[k - 2][i] for i in range(3)], [0.0] * 3)
         worst["all"] = max(worst["all"], d)
-        if not late & {k, k - 1, k - 2, k + 1}:
-            worst["on_time"] = max(worst["on_time"], d)
-    return {k: round(v, 4) for k, v in worst.items()}
+        if not late & {k, k - 1, k - 2, k + 1} and d > worst["on_time"]:
+            worst["on_time"], at = d, k
+    out: dict = {k: round(v, 4) for k, v in worst.items()}
+    if at is not None:
+        out["on_time_at_s"] = round(robot.times[at], 3)
+        out["moves_there_mm"] = [
+            round(math.dist(p[j][:3], p[j - 1][:3]), 3) for j in range(at - 3, at + 3)
+        ]
+    return out
 
 
 def main() -> int:
@@ -133,7 +139,11 @@ def main() -> int:
             "speed_0.1s": speeds(robot.times, robot.positions, 0.1),
             "worst_accel_mm_per_cycle2": worst_accel(robot),
             "event_kinds": kinds,
-            "states": [e["message"][:80] for e in events if e["kind"] == "state"][:10],
+            "states": [
+                (round(e["t"], 3), e["message"][:60])
+                for e in events
+                if e["kind"] in ("state", "hold")
+            ][:12],
             "footswitch": {k: fs.get(k) for k in ("received", "presses", "duplicates", "refused")},
             "footswitch_reasons": fs.get("refused_reasons"),
             "pose_malformed_reasons": sm.get("pose", {}).get("malformed_reasons"),
