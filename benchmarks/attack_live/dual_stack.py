@@ -14,14 +14,15 @@ own last packet. CASE:
   named by its host name recognised?
 
 For the last two "ok" is the robot answered (replies close to its packets) or, if it is
-not, ``serve --check`` saying so; printed: replies the robot got, the foreign count, and
-what ``serve --check`` says about the robot.
+not, ``serve --check`` refusing the configuration (then serve is not run); printed:
+replies the robot got, the foreign count, and what ``serve --check`` says about the robot.
 
     .venv/bin/python benchmarks/attack_live/dual_stack.py [steal|configured|localhost]
 """
 
 from __future__ import annotations
 
+import json
 import socket
 import subprocess
 import sys
@@ -78,6 +79,18 @@ def main() -> int:
         [str(BIN), "serve", "--check", "--config", f.name], capture_output=True, text=True
     )
     robot_line = [x for x in check.stdout.splitlines() if x.startswith(("robot:", "RSI:"))]
+    if check.returncode:  # the configuration is refused: serve would not start either
+        print(
+            json.dumps(
+                {
+                    "case": case,
+                    "check_exit": check.returncode,
+                    "check_says": check.stderr.strip().splitlines()[-1:],
+                },
+                indent=1,
+            )
+        )
+        return 0
     with serve(toml_override(toml), ports=ports) as s:
         hand = Hand(s.pose, 10.0)
         robot = Robot(s.rsi, 2500)
