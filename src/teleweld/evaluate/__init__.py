@@ -67,6 +67,7 @@ from teleweld.evaluate._real_fetch import (
 from teleweld.evaluate._real_figures import write_real_figures
 from teleweld.evaluate._real_parse import (
     parse_geneactiv_csv,
+    parse_grf_csv,
     parse_lasa_mat,
     parse_polhemus_trial,
     parse_watch_npy,
@@ -151,6 +152,7 @@ __all__ = [
     "output_period",
     "paired_comparison",
     "parse_geneactiv_csv",
+    "parse_grf_csv",
     "parse_lasa_mat",
     "parse_polhemus_trial",
     "parse_watch_npy",

@@ -91,6 +91,13 @@ REAL_SOURCES: dict[str, RealSource] = {
         "Xsens IMUs on the thigh and the shank, 120 Hz, 29 s of walking",
         wheel=True,
     ),
+    "gaitanalysistoolkit": RealSource(
+        "GaitAnalysisToolKit",
+        "0.2.0",
+        "GaitAnalysisToolKit-0.2.0.tar.gz",
+        "vertical ground reaction force of a person walking on an instrumented treadmill "
+        "(Human Motion and Control Lab, Cleveland State University), about 100 Hz, 55.6 s",
+    ),
 }
 """The packages the real track fetches, by name."""
 

@@ -16,6 +16,7 @@ from scipy.interpolate import CubicSpline
 
 __all__ = [
     "parse_geneactiv_csv",
+    "parse_grf_csv",
     "parse_lasa_mat",
     "parse_polhemus_trial",
     "parse_watch_npy",
@@ -64,6 +65,65 @@ def parse_geneactiv_csv(data: bytes | str) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"a GENEActiv CSV needs at least 2 data lines, found {len(rows)}")
     t = np.array([(when - stamps[0]).total_seconds() for when in stamps])
     return t, np.asarray(rows, dtype=float)
+
+
+def parse_grf_csv(data: bytes | str) -> tuple[np.ndarray, np.ndarray]:
+    """Time and vertical ground reaction force of a treadmill force-plate export.
+
+    Every line is ``time,force`` (s, N), comma-separated, without a header, as in
+    GaitAnalysisToolKit's ``example_vertical_grf.csv``; the times may be irregularly spaced
+    but must increase. Blank lines are skipped.
+
+    Parameters
+    ----------
+    data : bytes or str
+        The file.
+
+    Returns
+    -------
+    t : ndarray, shape (N,)
+        Seconds since the first line's time.
+    force : ndarray, shape (N,)
+        Vertical force in N.
+
+    Raises
+    ------
+    ValueError
+        If a line has not 2 fields, a field is not a number or not finite, a time does not
+        increase (each naming the line number), or the file has fewer than 2 lines.
+    """
+    text = data.decode("utf-8", "replace") if isinstance(data, bytes) else data
+    rows: list[tuple[float, float]] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        parts = line.split(",")
+        if len(parts) != 2:
+            raise ValueError(
+                f"line {number}: a force-plate line needs 2 fields (time,force), "
+                f"got {len(parts)}: {line[:60]!r}"
+            )
+        values = []
+        for field, part in zip(("time", "force"), parts, strict=True):
+            try:
+                value = float(part)
+            except ValueError:
+                raise ValueError(
+                    f"line {number}: the {field} must be a number, got {part.strip()[:30]!r}"
+                ) from None
+            if not math.isfinite(value):
+                raise ValueError(f"line {number}: the {field} must be finite, got {value!r}")
+            values.append(value)
+        if rows and not values[0] > rows[-1][0]:
+            raise ValueError(
+                f"line {number}: the time must increase, got {values[0]!r} s after "
+                f"{rows[-1][0]!r} s"
+            )
+        rows.append((values[0], values[1]))
+    if len(rows) < 2:
+        raise ValueError(f"a force-plate export needs at least 2 lines, found {len(rows)}")
+    table = np.asarray(rows, dtype=float)
+    return table[:, 0] - table[0, 0], table[:, 1]
 
 
 def parse_polhemus_trial(data: bytes | str) -> tuple[np.ndarray, np.ndarray]:
