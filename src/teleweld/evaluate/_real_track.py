@@ -60,8 +60,9 @@ __all__ = [
 
 _log = logging.getLogger(__name__)
 
-REAL_METHODS = ("teleweld", "acf-spline", "paper", "sine", "seasonal-naive")
-"""The methods of the real track (Holt-Winters is left out to keep the track under 2 min)."""
+REAL_METHODS = ("teleweld", "acf-spline", "paper", "sine", "seasonal-naive", "holt-winters")
+"""The methods of the real track: the default and every peer it is judged against (the
+paper's method, acf-spline, the sine template, seasonal naive and Holt-Winters)."""
 
 _GAIT_MEMBER = "gaitpy-1.6.1/gaitpy/demo/demo_data.csv"
 _GAIT_BOUTS_S = ((30.5, 24.0), (63.5, 30.0), (123.5, 30.0))
