@@ -46,8 +46,8 @@ def record_session(path) -> list:
     packets = []
     for k in range(N):
         ipoc = 5000 + 4 * k
-        if k < NO_POSE:
-            data = f'<Rob Type="KUKA"><IPOC>{ipoc}</IPOC></Rob>'.encode()
+        if k < NO_POSE:  # with the <Delay> its configuration sends (no pose yet)
+            data = f'<Rob Type="KUKA"><Delay D="0"/><IPOC>{ipoc}</IPOC></Rob>'.encode()
         else:
             data = formatter.rob_packet(ipoc, DEFAULT_START_POSE, _delay(k))
         now[0] += 4_000_000

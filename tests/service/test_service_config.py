@@ -24,6 +24,7 @@ from teleweld.service import (
     RobotLimits,
     RsiSettings,
     ServiceConfig,
+    describe_config,
     example_config_path,
     load_config,
     parse_config,
@@ -358,3 +359,25 @@ def test_serve_and_pose_sim_refuse_bad_input():
     assert bad.exit_code == 2 and "--press 5" in bad.output
     bad = runner.invoke(app, ["pose-sim", "--pattern", "spiral", "--duration", "1"])
     assert bad.exit_code == 2 and "pattern must be one of" in bad.output
+
+
+def test_absolute_mode_needs_a_robot_that_reports_its_late_replies(tmp_path):
+    # the example configuration without its DEF_Delay line: a restarted service could not
+    # tell this robot still running its old correction from a fresh one
+    example = example_config_path().parent.parent.parent / "robot" / "data"
+    text = (example / "RSI_EthernetConfig.xml").read_text(encoding="utf-8")
+    line = '<ELEMENT TAG="DEF_Delay" TYPE="LONG" INDX="INTERNAL" />'
+    assert line in text
+    rsi_xml = tmp_path / "no_delay.xml"
+    rsi_xml.write_text(text.replace(line, ""), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"\[rsi\] config: .*no_delay.xml sends no <Delay>"):
+        parse_config({"rsi": {"config": str(rsi_xml)}})
+    # accepted in relative mode (a restart sends no change) or when the risk is accepted
+    assert parse_config({"rsi": {"config": str(rsi_xml), "mode": "relative"}}).rsi.mode
+    allowed = parse_config({"rsi": {"config": str(rsi_xml), "allow_no_delay": True}})
+    assert allowed.rsi.allow_no_delay is True
+    with pytest.raises(ConfigError, match=r"\[rsi\] allow_no_delay must be true or false"):
+        parse_config({"rsi": {"allow_no_delay": "yes"}})
+    lines = "\n".join(describe_config(allowed))
+    assert "sends no <Delay> (allow_no_delay = true)" in lines and "jumps the robot" in lines
+    assert "sends no <Delay>" not in "\n".join(describe_config(parse_config({})))

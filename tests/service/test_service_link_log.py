@@ -2,11 +2,12 @@
 them back: read from the real MCAP file the service wrote.
 
 The test plays the robot in lockstep (the standard library's XML, not teleweld's formatter):
-a packet every 4 ms, then its reply, so every packet is one cell cycle. Its ``<Delay>`` stays
-0 and then rises by one per packet to the late limit (100); at one cycle it reports its torch
-turned by 25 deg; a stranger sends packets of its own, and the robot's address also sends an
-oversized datagram, an absurd pose (1e308) and junk. Truths: what the test sent -- the Delay
-of each cycle's packet, the glitch's cycle, the stranger's and the hostile datagrams' counts.
+a packet at least 4 ms after the last, then its reply, so every packet is one cell cycle.
+Its ``<Delay>`` stays 0 and then rises by one per packet to the late limit (100); at one
+cycle it reports its torch turned by 25 deg; a stranger sends packets of its own, and the
+robot's address also sends an oversized datagram, an absurd pose (1e308) and junk. Truths:
+what the test sent -- the Delay of each cycle's packet, the glitch's cycle, the stranger's
+and the hostile datagrams' counts.
 """
 
 from __future__ import annotations
@@ -53,8 +54,10 @@ def play(service) -> None:
     try:
         for k in range(N):
             # paced like a robot (4 ms): a packet early on the clock is no cycle of its own
+            # (it is answered with the held correction), so after a late packet (a loaded
+            # machine) the next is still 4 ms after it, never sent early to catch up
             time.sleep(max(0.0, next_send - time.perf_counter()))
-            next_send += 0.004
+            next_send = time.perf_counter() + 0.004
             ipoc = 1000 + 4 * k
             if k in HOSTILE_AT:  # queued just before the robot's good packet
                 robot.sendto(HOSTILE_AT[k] or rob(ipoc - 2, (1e308, *START[1:]), delay(k)), address)

@@ -29,12 +29,13 @@ LIMITS = CorrectionLimits(total=(300, 300, 300, 15, 15, 15), step=(1, 1, 1, 0.5,
 POSE = (445.0, 0.0, 900.0, 180.0, 0.0, 180.0)
 
 
-def rob(ipoc: int, delay: int) -> bytes:
+def rob(ipoc: int, delay: int | None) -> bytes:
     root = ET.Element("Rob", {"Type": "KUKA"})
     attrs = {a: repr(float(v)) for a, v in zip("XYZABC", POSE, strict=True)}
     ET.SubElement(root, "RIst", attrs)
     ET.SubElement(root, "RSol", attrs)
-    ET.SubElement(root, "Delay", {"D": str(delay)})
+    if delay is not None:  # None: a packet without the <Delay> its configuration sends
+        ET.SubElement(root, "Delay", {"D": str(delay)})
     ET.SubElement(root, "IPOC").text = str(ipoc)
     return ET.tostring(root)
 
@@ -53,7 +54,7 @@ class Robot:
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.2)
 
-    def burst(self, packets: list[tuple[int, int]]):
+    def burst(self, packets: list[tuple[int, int | None]]):
         """Send (IPOC, Delay) packets back to back, let them queue, read and answer once."""
         for ipoc, delay in packets:
             self.sock.sendto(rob(ipoc, delay), self.server.getsockname())
@@ -125,3 +126,41 @@ def test_a_robot_whose_first_packet_counts_300_late_stays_unanswered(robot, queu
         assert robot.stale_alarms(packet)
     assert robot.replies() == []
     assert robot.link.describe()["unanswered_stale"] >= 1
+
+
+def test_a_session_that_starts_without_the_promised_delay_is_not_commanded(robot):
+    # the robot's configuration (teleweld's example) sends DEF_Delay, but its packets carry
+    # none: a robot still holding an earlier session's correction would look exactly like
+    # this after a restart of the service, and zero (absolute) would jump it back
+    packet = None
+    for k in range(6):
+        packet = robot.burst([(7000 + 4 * k, None)]) or packet
+    assert packet is not None  # locked: it is the robot, only never commanded
+    alarms = [text for _kind, text in packet.alarms if "no <Delay>" in text]
+    assert alarms and "DEF_Delay" in alarms[0]
+    assert robot.replies() == []
+    assert robot.link.describe()["unanswered_stale"] == 6
+
+
+def test_a_relative_mode_session_without_delay_is_answered():
+    # relative mode: a restarted service sends changes, zero is no change, so no jump
+    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    server.bind(("127.0.0.1", 0))
+    now = [10**9]
+    link = RsiLink(
+        server, default_rsi_config(), limits=LIMITS, mode="relative", clock=lambda: now[0]
+    )
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(0.5)
+    try:
+        for k in range(5):
+            sock.sendto(rob(7000 + 4 * k, None), server.getsockname())
+            now[0] += 4_000_000
+            packet = link.receive(0.5)
+            if packet is not None:
+                link.reply(packet, (0.0,) * 6)
+        got = [int(ET.fromstring(sock.recv(65536)).find("IPOC").text) for _ in range(5)]
+    finally:
+        server.close()
+        sock.close()
+    assert got == [7000 + 4 * k for k in range(5)]  # handshake and session, all answered

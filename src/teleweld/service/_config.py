@@ -242,6 +242,12 @@ class RsiSettings:
         A B C as rotations (deg, 0.001..180; 179 and -179 deg are 2 deg apart).
     joint_tolerance_deg : float
         The same for a joint (``AK``) configuration's AIPos (deg, > 0).
+    allow_no_delay : bool
+        Accept a robot configuration whose SEND list has no ``DEF_Delay`` in absolute mode
+        (default False: refused). Without ``<Delay>`` a restarted service cannot tell a
+        robot still running RSI with its last correction from a fresh one, and its first
+        reply (zero correction) jumps that robot back by the whole correction. Prefer
+        adding ``DEF_Delay`` to SEND, or relative mode (a restart then sends no change).
     """
 
     config: str = BUILT_IN
@@ -257,9 +263,12 @@ class RsiSettings:
     pose_tolerance_mm: float = 20.0
     pose_tolerance_deg: float = 10.0
     joint_tolerance_deg: float = 10.0
+    allow_no_delay: bool = False
 
     def __post_init__(self) -> None:
         self.robot()  # checks the address
+        if not isinstance(self.allow_no_delay, bool):
+            raise ValueError(f"allow_no_delay must be true or false, got {self.allow_no_delay!r}")
         h = self.handshake_packets
         if not (isinstance(h, int) and not isinstance(h, bool) and 1 <= h <= 100):
             raise ValueError(f"handshake_packets must be an integer 1..100, got {h!r}")
@@ -662,7 +671,22 @@ def _rsi_section(table: Mapping[str, Any], source: str, base: Path | None) -> Rs
             f"{source}: [rsi] config: {rsi_config.source} has ONLYSEND TRUE, so the robot "
             "would read no corrections"
         )
+    if settings.mode == "absolute" and not _sends_delay(rsi_config):
+        if not settings.allow_no_delay:
+            raise ConfigError(
+                f"{source}: [rsi] config: {rsi_config.source} sends no <Delay> (no DEF_Delay "
+                "in SEND): in absolute mode a restarted service could not tell a robot still "
+                "running RSI with its last correction from a fresh one, and its first reply "
+                "(zero correction) would jump that robot back by the whole correction; add "
+                'DEF_Delay to SEND, or use mode = "relative", or set allow_no_delay = true '
+                "to accept that risk"
+            )
     return settings
+
+
+def _sends_delay(rsi_config: RsiConfig) -> bool:
+    """Whether the robot reports its late replies (``DEF_Delay`` in SEND)."""
+    return any(e.tag == "DEF_Delay" for e in rsi_config.send)
 
 
 def parse_config(
@@ -890,6 +914,12 @@ def describe_config(config: ServiceConfig) -> list[str]:
         lines.append(
             f"warning: correction_step {min(rsi.correction_step[:3]):g} mm is below what the "
             f"motion limits allow per cycle ({per_cycle:g} mm): fast moves will be cut"
+        )
+    if rsi.mode == "absolute" and not _sends_delay(rsi_config):
+        lines.append(
+            f"warning: {rsi_config.source} sends no <Delay> (allow_no_delay = true): restart "
+            "this service only after RSI has been stopped on the robot, or its first reply "
+            "(zero correction) jumps the robot back by the whole correction"
         )
     return lines
 

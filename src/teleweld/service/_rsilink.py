@@ -183,6 +183,9 @@ class RsiLink:
             cycle_time=cycle_time, robot=robot, handshake=handshake, timeout_s=session_timeout_s
         )
         self._absolute = mode == "absolute"
+        # the robot's configuration promises <Delay>: in absolute mode a session that starts
+        # without one cannot be told from one still running an earlier correction
+        self._needs_delay = self._absolute and any(e.tag == "DEF_Delay" for e in config.send)
         self._cycle_ns = round(cycle_time * 1e9)
         self._cycle_s = cycle_time
         self._max_packet = max_packet
@@ -314,7 +317,7 @@ class RsiLink:
             self._locking = True
             return packet
         self._counters.handshake += 1
-        if _stale_text(packet.delay):  # zero would be a jump for it: not answered
+        if _stale_text(packet.delay, self._needs_delay):  # zero would be a jump: not answered
             self._unanswered += 1
             return None
         self._send(self.responder.builder.build(packet.ipoc_text, self._zeros), sender)
@@ -479,7 +482,7 @@ class RsiLink:
         ``first_delay`` is the ``<Delay>`` of the session's first packet read (see
         :func:`_first_delay`): what the robot had counted before this service could answer.
         """
-        self._stale = _stale_text(first_delay)
+        self._stale = _stale_text(first_delay, self._needs_delay)
         if self._stale:
             _log.warning("%s", self._stale)
         self.responder.limiter.reset()
@@ -646,14 +649,23 @@ def _first_delay(
     return packet.delay
 
 
-def _stale_text(delay: int | None) -> str:
+def _stale_text(delay: int | None, needed: bool = False) -> str:
     """Why a robot starting a session with this ``<Delay>`` is in an earlier one (or ``""``).
 
     A fresh RSI start has counted no late replies; a robot that has counted more than
     :data:`STALE_DELAY` before this service's first answer kept running RSI without one
     (the service restarted under it, or the robot's late limit exceeds the silence), with
-    a correction this service does not know: zero (absolute) would be a jump.
+    a correction this service does not know: zero (absolute) would be a jump. With
+    ``needed`` (absolute mode, a configuration whose SEND has ``DEF_Delay``) a session's
+    first packet without ``<Delay>`` cannot be judged, and is treated alike.
     """
+    if delay is None and needed:
+        return (
+            "the robot's packets carry no <Delay> although its RSI configuration sends "
+            "DEF_Delay: this service cannot tell whether it is still in an earlier RSI session "
+            "with a correction this service does not know, so it is not answered; make the "
+            "[rsi] config the robot's own RSI_EthernetConfig.xml"
+        )
     if delay is None or delay <= STALE_DELAY:
         return ""
     return (
