@@ -6,7 +6,10 @@ itself, the welder's hand goes back across the box). At 26 s, in CASE:
 * ``service``   -- `teleweld serve` is stopped (SIGINT) and started again on the same ports;
   the robot keeps sending with its correction held and its ``<Delay>`` counting (a robot
   whose late limit exceeds the service's start-up time)
-* ``nodelay``   -- the same with a robot whose packets carry no ``<Delay>`` at all
+* ``nodelay``   -- the same with a robot whose packets carry no ``<Delay>`` at all, though
+  its configuration sends DEF_Delay: not answered by either service (it could be one still
+  holding a correction; before that rule the restarted service's zero moved it 46 mm in Z
+  in one cycle)
 * ``kuka``      -- the same, but the robot stops RSI after 100 late replies in a row (its
   correction dropped) and is started again by the operator once the new service is up
   (IPOC 0, standing where it stopped)
