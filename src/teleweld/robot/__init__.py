@@ -50,7 +50,14 @@ from teleweld.robot._kinematics import (
     kuka_pose_from_matrix,
     matrix_from_kuka_pose,
 )
-from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
+from teleweld.robot._limits import (
+    AXES,
+    CorrectionLimiter,
+    CorrectionLimits,
+    CorrectionRamp,
+    LimitedCorrection,
+    braking_step,
+)
 from teleweld.robot._reach import (
     JointMotion,
     PathMargins,
@@ -109,6 +116,7 @@ __all__ = [
     "CorrectionLimiter",
     "CorrectionLimits",
     "CorrectionMode",
+    "CorrectionRamp",
     "DriveStop",
     "IkSolution",
     "IkStatus",
@@ -132,6 +140,7 @@ __all__ = [
     "SimulationResult",
     "ToolFrame",
     "WireElement",
+    "braking_step",
     "default_rsi_config",
     "find_correction",
     "joint_motion",

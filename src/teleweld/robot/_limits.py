@@ -8,6 +8,22 @@ change per cycle (4 ms) per axis, and holds the last value when a command is not
 The limiter works on the wire's fixed-point grid (``10**-precision`` mm or deg), in
 integers, so what is formatted into the reply obeys the limits exactly: no rounding in
 the formatting can push a value past a limit.
+
+**The ramp.** The per-axis step limit alone lets the offset jump from the weld's speed to
+the full step in one cycle: after late or lost replies (:meth:`CorrectionLimiter.keep_unconfirmed`)
+the offset falls behind the cell's command, and it used to catch up at the full step per
+axis per cycle (250 mm/s per axis at 1 mm per 4 ms, a change of speed of up to 1 mm per
+cycle², some 60 m/s²). An optional :class:`CorrectionRamp` bounds the sent offsets'
+speed and change of speed as the cell's own motion limits do (the norm of the X Y Z step
+and of its change; each angle's step and change): a command that obeys the ramp is
+passed through exactly; after a backlog (or a command that jumps) the offset accelerates
+within the change limit, cruises within the speed limit and brakes so that it rejoins the
+command, using the discrete time-optimal braking law of :func:`braking_step` with the
+command's own step as feed-forward. The rules above stay on top and win: the total limit
+(the ramp brakes in time for it), the step limit, the unconfirmed rule (it can cut a ramp
+step; the ramp goes on from the step actually sent) and non-finite commands (with a ramp
+such an axis is brought to rest within the ramp, never stopped dead, and is never sent
+as anything but a finite number).
 """
 
 from __future__ import annotations
@@ -20,7 +36,9 @@ __all__ = [
     "AXES",
     "CorrectionLimiter",
     "CorrectionLimits",
+    "CorrectionRamp",
     "LimitedCorrection",
+    "braking_step",
 ]
 
 AXES: tuple[str, ...] = ("X", "Y", "Z", "A", "B", "C")
@@ -63,6 +81,145 @@ class CorrectionLimits:
         object.__setattr__(self, "step", _six(step, "step"))
 
 
+def _three(values: float | Sequence[float], name: str) -> tuple[float, float, float]:
+    if isinstance(values, int | float):
+        values = (float(values),) * 3
+    result = tuple(float(v) for v in values)
+    if len(result) != 3:
+        raise ValueError(f"{name} must have 3 values (A B C), got {len(result)}")
+    for axis, value in zip("ABC", result, strict=True):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} for {axis} must be finite and > 0, got {value}")
+    return result[0], result[1], result[2]
+
+
+def _positive(value: float, name: str) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {value}")
+    return value
+
+
+@dataclass(frozen=True)
+class CorrectionRamp:
+    """Speed and change-of-speed limits of the sent offsets, per cycle.
+
+    The units are per cycle of the robot (the limiter knows no time): a step is the change
+    of the offset from one cycle to the next, its change the second difference.
+
+    Parameters
+    ----------
+    speed : float
+        Largest norm of the X Y Z step (mm per cycle).
+    change : float
+        Largest norm of the change of the X Y Z step (mm per cycle²).
+    angle_speed : float or sequence of 3 floats
+        Largest step of each angle A B C (deg per cycle).
+    angle_change : float or sequence of 3 floats
+        Largest change of the step of each angle (deg per cycle²).
+
+    Examples
+    --------
+    >>> ramp = CorrectionRamp.per_second(250.0, 20000.0, 90.0, 5000.0, cycle_time=0.004)
+    >>> round(ramp.speed, 9), round(ramp.change, 9)
+    (1.0, 0.32)
+    """
+
+    speed: float
+    change: float
+    angle_speed: tuple[float, float, float]
+    angle_change: tuple[float, float, float]
+
+    def __init__(
+        self,
+        speed: float,
+        change: float,
+        angle_speed: float | Sequence[float],
+        angle_change: float | Sequence[float],
+    ) -> None:
+        object.__setattr__(self, "speed", _positive(speed, "speed"))
+        object.__setattr__(self, "change", _positive(change, "change"))
+        object.__setattr__(self, "angle_speed", _three(angle_speed, "angle_speed"))
+        object.__setattr__(self, "angle_change", _three(angle_change, "angle_change"))
+
+    @classmethod
+    def per_second(
+        cls,
+        speed_mm_s: float,
+        acceleration_mm_s2: float,
+        angular_speed_deg_s: float | Sequence[float],
+        angular_acceleration_deg_s2: float | Sequence[float],
+        cycle_time: float,
+    ) -> CorrectionRamp:
+        """The ramp of motion limits given per second, for a cycle of ``cycle_time`` s.
+
+        A speed ``v`` is ``v·T`` per cycle, an acceleration ``a`` is ``a·T²`` per cycle²
+        (the second difference of positions sampled every ``T``).
+
+        Parameters
+        ----------
+        speed_mm_s : float
+            Largest X Y Z speed (norm, mm/s), e.g. ``MotionLimits.max_speed_mm_s``.
+        acceleration_mm_s2 : float
+            Largest X Y Z acceleration (norm, mm/s²).
+        angular_speed_deg_s : float or sequence of 3 floats
+            Largest speed of each angle (deg/s).
+        angular_acceleration_deg_s2 : float or sequence of 3 floats
+            Largest acceleration of each angle (deg/s²).
+        cycle_time : float
+            The robot's cycle (s).
+
+        Returns
+        -------
+        CorrectionRamp
+        """
+        t = _positive(cycle_time, "cycle_time")
+        angle_speed = _three(angular_speed_deg_s, "angular_speed_deg_s")
+        angle_change = _three(angular_acceleration_deg_s2, "angular_acceleration_deg_s2")
+        return cls(
+            _positive(speed_mm_s, "speed_mm_s") * t,
+            _positive(acceleration_mm_s2, "acceleration_mm_s2") * t * t,
+            tuple(v * t for v in angle_speed),
+            tuple(v * t * t for v in angle_change),
+        )
+
+
+def braking_step(distance: float, change: float) -> float:
+    """The largest step toward a standing target from which the offset can still stop on it.
+
+    Steps may shrink by at most ``change`` per cycle and the last one must be at most
+    ``change`` (the one after it is zero). From a step ``s`` the shortest stop covers
+    ``s + (s - A) + (s - 2A) + ...`` (the positive terms); this is the inverse of that
+    sum: with ``m = floor(sqrt(1/4 + 2d/A) - 1/2)``, ``s = d/(m + 1) + A·m/2``. It is the
+    discrete form of ``sqrt(2·A·d)`` and exactly self-consistent: after a step ``s`` from
+    ``d`` the next allowed step is ``s - A``, so braking on it never overshoots; below
+    ``A`` it is ``d`` itself (a deadbeat finish).
+
+    Parameters
+    ----------
+    distance : float
+        Distance to the target (>= 0; any unit).
+    change : float
+        Largest change of the step per cycle (> 0; the same unit).
+
+    Returns
+    -------
+    float
+        The step (0 for ``distance <= 0``).
+
+    Examples
+    --------
+    >>> braking_step(6.0, 1.0)  # 3 + 2 + 1
+    3.0
+    >>> braking_step(0.5, 1.0)
+    0.5
+    """
+    if distance <= 0.0:
+        return 0.0
+    m = math.floor(math.sqrt(0.25 + 2.0 * distance / change) - 0.5)
+    return distance / (m + 1) + change * m / 2.0
+
+
 @dataclass(frozen=True)
 class LimitedCorrection:
     """What the limiter let through in one cycle.
@@ -78,7 +235,11 @@ class LimitedCorrection:
     clamped_step : bool
         Some axis was cut to the per-cycle step limit.
     held : bool
-        Some axis had a non-finite command (NaN or inf) and kept its last value.
+        Some axis had a non-finite command (NaN or inf) and kept its last value (with a
+        ramp: was brought to rest within it).
+    ramped : bool
+        Some axis's offset differs from its (total-limited) command because of the
+        :class:`CorrectionRamp` (catching up, or braking); always False without a ramp.
     """
 
     offset: tuple[float, ...]
@@ -86,11 +247,12 @@ class LimitedCorrection:
     clamped_total: bool
     clamped_step: bool
     held: bool
+    ramped: bool = False
 
     @property
     def clamped(self) -> bool:
         """True if the command was changed in any way."""
-        return self.clamped_total or self.clamped_step or self.held
+        return self.clamped_total or self.clamped_step or self.held or self.ramped
 
 
 class CorrectionLimiter:
@@ -101,10 +263,16 @@ class CorrectionLimiter:
     finite one is clamped to ``±total``, then the change from the last offset is clamped
     to ``±step``. The result never leaves either limit, whatever the sequence of commands.
 
+    With a :class:`CorrectionRamp` the limiter first chooses the step toward the command
+    within the ramp (see :meth:`limit`), then applies the rules above to the result.
+
     Parameters
     ----------
     limits : CorrectionLimits, optional
         The limits; default :class:`CorrectionLimits` ().
+    ramp : CorrectionRamp, optional
+        Speed and change-of-speed limits of the sent offsets (default none: the rules
+        above only, as before the ramp existed).
     precision : int
         Digits after the decimal point on the wire (1 to 9); offsets are multiples of
         ``10**-precision``. Default 4 (0.1 µm, 0.0001 deg).
@@ -121,6 +289,7 @@ class CorrectionLimiter:
     def __init__(
         self,
         limits: CorrectionLimits | None = None,
+        ramp: CorrectionRamp | None = None,
         *,
         precision: int = 4,
         initial: Sequence[float] | None = None,
@@ -138,10 +307,25 @@ class CorrectionLimiter:
                     f"step limit for {axis} is below the wire resolution 1e-{precision}; "
                     "raise the step limit or the precision"
                 )
+        self.ramp = ramp
+        if ramp is not None:
+            scale = self._scale
+            # grid slack: a command on the grid that obeys the ramp in real numbers may
+            # exceed it by its rounding (a step by up to 1 unit per axis, a change by 2)
+            self._speed = ramp.speed * scale + _SPEED_SLACK
+            self._change = ramp.change * scale + _CHANGE_SLACK
+            # braking for the total limit, per axis: sqrt(3) axes braking at once stay
+            # within the X Y Z change norm
+            self._wall = ramp.change * scale / math.sqrt(3.0)
+            self._angle_speed = tuple(v * scale + _SPEED_SLACK for v in ramp.angle_speed)
+            self._angle_change = tuple(v * scale + _CHANGE_SLACK for v in ramp.angle_change)
+            self._angle_wall = tuple(v * scale for v in ramp.angle_change)
         self._offset = [0] * 6
         self._low = [0] * 6
         self._high = [0] * 6
         self._unconfirmed = False
+        self._velocity = [0] * 6  # the last step sent (grid units)
+        self._command = [0] * 6  # the last total-limited command (grid units)
         self.reset(initial)
 
     def _floor_steps(self, value: float) -> int:
@@ -151,7 +335,7 @@ class CorrectionLimiter:
         return steps
 
     def reset(self, initial: Sequence[float] | None = None) -> None:
-        """Start again from ``initial`` (default zeros).
+        """Start again from ``initial`` (default zeros), at rest for the ramp.
 
         Parameters
         ----------
@@ -173,6 +357,8 @@ class CorrectionLimiter:
         self._offset = steps
         self._low, self._high = list(steps), list(steps)
         self._unconfirmed = False
+        self._velocity = [0] * 6
+        self._command = list(steps)
 
     def keep_unconfirmed(self) -> None:
         """The robot may not have applied the last offset(s): limit the next one against all.
@@ -204,9 +390,25 @@ class CorrectionLimiter:
         -------
         LimitedCorrection
             The offset to send and what was changed.
+
+        Notes
+        -----
+        With a ramp, the command ``c`` (total-limited) is followed with the feed-forward
+        ``u = c - c_prev`` (the command's own step, at most the ramp's speed) plus a step
+        toward the remaining gap ``e = c_prev - offset`` of :func:`braking_step` (``e``,
+        its norm for X Y Z), then kept within the change limit of the last step sent,
+        within the speed limit, within the per-axis step and within braking distance of
+        the total limit (per axis, at the X Y Z change over sqrt(3)). A command that obeys
+        the ramp has ``e = 0`` and its step ``u`` passes unchanged, so it is sent exactly.
+        The step is then rounded to the grid and the per-axis rules apply as without a
+        ramp (they win; under :meth:`keep_unconfirmed` they may cut the ramp's step).
+        The ramp's limits carry a slack of a few grid units for the rounding: what it
+        sends obeys the ramp within 3 grid units of speed and 5 of change.
         """
         if len(command) != 6:
             raise ValueError(f"command must have 6 values (X Y Z A B C), got {len(command)}")
+        if self.ramp is not None:
+            return self._limit_ramped(command)
         scale = self._scale
         offset = self._offset
         if self._unconfirmed:
@@ -251,3 +453,181 @@ class CorrectionLimiter:
             clamped_step=clamped_step,
             held=held,
         )
+
+    def _targets(self, command: Sequence[float]) -> tuple[list[int], list[bool], bool]:
+        """Per axis: the total-limited command on the grid, whether it was held, clamped."""
+        scale = self._scale
+        targets = [0] * 6
+        held = [False] * 6
+        clamped_total = False
+        for i in range(6):
+            value = command[i]
+            if value != value or value in (math.inf, -math.inf):  # NaN or inf
+                held[i] = True
+                targets[i] = self._offset[i]
+                continue
+            bound = self._total[i]
+            target = round(min(max(value * scale, -bound - 1.0), bound + 1.0))
+            if target > bound:
+                target, clamped_total = bound, True
+            elif target < -bound:
+                target, clamped_total = -bound, True
+            targets[i] = target
+        return targets, held, clamped_total
+
+    def _limit_ramped(self, command: Sequence[float]) -> LimitedCorrection:
+        """:meth:`limit` with the ramp: its step, then the per-axis rules on top."""
+        scale = self._scale
+        offset = self._offset
+        if self._unconfirmed:
+            low, high = self._low, self._high
+        else:
+            low, high = offset, offset
+        targets, held, clamped_total = self._targets(command)
+        steps = self._ramp_steps(targets, held)
+        ramped = clamped_step = False
+        new = [0] * 6
+        new_low = [0] * 6
+        new_high = [0] * 6
+        for i in range(6):
+            target = offset[i] + round(steps[i])
+            if target != targets[i] and not held[i]:
+                ramped = True
+            bound = self._total[i]
+            if target > bound:  # not reached: the ramp brakes for the total limit
+                target, clamped_total = bound, True
+            elif target < -bound:
+                target, clamped_total = -bound, True
+            step = self._step[i]
+            lo, hi = low[i], high[i]
+            if target - lo > step:
+                target, clamped_step = lo + step, True
+            if hi - target > step:
+                target, clamped_step = hi - step, True
+            new[i] = target
+            new_low[i] = lo if lo < target else target
+            new_high[i] = hi if hi > target else target
+        self._low, self._high = new_low, new_high
+        self._unconfirmed = False
+        self._velocity = [n - o for n, o in zip(new, offset, strict=True)]
+        self._command = [n if h else t for n, t, h in zip(new, targets, held, strict=True)]
+        self._offset = new
+        return LimitedCorrection(
+            offset=tuple(n / scale for n in new),
+            steps=tuple(new),
+            clamped_total=clamped_total,
+            clamped_step=clamped_step,
+            held=any(held),
+            ramped=ramped,
+        )
+
+    def _ramp_steps(self, targets: list[int], held: list[bool]) -> list[float]:
+        """The step per axis this cycle (grid units, not yet rounded) within the ramp."""
+        p, v, previous = self._offset, self._velocity, self._command
+        feed = [0.0] * 6  # the command's own step
+        gap = [0.0] * 6  # how far the offset is behind the command's last value
+        for i in range(6):
+            if not held[i]:  # a held axis: a command standing where the offset is
+                feed[i] = float(targets[i] - previous[i])
+                gap[i] = float(previous[i] - p[i])
+        low = [0.0] * 6
+        high = [0.0] * 6
+        for i in range(6):
+            wall = self._wall if i < 3 else self._angle_wall[i - 3]
+            bound, step = self._total[i], float(self._step[i])
+            high[i] = min(step, braking_step(bound - p[i], wall))
+            low[i] = -min(step, braking_step(bound + p[i], wall))
+            if i >= 3:
+                high[i] = min(high[i], self._angle_speed[i - 3])
+                low[i] = max(low[i], -self._angle_speed[i - 3])
+        steps = _xyz_step(feed[:3], gap[:3], v[:3], low[:3], high[:3], self._speed, self._change)
+        for i in range(3, 6):
+            steps.append(
+                _angle_step(
+                    feed[i],
+                    gap[i],
+                    v[i],
+                    (low[i], high[i]),
+                    self._angle_speed[i - 3],
+                    self._angle_change[i - 3],
+                )
+            )
+        return steps
+
+
+_SPEED_SLACK = 2.0
+"""Grid units added to the ramp's speed limits (a rounded step is off by up to 1 per axis)."""
+_CHANGE_SLACK = 4.0
+"""Grid units added to the ramp's change limits (a rounded change is off by up to 2 per axis)."""
+
+
+def _norm(x: Sequence[float]) -> float:
+    return math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+
+
+def _reach(start: Sequence[float], direction: Sequence[float], radius: float) -> float:
+    """Largest ``t >= 0`` with ``|start + t·direction| <= radius`` (``|start| <= radius``)."""
+    a = direction[0] ** 2 + direction[1] ** 2 + direction[2] ** 2
+    if a == 0.0:
+        return math.inf
+    b = start[0] * direction[0] + start[1] * direction[1] + start[2] * direction[2]
+    c = start[0] ** 2 + start[1] ** 2 + start[2] ** 2 - radius * radius
+    return (-b + math.sqrt(max(0.0, b * b - a * c))) / a
+
+
+def _xyz_step(
+    feed: list[float],
+    gap: list[float],
+    velocity: Sequence[int],
+    low: list[float],
+    high: list[float],
+    speed: float,
+    change: float,
+) -> list[float]:
+    """The X Y Z step: feed-forward + braking toward the gap, within the norms and the box.
+
+    The wanted step is clipped into the per-axis box (step limit, braking for the total);
+    if it is outside the change ball around the last step or the speed ball, the step
+    goes from a feasible anchor (the last step clipped into the box and the speed ball)
+    as far toward the wanted one as both balls allow (all three sets are convex).
+    """
+    size = _norm(feed)
+    if size > speed:
+        feed = [f * speed / size for f in feed]
+    distance = _norm(gap)
+    if distance > 0.0:
+        k = braking_step(distance, change) / distance
+        wanted = [f + g * k for f, g in zip(feed, gap, strict=True)]
+    else:
+        wanted = feed
+    wanted = [min(max(w, lo), hi) for w, lo, hi in zip(wanted, low, high, strict=True)]
+    delta = [w - u for w, u in zip(wanted, velocity, strict=True)]
+    if _norm(delta) <= change and _norm(wanted) <= speed:
+        return wanted
+    anchor = [min(max(float(u), lo), hi) for u, lo, hi in zip(velocity, low, high, strict=True)]
+    size = _norm(anchor)
+    if size > speed:
+        anchor = [a * speed / size for a in anchor]
+    offset = [a - u for a, u in zip(anchor, velocity, strict=True)]
+    if _norm(offset) > change:  # the last step was cut by the safety rules: no better
+        return anchor
+    direction = [w - a for w, a in zip(wanted, anchor, strict=True)]
+    t = min(1.0, _reach(offset, direction, change), _reach(anchor, direction, speed))
+    return [a + t * d for a, d in zip(anchor, direction, strict=True)]
+
+
+def _angle_step(
+    feed: float,
+    gap: float,
+    velocity: int,
+    box: tuple[float, float],
+    speed: float,
+    change: float,
+) -> float:
+    """One angle's step: feed-forward + braking, within its box and change of the last step."""
+    feed = min(max(feed, -speed), speed)
+    wanted = feed + math.copysign(braking_step(abs(gap), change), gap) if gap else feed
+    low, high = max(box[0], velocity - change), min(box[1], velocity + change)
+    if low > high:  # the last step was cut by the safety rules: the box's nearest
+        return min(max(float(velocity), box[0]), box[1])
+    return min(max(wanted, low), high)

@@ -37,7 +37,13 @@ from teleweld.robot._config import (
     RsiConfigError,
     default_rsi_config,
 )
-from teleweld.robot._limits import AXES, CorrectionLimiter, CorrectionLimits, LimitedCorrection
+from teleweld.robot._limits import (
+    AXES,
+    CorrectionLimiter,
+    CorrectionLimits,
+    CorrectionRamp,
+    LimitedCorrection,
+)
 
 __all__ = [
     "CORRECTION_TAGS",
@@ -640,6 +646,9 @@ class RsiResponder:
         The robot's configuration (default :func:`default_rsi_config`).
     limits : CorrectionLimits, optional
         Total and per-cycle limits (default ±5 mm/deg total, 1 mm/deg per cycle).
+    ramp : CorrectionRamp, optional
+        Speed and change-of-speed limits of the sent corrections (default none); see
+        :class:`CorrectionLimiter`.
     mode : {"absolute", "relative"}
         ``absolute`` (default): RKorr carries the total offset from the start pose.
         ``relative``: RKorr carries the change since the last reply; the robot sums them,
@@ -658,6 +667,7 @@ class RsiResponder:
         config: RsiConfig | None = None,
         *,
         limits: CorrectionLimits | None = None,
+        ramp: CorrectionRamp | None = None,
         mode: CorrectionMode = "absolute",
         precision: int = 4,
         values: Mapping[str, object] | None = None,
@@ -667,7 +677,7 @@ class RsiResponder:
             raise ValueError(f"mode must be 'absolute' or 'relative', got {mode!r}")
         self.config = config if config is not None else default_rsi_config()
         self.mode: CorrectionMode = mode
-        self.limiter = CorrectionLimiter(limits, precision=precision)
+        self.limiter = CorrectionLimiter(limits, ramp, precision=precision)
         self.builder = SenReplyBuilder(
             self.config, precision=precision, values=values, correction=correction
         )

@@ -57,6 +57,7 @@ from teleweld.extrapolation import ExtrapolationParams
 from teleweld.filtering import FilterParams
 from teleweld.robot import (
     CorrectionLimits,
+    CorrectionRamp,
     RsiConfig,
     RsiConfigError,
     RsiResponder,
@@ -88,6 +89,7 @@ __all__ = [
     "RsiSettings",
     "ServiceConfig",
     "cell_settings",
+    "correction_ramp",
     "describe_config",
     "example_config_path",
     "load_config",
@@ -817,6 +819,7 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"{config.tool.describe()}",
         f"correction limits: total {_fmt(rsi.correction_total)}, per cycle "
         f"{_fmt(rsi.correction_step)} (X Y Z mm, A B C deg)",
+        _ramp_line(correction_ramp(config)),
         "RSI reply elements defaulted: "
         + (", ".join(responder.builder.defaulted) if responder.builder.defaulted else "none"),
         f"pose source: listen on {link.pose_host}:{link.pose_port} (UDP, 'pose'); "
@@ -875,6 +878,15 @@ def describe_config(config: ServiceConfig) -> list[str]:
     return lines
 
 
+def _ramp_line(ramp: CorrectionRamp) -> str:
+    return (
+        f"correction ramp ([limits] per cycle; catching up after late or lost replies): "
+        f"X Y Z {ramp.speed:g} mm per cycle, change {ramp.change:g} mm per cycle², angles "
+        f"{_fmt(ramp.angle_speed)} deg per cycle, change {_fmt(ramp.angle_change)} deg per "
+        "cycle²"
+    )
+
+
 def _mode_line(kind: str, element: str) -> str:
     if kind == "joint":
         return (
@@ -915,4 +927,22 @@ def cell_settings(config: ServiceConfig) -> CellSettings:
         relative_angles=config.mapping.angles == "relative",
         start_pose=None if isinstance(start, str) else tuple(float(v) for v in start),
         max_late=config.link.max_late,
+    )
+
+
+def correction_ramp(config: ServiceConfig) -> CorrectionRamp:
+    """The ramp of the RSI correction: the service's ``[limits]`` per robot cycle.
+
+    The cell's own command keeps :class:`~teleweld.control.MotionLimits` (speed and
+    acceleration norms for X Y Z, per-angle speed and acceleration); the ramp holds the
+    correction sent to the robot to the same limits where the correction limiter had to
+    hold it back (after late or lost replies) and catches up within them.
+    """
+    limits = config.controller.limits
+    return CorrectionRamp.per_second(
+        limits.max_speed_mm_s,
+        limits.max_acceleration_mm_s2,
+        limits.max_angular_speed_deg_s,
+        limits.max_angular_acceleration_deg_s2,
+        config.cycle_time,
     )

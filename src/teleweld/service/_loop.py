@@ -34,7 +34,7 @@ import numpy as np
 
 from teleweld.cell import CellCycle, CellSettings, CycleInput, CycleOutput, LinkCounters, RobotLink
 from teleweld.robot import DEFAULT_START_POSE
-from teleweld.service._config import ServiceConfig, cell_settings
+from teleweld.service._config import ServiceConfig, cell_settings, correction_ramp
 from teleweld.service._inputs import InputSockets
 from teleweld.service._realtime import set_realtime
 from teleweld.service._rsilink import RsiLink
@@ -392,6 +392,7 @@ class Service:
             self.rsi_config,
             cycle_time=self.config.cycle_time,
             limits=rsi.limits,
+            ramp=correction_ramp(self.config),
             mode=rsi.mode,
             precision=rsi.precision,
             values=dict(rsi.values),

@@ -29,7 +29,11 @@ alarm. The per-cycle step limit holds per robot cycle against what the robot may
 when its ``<Delay>`` rose (or, without ``<Delay>``, when the last reply went out late) the
 next correction stays within one step of every correction since the last confirmed one
 (:meth:`CorrectionLimiter.keep_unconfirmed <teleweld.robot.CorrectionLimiter.keep_unconfirmed>`),
-so a lost reply never makes the robot take two steps at once. A robot whose session's
+so a lost reply never makes the robot take two steps at once. With a ramp (``ramp``, the
+service's ``[limits]`` per cycle: :class:`~teleweld.robot.CorrectionRamp`) the offset that
+fell behind while replies were lost catches up within the motion limits -- accelerating,
+cruising and braking onto the cell's command -- instead of at the full step per axis
+(which was a jump from the weld's speed to 250 mm/s per axis in one cycle). A robot whose session's
 first packet has counted more than :data:`STALE_DELAY` late replies is still in an RSI
 session this service never answered (it was restarted under the robot): zero would be a
 jump, so it is not answered at all, handshake included, and a ``robot-restart`` alarm asks
@@ -70,7 +74,7 @@ from teleweld.robot import (
     kuka_angle_between,
     parse_robot_packet,
 )
-from teleweld.robot._limits import CorrectionLimiter, CorrectionLimits
+from teleweld.robot._limits import CorrectionLimiter, CorrectionLimits, CorrectionRamp
 from teleweld.service._robotsession import RobotSession
 from teleweld.wire import AlarmKind, EventKind
 
@@ -102,6 +106,10 @@ class RsiLink:
         The robot's configured cycle (s).
     limits : CorrectionLimits, optional
         Correction limits of the reply (Cartesian, also in joint mode).
+    ramp : CorrectionRamp, optional
+        Speed and change-of-speed limits of the Cartesian correction (the reply's in
+        Cartesian mode, the cell's offset before the joint corrector in joint mode); the
+        service builds it from its ``[limits]`` (:class:`~teleweld.control.MotionLimits`).
     mode : {"absolute", "relative"}
         Correction mode (see :class:`~teleweld.robot.RsiResponder`).
     precision : int
@@ -141,6 +149,7 @@ class RsiLink:
         *,
         cycle_time: float = 0.004,
         limits: CorrectionLimits | None = None,
+        ramp: CorrectionRamp | None = None,
         mode: str = "absolute",
         precision: int = 4,
         values: dict[str, object] | None = None,
@@ -160,11 +169,11 @@ class RsiLink:
         self.correction = find_correction(config)
         self.joint = self.correction.kind == "joint"
         self._kinematics = kinematics
-        rsi_limits = limits
+        rsi_limits, rsi_ramp = limits, ramp
         self._cart: CorrectionLimiter | None = None
         if self.joint:
-            self._cart = CorrectionLimiter(limits, precision=precision)
-            rsi_limits = _joint_limits(cycle_time)
+            self._cart = CorrectionLimiter(limits, ramp, precision=precision)
+            rsi_limits, rsi_ramp = _joint_limits(cycle_time), None
             if kinematics is None:
                 from teleweld.robot import RobotKinematics
 
@@ -174,6 +183,7 @@ class RsiLink:
         self.responder = RsiResponder(
             config,
             limits=rsi_limits,
+            ramp=rsi_ramp,
             mode=mode,  # type: ignore[arg-type]
             precision=precision,
             values=values,  # type: ignore[arg-type]
@@ -570,6 +580,8 @@ class RsiLink:
             return "total"
         if cart is not None and cart.clamped_step:
             return "per-cycle step"
+        if cart is not None and cart.ramped:
+            return "ramp"
         return drive
 
     def hold(self, packet: LinkPacket) -> None:
