@@ -310,16 +310,13 @@ class CorrectionLimiter:
         self.ramp = ramp
         if ramp is not None:
             scale = self._scale
-            # grid slack: a command on the grid that obeys the ramp in real numbers may
-            # exceed it by its rounding (a step by up to 1 unit per axis, a change by 2)
-            self._speed = ramp.speed * scale + _SPEED_SLACK
-            self._change = ramp.change * scale + _CHANGE_SLACK
+            self._speed = ramp.speed * scale
+            self._change = ramp.change * scale
             # braking for the total limit, per axis: sqrt(3) axes braking at once stay
             # within the X Y Z change norm
             self._wall = ramp.change * scale / math.sqrt(3.0)
-            self._angle_speed = tuple(v * scale + _SPEED_SLACK for v in ramp.angle_speed)
-            self._angle_change = tuple(v * scale + _CHANGE_SLACK for v in ramp.angle_change)
-            self._angle_wall = tuple(v * scale for v in ramp.angle_change)
+            self._angle_speed = tuple(v * scale for v in ramp.angle_speed)
+            self._angle_change = tuple(v * scale for v in ramp.angle_change)
         self._offset = [0] * 6
         self._low = [0] * 6
         self._high = [0] * 6
@@ -533,13 +530,10 @@ class CorrectionLimiter:
         low = [0.0] * 6
         high = [0.0] * 6
         for i in range(6):
-            wall = self._wall if i < 3 else self._angle_wall[i - 3]
+            wall = self._wall if i < 3 else self._angle_change[i - 3]
             bound, step = self._total[i], float(self._step[i])
             high[i] = min(step, braking_step(bound - p[i], wall))
             low[i] = -min(step, braking_step(bound + p[i], wall))
-            if i >= 3:
-                high[i] = min(high[i], self._angle_speed[i - 3])
-                low[i] = max(low[i], -self._angle_speed[i - 3])
         steps = _xyz_step(feed[:3], gap[:3], v[:3], low[:3], high[:3], self._speed, self._change)
         for i in range(3, 6):
             steps.append(
@@ -556,9 +550,9 @@ class CorrectionLimiter:
 
 
 _SPEED_SLACK = 2.0
-"""Grid units added to the ramp's speed limits (a rounded step is off by up to 1 per axis)."""
+"""Grid units a command's step may exceed the ramp's speed and still pass (its rounding)."""
 _CHANGE_SLACK = 4.0
-"""Grid units added to the ramp's change limits (a rounded change is off by up to 2 per axis)."""
+"""Grid units a command's change of step may exceed the ramp's and still pass (rounding)."""
 
 
 def _norm(x: Sequence[float]) -> float:
@@ -586,14 +580,16 @@ def _xyz_step(
 ) -> list[float]:
     """The X Y Z step: feed-forward + braking toward the gap, within the norms and the box.
 
-    The wanted step is clipped into the per-axis box (step limit, braking for the total);
-    if it is outside the change ball around the last step or the speed ball, the step
-    goes from a feasible anchor (the last step clipped into the box and the speed ball)
-    as far toward the wanted one as both balls allow (all three sets are convex).
+    The wanted step is clipped into the per-axis box (step limit, braking for the total).
+    It passes if it keeps the speed and change limits within their grid slack (a command
+    that obeys the ramp); otherwise the step goes from a feasible anchor (the last step
+    clipped into the box and the speed ball) as far toward the wanted one as the change
+    ball around the last step and the speed ball allow (all three sets are convex), with
+    the exact limits, or with the slack where the last step leaves no room for them.
     """
     size = _norm(feed)
-    if size > speed:
-        feed = [f * speed / size for f in feed]
+    if size > speed + _SPEED_SLACK:
+        feed = [f * (speed + _SPEED_SLACK) / size for f in feed]
     distance = _norm(gap)
     if distance > 0.0:
         k = braking_step(distance, change) / distance
@@ -602,18 +598,18 @@ def _xyz_step(
         wanted = feed
     wanted = [min(max(w, lo), hi) for w, lo, hi in zip(wanted, low, high, strict=True)]
     delta = [w - u for w, u in zip(wanted, velocity, strict=True)]
-    if _norm(delta) <= change and _norm(wanted) <= speed:
+    if _norm(delta) <= change + _CHANGE_SLACK and _norm(wanted) <= speed + _SPEED_SLACK:
         return wanted
-    anchor = [min(max(float(u), lo), hi) for u, lo, hi in zip(velocity, low, high, strict=True)]
-    size = _norm(anchor)
-    if size > speed:
-        anchor = [a * speed / size for a in anchor]
-    offset = [a - u for a, u in zip(anchor, velocity, strict=True)]
-    if _norm(offset) > change:  # the last step was cut by the safety rules: no better
-        return anchor
-    direction = [w - a for w, a in zip(wanted, anchor, strict=True)]
-    t = min(1.0, _reach(offset, direction, change), _reach(anchor, direction, speed))
-    return [a + t * d for a, d in zip(anchor, direction, strict=True)]
+    clipped = [min(max(float(u), lo), hi) for u, lo, hi in zip(velocity, low, high, strict=True)]
+    for radius, ball in ((speed, change), (speed + _SPEED_SLACK, change + _CHANGE_SLACK)):
+        size = _norm(clipped)
+        anchor = [a * radius / size for a in clipped] if size > radius else clipped
+        offset = [a - u for a, u in zip(anchor, velocity, strict=True)]
+        if _norm(offset) <= ball:
+            direction = [w - a for w, a in zip(wanted, anchor, strict=True)]
+            t = min(1.0, _reach(offset, direction, ball), _reach(anchor, direction, radius))
+            return [a + t * d for a, d in zip(anchor, direction, strict=True)]
+    return anchor  # the last step was cut by the safety rules: no better
 
 
 def _angle_step(
@@ -624,10 +620,20 @@ def _angle_step(
     speed: float,
     change: float,
 ) -> float:
-    """One angle's step: feed-forward + braking, within its box and change of the last step."""
-    feed = min(max(feed, -speed), speed)
+    """One angle's step: feed-forward + braking, within its box, speed and change.
+
+    As :func:`_xyz_step` in one dimension: the wanted step passes within the grid slack,
+    else it is clamped to the exact limits (or the slack's, or the box nearest the last
+    step where the last step leaves no room).
+    """
+    feed = min(max(feed, -speed - _SPEED_SLACK), speed + _SPEED_SLACK)
     wanted = feed + math.copysign(braking_step(abs(gap), change), gap) if gap else feed
-    low, high = max(box[0], velocity - change), min(box[1], velocity + change)
-    if low > high:  # the last step was cut by the safety rules: the box's nearest
-        return min(max(float(velocity), box[0]), box[1])
-    return min(max(wanted, low), high)
+    top, most = speed + _SPEED_SLACK, change + _CHANGE_SLACK
+    if max(box[0], -top, velocity - most) <= wanted <= min(box[1], top, velocity + most):
+        return wanted
+    for top, most in ((speed, change), (speed + _SPEED_SLACK, change + _CHANGE_SLACK)):
+        low = max(box[0], -top, velocity - most)
+        high = min(box[1], top, velocity + most)
+        if low <= high:
+            return min(max(wanted, low), high)
+    return min(max(float(velocity), box[0]), box[1])  # the last step was cut: no better
