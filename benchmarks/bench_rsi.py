@@ -3,7 +3,13 @@
 1. Parse one <Rob> packet and build one <Sen> reply (limiter + template), median and p99 over
    many runs, against a naive ElementTree baseline (ET.fromstring without the safety checks,
    reply built with ET.SubElement and ET.tostring) measured in the same process.
-2. RobotSimulator (this process) <-> RsiReferencePeer (a child process) over loopback UDP on
+2. The correction limiter's ``limit()`` without and with its ramp (serve's defaults: 1 mm
+   and 0.32 mm per cycle², i.e. 250 mm/s and 20 m/s² at 4 ms), interleaved in the same
+   process, on a weave it follows and on a catch-up; then what the ramp does: cycles to
+   rejoin a 10 mm command from rest against the closed-form bang-coast-bang optimum, and
+   the peak speed and change of speed the robot applies after 40 lost replies in a weave,
+   without and with the ramp (offline: a robot model that holds while its replies are lost).
+3. RobotSimulator (this process) <-> RsiReferencePeer (a child process) over loopback UDP on
    the 4 ms clock: late replies and reply latency p50/p99/max.
 
 With ``--against SRC`` (another checkout's ``src``, e.g. ``git worktree add /tmp/base
@@ -26,8 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
+from teleweld.control import MotionLimiter, MotionLimits
 from teleweld.robot import (
+    CorrectionLimiter,
     CorrectionLimits,
+    CorrectionRamp,
     RobotSimulator,
     RsiReferencePeer,
     RsiResponder,
@@ -150,6 +159,121 @@ def bench_parse_against(src, runs):
     print(f"{'':<44} ratio vs before (p99) {p99:5.2f}x")
 
 
+SERVE_RAMP = CorrectionRamp.per_second(250.0, 20000.0, 90.0, 5000.0, cycle_time=0.004)
+SERVE_LIMITS = CorrectionLimits(total=[300.0] * 3 + [15.0] * 3, step=[1.0] * 3 + [0.5] * 3)
+
+
+def _weave(cycles, amplitude=20.0, period=1.5, dt=0.004):
+    """A weave through the cell's own MotionLimiter (serve's [limits]): a legitimate command."""
+    motion = MotionLimiter(MotionLimits(), dt)
+    start = np.array([445.0, 0.0, 700.0, 0.0, 90.0, 0.0])
+    motion.reset(start)
+    out = []
+    for k in range(cycles):
+        t = k * dt
+        target = start.copy()
+        target[1] += amplitude * math.sin(2 * math.pi * t / period)
+        target[2] += 0.3 * amplitude * math.sin(4 * math.pi * t / period)
+        out.append(tuple(motion.step(target)[0] - start))
+    return out
+
+
+def bench_limit(runs):
+    """limit() without and with the ramp, interleaved rounds, on tracking and on catch-up."""
+    weave = _weave(4096)
+    jumps = [(10.0 * (k // 50 % 2), 0.0, 0.0, 0.0, 0.0, 0.0) for k in range(4096)]
+    print(f"CorrectionLimiter.limit(), {runs} calls each, interleaved in 5 rounds:")
+    for name, stream in (("weave it follows", weave), ("10 mm jumps (catch-up)", jumps)):
+        samples = {"no ramp": [], "ramp": []}
+        limiters = {
+            "no ramp": CorrectionLimiter(SERVE_LIMITS),
+            "ramp": CorrectionLimiter(SERVE_LIMITS, SERVE_RAMP),
+        }
+        for _ in range(5):
+            for key, limiter in limiters.items():
+                timed(lambda i, f=limiter.limit, c=stream: f(c[i & 4095]), 1000)
+                samples[key].append(
+                    timed(lambda i, f=limiter.limit, c=stream: f(c[i & 4095]), runs // 5)
+                )
+        base, ramp = np.concatenate(samples["no ramp"]), np.concatenate(samples["ramp"])
+        report(f"  {name}: without ramp", base)
+        line = f"  {name}: with ramp"
+        median, p99 = np.percentile(ramp, [50, 99])
+        print(
+            f"{line:<44} median {median:7.2f} µs   p99 {p99:7.2f} µs   cost vs without "
+            f"(median) {median / np.median(base):5.2f}x, (p99) "
+            f"{p99 / np.percentile(base, 99):5.2f}x"
+        )
+
+
+def _rejoin_cycles(limiter, command, cycles=200):
+    goal = np.round(np.array(command) * 10**limiter.precision)
+    within = [
+        np.abs(np.array(limiter.limit(command).steps) - goal).max() <= 1 for _ in range(cycles)
+    ]
+    last_out = max((i for i, w in enumerate(within) if not w), default=-1)
+    return last_out + 2
+
+
+def _applied_after_loss(ramp, cycles=1000, lost=(400, 40)):
+    """A robot that applies each reply except a run of lost ones (it holds through them),
+    the link calling keep_unconfirmed on every cycle after a lost reply."""
+    limiter = CorrectionLimiter(SERVE_LIMITS, ramp)
+    weave = _weave(cycles)
+    robot, positions, applied, behind = np.zeros(3), [], [], []
+    for k, command in enumerate(weave):
+        if lost[0] < k <= lost[0] + lost[1]:
+            limiter.keep_unconfirmed()  # the robot's Delay rose: the last reply was lost
+        out = limiter.limit(command)
+        is_lost = lost[0] <= k < lost[0] + lost[1]
+        if not is_lost:
+            robot = np.array(out.offset[:3])
+        positions.append(robot)
+        applied.append(not is_lost)
+        behind.append(np.linalg.norm(np.array(out.offset[:3]) - np.array(command[:3])))
+    p, a = np.array(positions), np.array(applied)
+    steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    change = np.linalg.norm(np.diff(p, 2, axis=0), axis=1)
+    pairs, triples = a[:-1] & a[1:], a[:-2] & a[1:-1] & a[2:]
+    end = lost[0] + lost[1]
+    rejoin = next(k for k in range(end, cycles) if behind[k] < 1e-4) - end
+    return (
+        steps[pairs].max() / 0.004,
+        change[triples].max() / 0.004**2 / 1000.0,
+        steps.max() / 0.004,
+        change.max() / 0.004**2 / 1000.0,
+        max(behind),
+        rejoin,
+    )
+
+
+def bench_catch_up():
+    ramp = SERVE_RAMP
+    limiter = CorrectionLimiter(SERVE_LIMITS, ramp)
+    got = _rejoin_cycles(limiter, (10.0, 0, 0, 0, 0, 0))
+    speed, change = ramp.speed, ramp.change
+    optimum = 10.0 / speed + speed / change if 10.0 >= speed**2 / change else 0.0
+    plain = _rejoin_cycles(CorrectionLimiter(SERVE_LIMITS), (10.0, 0, 0, 0, 0, 0))
+    diagonal = _rejoin_cycles(
+        CorrectionLimiter(SERVE_LIMITS, ramp), (10 / 3**0.5, 10 / 3**0.5, 10 / 3**0.5, 0, 0, 0)
+    )
+    print(
+        f"10 mm from rest at {speed:g} mm/cycle, {change:g} mm/cycle²: rejoined (within 1 grid "
+        f"unit) after {got} cycles along X, {diagonal} along the diagonal; bang-coast-bang "
+        f"optimum {optimum:.3f} cycles; without the ramp {plain} cycles (at 250 mm/s per axis "
+        "from a standstill)"
+    )
+    print("40 lost replies in a 20 mm / 1.5 s weave (MotionLimiter command), robot applies:")
+    for name, r in (("without ramp", None), ("with ramp", ramp)):
+        v, a, v_all, a_all, behind, rejoin = _applied_after_loss(r)
+        print(
+            f"  {name:<13} replies in time: peak {v:6.1f} mm/s, {a:6.1f} m/s²;  every cycle "
+            f"(the robot's stop at the loss and its restart included): {v_all:6.1f} mm/s, "
+            f"{a_all:6.1f} m/s²;  backlog {behind:.2f} mm, rejoined {rejoin} cycles after"
+        )
+    print("  limits: 250 mm/s, 20 m/s² ([limits] max_speed_mm_s, max_acceleration_mm_s2)")
+
+
 def _peer_main(port_queue, stop_event):
     def command(packet):
         k = packet.ipoc / 4
@@ -193,6 +317,8 @@ def main():
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR)
     bench_cycle(args.runs)
+    bench_limit(args.runs)
+    bench_catch_up()
     if args.against:
         bench_parse_against(args.against, args.runs)
     bench_loopback(args.seconds)

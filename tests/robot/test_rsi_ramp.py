@@ -113,6 +113,48 @@ def test_lost_replies_the_step_rule_wins(commands, ramp):
         last = new
 
 
+@settings(max_examples=150, deadline=None)
+@given(
+    steps=st.lists(
+        st.tuples(
+            st.lists(st.floats(-1.5, 1.5), min_size=6, max_size=6),
+            st.booleans(),
+        ),
+        min_size=1,
+        max_size=80,
+    )
+)
+def test_after_lost_replies_the_robot_restarts_near_where_it_stood(steps):
+    """A robot that misses replies stands still at the last offset it applied. With the
+    ramp, the first offset it gets after the loss is at most one change of the ramp from
+    there per axis (X Y Z: A/sqrt(3), so the norm is at most A) -- or, if the step it did
+    not take was longer than two of those, half that step (the middle of the two offsets
+    it may hold). Without the ramp it could be a whole step (1 mm)."""
+    ramp = CorrectionRamp(1.0, 0.32, 1.0, 0.08)
+    reach = [math.floor(0.32 * SCALE / math.sqrt(3))] * 3 + [math.floor(0.08 * SCALE)] * 3
+    limiter = CorrectionLimiter(CorrectionLimits(total=50.0, step=1.0), ramp)
+    command = np.zeros(6)
+    robot = np.zeros(6, dtype=np.int64)  # where it stands (grid units)
+    sent = np.zeros(6, dtype=np.int64)
+    missed = None  # the step it did not take, while its replies are lost
+    was_lost = False
+    for delta, lost in steps:
+        command = command + delta
+        if was_lost:
+            limiter.keep_unconfirmed()
+        previous, sent = sent, np.array(limiter.limit(command.tolist()).steps)
+        if lost:
+            if missed is None:
+                missed = np.abs(sent - previous)
+        else:
+            if missed is not None:
+                allowed = np.maximum(reach, (missed + 1) // 2)
+                assert np.all(np.abs(sent - robot) <= allowed), (sent - robot, allowed)
+                missed = None
+            robot = sent
+        was_lost = lost
+
+
 def _smooth_command(ramp, cycles):
     """X Y Z and A B C as R·(1 - cos(w·k)): at rest at k = 0, each axis at 90 % of the
     ramp (X Y Z: of the norm over sqrt(3), so the norms stay at 90 % at worst). Per cycle

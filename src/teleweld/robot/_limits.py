@@ -20,10 +20,15 @@ passed through exactly; after a backlog (or a command that jumps) the offset acc
 within the change limit, cruises within the speed limit and brakes so that it rejoins the
 command, using the discrete time-optimal braking law of :func:`braking_step` with the
 command's own step as feed-forward. The rules above stay on top and win: the total limit
-(the ramp brakes in time for it), the step limit, the unconfirmed rule (it can cut a ramp
-step; the ramp goes on from the step actually sent) and non-finite commands (with a ramp
-such an axis is brought to rest within the ramp, never stopped dead, and is never sent
-as anything but a finite number).
+(the ramp brakes in time for it), the step limit, the unconfirmed rule and non-finite
+commands (with a ramp such an axis is brought to rest within the ramp, never stopped dead,
+and is never sent as anything but a finite number). While replies are unconfirmed the
+robot stands still at one of the offsets it may hold, so with a ramp the unconfirmed rule
+is also tighter: the next offset stays within one change of the ramp of each of them (per
+axis; X Y Z at the norm's change over sqrt(3)), or, where they lie farther apart than two
+such changes, at their middle; the ramp then starts again from rest. The first offset the
+robot gets after lost replies is so at most one change of the ramp, or half the step it
+did not take, from where it stood (without a ramp: up to a whole step).
 """
 
 from __future__ import annotations
@@ -317,6 +322,11 @@ class CorrectionLimiter:
             self._wall = ramp.change * scale / math.sqrt(3.0)
             self._angle_speed = tuple(v * scale for v in ramp.angle_speed)
             self._angle_change = tuple(v * scale for v in ramp.angle_change)
+            # after lost replies the robot stands still: the first offset it may get
+            # should be one change from rest (per axis: X Y Z at the norm over sqrt(3))
+            self._resume = (math.floor(self._wall),) * 3 + tuple(
+                math.floor(v) for v in self._angle_change
+            )
         self._offset = [0] * 6
         self._low = [0] * 6
         self._high = [0] * 6
@@ -365,7 +375,10 @@ class CorrectionLimiter:
         limited only against the last one sent could be two steps at once. The next offset
         is kept within ``±step`` of every offset sent since the last confirmed one (an
         interval that is never empty: each offset sent obeyed the same rule). Without this
-        call, :meth:`limit` takes the previous offset as the one the robot holds.
+        call, :meth:`limit` takes the previous offset as the one the robot holds. With a
+        ramp the next offset is also kept within one change of the ramp of each of those
+        (per axis), or at their middle where that is impossible, and the ramp restarts
+        from rest: the robot, which stood still, restarts with at most that jump.
         """
         self._unconfirmed = True
 
@@ -398,7 +411,8 @@ class CorrectionLimiter:
         the total limit (per axis, at the X Y Z change over sqrt(3)). A command that obeys
         the ramp has ``e = 0`` and its step ``u`` passes unchanged, so it is sent exactly.
         The step is then rounded to the grid and the per-axis rules apply as without a
-        ramp (they win; under :meth:`keep_unconfirmed` they may cut the ramp's step).
+        ramp (they win; under :meth:`keep_unconfirmed` they may cut the ramp's step, and
+        with a ramp that rule is tighter: see :meth:`keep_unconfirmed`).
         The ramp's limits carry a slack of a few grid units for the rounding: what it
         sends obeys the ramp within 3 grid units of speed and 5 of change.
         """
@@ -480,12 +494,14 @@ class CorrectionLimiter:
             low, high = self._low, self._high
         else:
             low, high = offset, offset
+        unconfirmed = self._unconfirmed
         targets, held, clamped_total = self._targets(command)
         steps = self._ramp_steps(targets, held)
         ramped = clamped_step = False
         new = [0] * 6
         new_low = [0] * 6
         new_high = [0] * 6
+        velocity = [0] * 6
         for i in range(6):
             target = offset[i] + round(steps[i])
             if target != targets[i] and not held[i]:
@@ -495,8 +511,18 @@ class CorrectionLimiter:
                 target, clamped_total = bound, True
             elif target < -bound:
                 target, clamped_total = -bound, True
-            step = self._step[i]
             lo, hi = low[i], high[i]
+            moving = True
+            if unconfirmed:  # the robot stands still at one of lo..hi: restart from rest
+                reach = self._resume[i]
+                if hi - lo > 2 * reach:  # nothing within reach of all: the least jump
+                    target, moving = (lo + hi) // 2, False
+                elif target > lo + reach:
+                    target, moving = lo + reach, False
+                elif target < hi - reach:
+                    target, moving = hi - reach, False
+                clamped_step = clamped_step or not moving
+            step = self._step[i]
             if target - lo > step:
                 target, clamped_step = lo + step, True
             if hi - target > step:
@@ -504,9 +530,10 @@ class CorrectionLimiter:
             new[i] = target
             new_low[i] = lo if lo < target else target
             new_high[i] = hi if hi > target else target
+            velocity[i] = target - offset[i] if moving else 0
         self._low, self._high = new_low, new_high
         self._unconfirmed = False
-        self._velocity = [n - o for n, o in zip(new, offset, strict=True)]
+        self._velocity = velocity
         self._command = [n if h else t for n, t, h in zip(new, targets, held, strict=True)]
         self._offset = new
         return LimitedCorrection(
