@@ -8,7 +8,8 @@
    process, on a weave it follows and on a catch-up; then what the ramp does: cycles to
    rejoin a 10 mm command from rest against the closed-form bang-coast-bang optimum, and
    the peak speed and change of speed the robot applies after 40 lost replies in a weave,
-   without and with the ramp (offline: a robot model that holds while its replies are lost).
+   without the ramp, with it (serve's) and with ``restart_from_rest`` (offline: a robot model
+   that holds while its replies are lost).
 3. RobotSimulator (this process) <-> RsiReferencePeer (a child process) over loopback UDP on
    the 4 ms clock: late replies and reply latency p50/p99/max.
 
@@ -264,7 +265,10 @@ def bench_catch_up():
         "from a standstill)"
     )
     print("40 lost replies in a 20 mm / 1.5 s weave (MotionLimiter command), robot applies:")
-    for name, r in (("without ramp", None), ("with ramp", ramp)):
+    restart = CorrectionRamp.per_second(
+        250.0, 20000.0, 90.0, 5000.0, cycle_time=0.004, restart_from_rest=True
+    )
+    for name, r in (("without ramp", None), ("with ramp", ramp), ("+ restart", restart)):
         v, a, v_all, a_all, behind, rejoin = _applied_after_loss(r)
         print(
             f"  {name:<13} replies in time: peak {v:6.1f} mm/s, {a:6.1f} m/s²;  every cycle "

@@ -52,6 +52,7 @@ ramps = st.builds(
     change=st.floats(0.001, 1.0),
     angle_speed=st.lists(st.floats(0.01, 2.0), min_size=3, max_size=3),
     angle_change=st.lists(st.floats(0.001, 0.5), min_size=3, max_size=3),
+    restart_from_rest=st.booleans(),
 )
 
 
@@ -126,11 +127,12 @@ def test_lost_replies_the_step_rule_wins(commands, ramp):
 )
 def test_after_lost_replies_the_robot_restarts_near_where_it_stood(steps):
     """A robot that misses replies stands still at the last offset it applied. With the
-    ramp, the first offset it gets after the loss is at most one change of the ramp from
+    ramp restarting from rest, the first offset it gets after the loss is at most one
+    change of the ramp from
     there per axis (X Y Z: A/sqrt(3), so the norm is at most A) -- or, if the step it did
     not take was longer than two of those, half that step (the middle of the two offsets
     it may hold). Without the ramp it could be a whole step (1 mm)."""
-    ramp = CorrectionRamp(1.0, 0.32, 1.0, 0.08)
+    ramp = CorrectionRamp(1.0, 0.32, 1.0, 0.08, restart_from_rest=True)
     reach = [math.floor(0.32 * SCALE / math.sqrt(3))] * 3 + [math.floor(0.08 * SCALE)] * 3
     limiter = CorrectionLimiter(CorrectionLimits(total=50.0, step=1.0), ramp)
     command = np.zeros(6)

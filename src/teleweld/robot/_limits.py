@@ -22,13 +22,14 @@ command, using the discrete time-optimal braking law of :func:`braking_step` wit
 command's own step as feed-forward. The rules above stay on top and win: the total limit
 (the ramp brakes in time for it), the step limit, the unconfirmed rule and non-finite
 commands (with a ramp such an axis is brought to rest within the ramp, never stopped dead,
-and is never sent as anything but a finite number). While replies are unconfirmed the
-robot stands still at one of the offsets it may hold, so with a ramp the unconfirmed rule
-is also tighter: the next offset stays within one change of the ramp of each of them (per
-axis; X Y Z at the norm's change over sqrt(3)), or, where they lie farther apart than two
-such changes, at their middle; the ramp then starts again from rest. The first offset the
-robot gets after lost replies is so at most one change of the ramp, or half the step it
-did not take, from where it stood (without a ramp: up to a whole step).
+and is never sent as anything but a finite number). Under the unconfirmed rule the ramp
+goes on from the step actually sent, so the first offset the robot gets after lost
+replies may still be up to one step from where it stood (it stood still meanwhile). With
+``restart_from_rest`` the unconfirmed rule is tighter: the next offset stays within one
+change of the ramp of each offset the robot may hold (per axis; X Y Z at the norm's change
+over sqrt(3)), or, where they lie farther apart than two such changes, at their middle,
+and the ramp starts again from rest; the first offset after lost replies is then at most
+one change of the ramp, or half the step the robot did not take, from where it stood.
 """
 
 from __future__ import annotations
@@ -122,6 +123,13 @@ class CorrectionRamp:
         Largest step of each angle A B C (deg per cycle).
     angle_change : float or sequence of 3 floats
         Largest change of the step of each angle (deg per cycle²).
+    restart_from_rest : bool
+        Also tighten the unconfirmed rule (:meth:`CorrectionLimiter.keep_unconfirmed`): a
+        robot whose replies are lost stands still, so keep the next offset within one
+        change of the ramp of every offset it may hold (or at their middle) and restart
+        the ramp from rest. Default False: the unconfirmed rule as without a ramp. On,
+        every late reply during motion costs a short catch-up (and a correction-limit
+        alarm in the service), which is why the service leaves it off.
 
     Examples
     --------
@@ -134,6 +142,7 @@ class CorrectionRamp:
     change: float
     angle_speed: tuple[float, float, float]
     angle_change: tuple[float, float, float]
+    restart_from_rest: bool = False
 
     def __init__(
         self,
@@ -141,7 +150,10 @@ class CorrectionRamp:
         change: float,
         angle_speed: float | Sequence[float],
         angle_change: float | Sequence[float],
+        *,
+        restart_from_rest: bool = False,
     ) -> None:
+        object.__setattr__(self, "restart_from_rest", bool(restart_from_rest))
         object.__setattr__(self, "speed", _positive(speed, "speed"))
         object.__setattr__(self, "change", _positive(change, "change"))
         object.__setattr__(self, "angle_speed", _three(angle_speed, "angle_speed"))
@@ -155,6 +167,8 @@ class CorrectionRamp:
         angular_speed_deg_s: float | Sequence[float],
         angular_acceleration_deg_s2: float | Sequence[float],
         cycle_time: float,
+        *,
+        restart_from_rest: bool = False,
     ) -> CorrectionRamp:
         """The ramp of motion limits given per second, for a cycle of ``cycle_time`` s.
 
@@ -173,6 +187,8 @@ class CorrectionRamp:
             Largest acceleration of each angle (deg/s²).
         cycle_time : float
             The robot's cycle (s).
+        restart_from_rest : bool
+            See the class.
 
         Returns
         -------
@@ -186,6 +202,7 @@ class CorrectionRamp:
             _positive(acceleration_mm_s2, "acceleration_mm_s2") * t * t,
             tuple(v * t for v in angle_speed),
             tuple(v * t * t for v in angle_change),
+            restart_from_rest=restart_from_rest,
         )
 
 
@@ -376,9 +393,10 @@ class CorrectionLimiter:
         is kept within ``±step`` of every offset sent since the last confirmed one (an
         interval that is never empty: each offset sent obeyed the same rule). Without this
         call, :meth:`limit` takes the previous offset as the one the robot holds. With a
-        ramp the next offset is also kept within one change of the ramp of each of those
-        (per axis), or at their middle where that is impossible, and the ramp restarts
-        from rest: the robot, which stood still, restarts with at most that jump.
+        ramp whose ``restart_from_rest`` is set, the next offset is also kept within one
+        change of the ramp of each of those (per axis), or at their middle where that is
+        impossible, and the ramp restarts from rest: the robot, which stood still,
+        restarts with at most that jump.
         """
         self._unconfirmed = True
 
@@ -412,7 +430,7 @@ class CorrectionLimiter:
         the ramp has ``e = 0`` and its step ``u`` passes unchanged, so it is sent exactly.
         The step is then rounded to the grid and the per-axis rules apply as without a
         ramp (they win; under :meth:`keep_unconfirmed` they may cut the ramp's step, and
-        with a ramp that rule is tighter: see :meth:`keep_unconfirmed`).
+        with ``restart_from_rest`` that rule is tighter: see :meth:`keep_unconfirmed`).
         The ramp's limits carry a slack of a few grid units for the rounding: what it
         sends obeys the ramp within 3 grid units of speed and 5 of change.
         """
@@ -494,7 +512,7 @@ class CorrectionLimiter:
             low, high = self._low, self._high
         else:
             low, high = offset, offset
-        unconfirmed = self._unconfirmed
+        restart = self._unconfirmed and self.ramp is not None and self.ramp.restart_from_rest
         targets, held, clamped_total = self._targets(command)
         steps = self._ramp_steps(targets, held)
         ramped = clamped_step = False
@@ -513,7 +531,7 @@ class CorrectionLimiter:
                 target, clamped_total = -bound, True
             lo, hi = low[i], high[i]
             moving = True
-            if unconfirmed:  # the robot stands still at one of lo..hi: restart from rest
+            if restart:  # the robot stands still at one of lo..hi: restart from rest
                 reach = self._resume[i]
                 if hi - lo > 2 * reach:  # nothing within reach of all: the least jump
                     target, moving = (lo + hi) // 2, False
