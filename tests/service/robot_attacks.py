@@ -58,11 +58,12 @@ class Robot(threading.Thread):
                  drop_every=0, delay_at=None, junk_behind=False, pause_at=None,
                  glitch_at=None, absurd_at=None, pause_s=0.3, pause_counts=False,
                  held=None, start_delay=0, delay_value="1000000000000000000",
-                 drop_run=None):  # fmt: skip
+                 drop_run=None, drop_runs=()):  # fmt: skip
         super().__init__(daemon=True)
         self.address, self.cycles, self.period, self.ipoc_step = address, cycles, period, ipoc_step
         self.restart_at, self.drop_every = restart_at, drop_every
         self.drop_run = drop_run  # (first, count): that many replies in a row taken as lost
+        self.drop_runs = tuple(drop_runs) + ((drop_run,) if drop_run is not None else ())
         self.delay_at, self.delay_value = delay_at, delay_value  # one odd <Delay D> at k
         self.pause_at = pause_at  # silent for 0.3 s (under the 0.4 s late limit), no restart
         self.glitch_at = glitch_at  # one packet reports its pose 30 mm off in y
@@ -102,8 +103,7 @@ class Robot(threading.Thread):
             if got is not None and waiting_absurd:
                 absurd = False  # the service answered an absurd packet (with a hold)
             if waiting is not None:
-                run = self.drop_run
-                lost = run is not None and run[0] <= k < run[0] + run[1]
+                lost = any(first <= k < first + count for first, count in self.drop_runs)
                 if got is None or lost or (self.drop_every and k % self.drop_every == 0):
                     delay += 1
                     self.late += 1

@@ -127,8 +127,8 @@ def test_a_fast_sender_does_not_catch_up_lost_replies_fast():
 
 
 def test_after_lost_replies_the_robot_catches_up_within_the_motion_limits():
-    """40 replies in a row lost during a weave: the offset the robot holds falls behind
-    the cell's command (13 mm at most here). What the robot then receives keeps serve's
+    """40 replies in a row lost during a weave, three times: the offset the robot holds
+    falls behind the cell's command (13 mm at most here). What the robot then receives keeps serve's
     [limits]: per robot cycle, the second difference of the X Y Z offsets it applied is at
     most max_acceleration·T² (20 m/s² x (4 ms)² = 0.32 mm) and their step at most
     max_speed·T (1 mm), plus the grid's slack. Counted over cycles whose replies all came
@@ -136,19 +136,20 @@ def test_after_lost_replies_the_robot_catches_up_within_the_motion_limits():
     up to one step from where it stood: the unconfirmed rule, which wins). Before the ramp
     the limiter paid the backlog off at the full 1 mm per cycle and stopped dead on the
     command: a change of speed of some 0.8 mm per cycle²."""
-    robot, _, summary = ra.attack({"cycles": 1000, "drop_run": (400, 40)}, amplitude=20.0)
-    assert robot.late >= 40
+    runs = ((300, 40), (550, 40), (800, 40))  # three: a late reply may hide one rejoin
+    robot, _, summary = ra.attack({"cycles": 1100, "drop_runs": runs}, amplitude=20.0)
+    assert robot.late >= 120
     positions = np.array(robot.positions)[:, :3] - ra.START[:3]
     applied = np.array(robot.applied)
     change = np.linalg.norm(np.diff(positions, 2, axis=0), axis=1)
     steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
     in_time = applied[:-2] & applied[1:-1] & applied[2:]
     pairs = applied[:-1] & applied[1:]
-    after = np.arange(len(change)) >= 440  # the catch-up: from the first reply after the run
+    after = np.arange(len(change)) >= 340  # from the first reply after the first run
     assert (in_time & after).sum() >= 100, "too few replies in time to judge the catch-up"
     limits = ra.config().controller.limits
     cycle = 0.004
-    slack = 5e-4  # 5 grid units (0.1 µm): the ramp's documented rounding slack
+    slack = 5e-4  # 5 grid units of 0.1 µm: the ramp's documented rounding slack
     assert change[in_time].max() <= limits.max_acceleration_mm_s2 * cycle**2 + slack
     assert steps[pairs].max() <= limits.max_speed_mm_s * cycle + 3e-4
     assert "robot-restart" not in ra.alarm_kinds(summary)
