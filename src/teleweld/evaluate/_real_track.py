@@ -281,22 +281,16 @@ def _xsens_cases(
         rate, acc, _ = parse_xsens_txt(found[member])
         start = round(_XSENS_WALK_START_S * rate)
         t = np.arange(acc.shape[0] - start) / rate
-        activation = fit_window_s
-        while activation + horizon_s <= float(t[-1]) + 1e-9:
-            case = sensor_case(
-                t,
-                acc[start:, [1, 0]],
-                name=f"xsens {place} @{activation:g}s",
-                activation_s=activation,
-                fit_window_s=fit_window_s,
-                sample_time=sample_time,
-                source="scikit-kinematics",
-                label=f"{place} acc y → y, acc x → z",
-                unit="m/s²",
-            )
-            ia = case.activation_index
-            cases.append(_truncate(case, ia + round(horizon_s / sample_time) + 1))
-            activation += 1.5
+        cases += _sensor_cases(
+            t,
+            acc[start:, [1, 0]],
+            every_s=1.5,
+            windows=(sample_time, fit_window_s, horizon_s),
+            name=f"xsens {place}",
+            source="scikit-kinematics",
+            label=f"{place} acc y → y, acc x → z",
+            unit="m/s²",
+        )
     return cases
 
 
@@ -309,23 +303,50 @@ def _grf_cases(
     if _GRF_MEMBER not in found:
         raise RealDataUnavailableError(f"{archive} has no {_GRF_MEMBER}")
     t, force = parse_grf_csv(found[_GRF_MEMBER])
-    signal = np.column_stack([force, np.zeros_like(force)])
+    return _sensor_cases(
+        t,
+        np.column_stack([force, np.zeros_like(force)]),
+        every_s=2.0,
+        windows=(sample_time, fit_window_s, horizon_s),
+        name="treadmill grf",
+        source="gaitanalysistoolkit",
+        label="treadmill vertical GRF → y",
+        unit="N",
+    )
+
+
+def _sensor_cases(
+    t: np.ndarray,
+    signal: np.ndarray,
+    *,
+    every_s: float,
+    windows: tuple[float, float, float],
+    name: str,
+    source: str,
+    label: str,
+    unit: str,
+) -> list[RealCase]:
+    """:func:`sensor_case` every ``every_s`` from the fit window's end, while a horizon fits.
+
+    ``windows`` is (sample time, fit window, horizon), in seconds.
+    """
+    sample_time, fit_window_s, horizon_s = windows
     cases = []
     activation = fit_window_s
     while activation + horizon_s <= float(t[-1]) + 1e-9:
         case = sensor_case(
             t,
             signal,
-            name=f"treadmill grf @{activation:g}s",
+            name=f"{name} @{activation:g}s",
             activation_s=activation,
             fit_window_s=fit_window_s,
             sample_time=sample_time,
-            source="gaitanalysistoolkit",
-            label="treadmill vertical GRF → y",
-            unit="N",
+            source=source,
+            label=label,
+            unit=unit,
         )
         cases.append(_truncate(case, case.activation_index + round(horizon_s / sample_time) + 1))
-        activation += 2.0
+        activation += every_s
     return cases
 
 

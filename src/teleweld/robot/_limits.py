@@ -444,24 +444,15 @@ class CorrectionLimiter:
             low, high = self._low, self._high
         else:
             low, high = offset, offset
-        clamped_total = clamped_step = held = False
+        targets, held_axes, clamped_total = self._targets(command)
+        clamped_step = False
         new = [0] * 6
         new_low = [0] * 6
         new_high = [0] * 6
         for i in range(6):
-            previous = offset[i]
-            value = command[i]
             lo, hi = low[i], high[i]
-            if value != value or value in (math.inf, -math.inf):  # NaN or inf
-                held = True
-                target = previous
-            else:
-                bound = self._total[i]
-                target = round(min(max(value * scale, -bound - 1.0), bound + 1.0))
-                if target > bound:
-                    target, clamped_total = bound, True
-                elif target < -bound:
-                    target, clamped_total = -bound, True
+            target = targets[i]
+            if not held_axes[i]:  # a held axis keeps its last offset
                 step = self._step[i]
                 if target - lo > step:
                     target, clamped_step = lo + step, True
@@ -480,7 +471,7 @@ class CorrectionLimiter:
             steps=tuple(new),
             clamped_total=clamped_total,
             clamped_step=clamped_step,
-            held=held,
+            held=any(held_axes),
         )
 
     def _targets(self, command: Sequence[float]) -> tuple[list[int], list[bool], bool]:
