@@ -43,6 +43,7 @@ here. ``src/teleweld/service/data/cell.toml`` lists every key with its default.
 from __future__ import annotations
 
 import dataclasses
+import ipaddress
 import math
 import tomllib
 from collections.abc import Mapping
@@ -57,6 +58,7 @@ from teleweld.extrapolation import ExtrapolationParams
 from teleweld.filtering import FilterParams
 from teleweld.robot import (
     CorrectionLimits,
+    CorrectionRamp,
     RsiConfig,
     RsiConfigError,
     RsiResponder,
@@ -88,6 +90,7 @@ __all__ = [
     "RsiSettings",
     "ServiceConfig",
     "cell_settings",
+    "correction_ramp",
     "describe_config",
     "example_config_path",
     "load_config",
@@ -241,6 +244,12 @@ class RsiSettings:
         A B C as rotations (deg, 0.001..180; 179 and -179 deg are 2 deg apart).
     joint_tolerance_deg : float
         The same for a joint (``AK``) configuration's AIPos (deg, > 0).
+    allow_no_delay : bool
+        Accept a robot configuration whose SEND list has no ``DEF_Delay`` in absolute mode
+        (default False: refused). Without ``<Delay>`` a restarted service cannot tell a
+        robot still running RSI with its last correction from a fresh one, and its first
+        reply (zero correction) jumps that robot back by the whole correction. Prefer
+        adding ``DEF_Delay`` to SEND, or relative mode (a restart then sends no change).
     """
 
     config: str = BUILT_IN
@@ -256,9 +265,12 @@ class RsiSettings:
     pose_tolerance_mm: float = 20.0
     pose_tolerance_deg: float = 10.0
     joint_tolerance_deg: float = 10.0
+    allow_no_delay: bool = False
 
     def __post_init__(self) -> None:
         self.robot()  # checks the address
+        if not isinstance(self.allow_no_delay, bool):
+            raise ValueError(f"allow_no_delay must be true or false, got {self.allow_no_delay!r}")
         h = self.handshake_packets
         if not (isinstance(h, int) and not isinstance(h, bool) and 1 <= h <= 100):
             raise ValueError(f"handshake_packets must be an integer 1..100, got {h!r}")
@@ -297,19 +309,37 @@ class RsiSettings:
         return CorrectionLimits(self.correction_total, self.correction_step)
 
     def robot(self) -> tuple[str, int] | None:
-        """The configured robot address (port 0: any port of the host), or None."""
+        """The configured robot address (port 0: any port of the host), or None.
+
+        The host must be a numeric IP address (``a.b.c.d``, an IPv6 address, or
+        ``[IPv6]:port``): packets are matched by their source address, which a name never
+        is. An IPv4-mapped IPv6 address is its IPv4 host.
+        """
         text = self.robot_address
+        wrong = f"robot_address must be 'host' or 'host:port' with a numeric IP host, got {text!r}"
         if not isinstance(text, str):
-            raise ValueError(f"robot_address must be 'host' or 'host:port', got {text!r}")
+            raise ValueError(wrong)
         text = text.strip()
         if not text:
             return None
-        host, sep, port = text.rpartition(":") if text.count(":") == 1 else (text, "", "")
-        if not sep:
+        if text.startswith("["):  # [IPv6]:port
+            host, sep, rest = text[1:].partition("]")
+            port = rest[1:] if sep and rest.startswith(":") else ("0" if sep and not rest else "")
+        elif text.count(":") == 1:
+            host, _, port = text.partition(":")
+        else:
             host, port = text, "0"
-        if not host or not (port.isdigit() and int(port) <= 65535):
-            raise ValueError(f"robot_address must be 'host' or 'host:port', got {text!r}")
-        return host, int(port)
+        try:
+            ip = ipaddress.ip_address(host)
+        except ValueError:
+            raise ValueError(
+                f"{wrong} (the robot's packets are matched by their source address: a name "
+                "never matches)"
+            ) from None
+        if not (port.isdigit() and int(port) <= 65535):
+            raise ValueError(wrong)
+        mapped = getattr(ip, "ipv4_mapped", None)
+        return str(mapped or ip), int(port)
 
     def session_options(self) -> dict[str, Any]:
         """The robot-session keyword arguments of :class:`~teleweld.service.RsiLink`."""
@@ -643,7 +673,22 @@ def _rsi_section(table: Mapping[str, Any], source: str, base: Path | None) -> Rs
             f"{source}: [rsi] config: {rsi_config.source} has ONLYSEND TRUE, so the robot "
             "would read no corrections"
         )
+    if settings.mode == "absolute" and not _sends_delay(rsi_config):
+        if not settings.allow_no_delay:
+            raise ConfigError(
+                f"{source}: [rsi] config: {rsi_config.source} sends no <Delay> (no DEF_Delay "
+                "in SEND): in absolute mode a restarted service could not tell a robot still "
+                "running RSI with its last correction from a fresh one, and its first reply "
+                "(zero correction) would jump that robot back by the whole correction; add "
+                'DEF_Delay to SEND, or use mode = "relative", or set allow_no_delay = true '
+                "to accept that risk"
+            )
     return settings
+
+
+def _sends_delay(rsi_config: RsiConfig) -> bool:
+    """Whether the robot reports its late replies (``DEF_Delay`` in SEND)."""
+    return any(e.tag == "DEF_Delay" for e in rsi_config.send)
 
 
 def parse_config(
@@ -817,6 +862,7 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"{config.tool.describe()}",
         f"correction limits: total {_fmt(rsi.correction_total)}, per cycle "
         f"{_fmt(rsi.correction_step)} (X Y Z mm, A B C deg)",
+        _ramp_line(correction_ramp(config)),
         "RSI reply elements defaulted: "
         + (", ".join(responder.builder.defaulted) if responder.builder.defaulted else "none"),
         f"pose source: listen on {link.pose_host}:{link.pose_port} (UDP, 'pose'); "
@@ -872,7 +918,22 @@ def describe_config(config: ServiceConfig) -> list[str]:
             f"warning: correction_step {min(rsi.correction_step[:3]):g} mm is below what the "
             f"motion limits allow per cycle ({per_cycle:g} mm): fast moves will be cut"
         )
+    if rsi.mode == "absolute" and not _sends_delay(rsi_config):
+        lines.append(
+            f"warning: {rsi_config.source} sends no <Delay> (allow_no_delay = true): restart "
+            "this service only after RSI has been stopped on the robot, or its first reply "
+            "(zero correction) jumps the robot back by the whole correction"
+        )
     return lines
+
+
+def _ramp_line(ramp: CorrectionRamp) -> str:
+    return (
+        f"correction ramp ([limits] per cycle; catching up after late or lost replies): "
+        f"X Y Z {ramp.speed:g} mm per cycle, change {ramp.change:g} mm per cycle², angles "
+        f"{_fmt(ramp.angle_speed)} deg per cycle, change {_fmt(ramp.angle_change)} deg per "
+        "cycle²"
+    )
 
 
 def _mode_line(kind: str, element: str) -> str:
@@ -915,4 +976,22 @@ def cell_settings(config: ServiceConfig) -> CellSettings:
         relative_angles=config.mapping.angles == "relative",
         start_pose=None if isinstance(start, str) else tuple(float(v) for v in start),
         max_late=config.link.max_late,
+    )
+
+
+def correction_ramp(config: ServiceConfig) -> CorrectionRamp:
+    """The ramp of the RSI correction: the service's ``[limits]`` per robot cycle.
+
+    The cell's own command keeps :class:`~teleweld.control.MotionLimits` (speed and
+    acceleration norms for X Y Z, per-angle speed and acceleration); the ramp holds the
+    correction sent to the robot to the same limits where the correction limiter had to
+    hold it back (after late or lost replies) and catches up within them.
+    """
+    limits = config.controller.limits
+    return CorrectionRamp.per_second(
+        limits.max_speed_mm_s,
+        limits.max_acceleration_mm_s2,
+        limits.max_angular_speed_deg_s,
+        limits.max_angular_acceleration_deg_s2,
+        config.cycle_time,
     )

@@ -29,7 +29,11 @@ alarm. The per-cycle step limit holds per robot cycle against what the robot may
 when its ``<Delay>`` rose (or, without ``<Delay>``, when the last reply went out late) the
 next correction stays within one step of every correction since the last confirmed one
 (:meth:`CorrectionLimiter.keep_unconfirmed <teleweld.robot.CorrectionLimiter.keep_unconfirmed>`),
-so a lost reply never makes the robot take two steps at once. A robot whose session's
+so a lost reply never makes the robot take two steps at once. With a ramp (``ramp``, the
+service's ``[limits]`` per cycle: :class:`~teleweld.robot.CorrectionRamp`) the offset that
+fell behind while replies were lost catches up within the motion limits -- accelerating,
+cruising and braking onto the cell's command -- instead of at the full step per axis
+(which was a jump from the weld's speed to 250 mm/s per axis in one cycle). A robot whose session's
 first packet has counted more than :data:`STALE_DELAY` late replies is still in an RSI
 session this service never answered (it was restarted under the robot): zero would be a
 jump, so it is not answered at all, handshake included, and a ``robot-restart`` alarm asks
@@ -70,7 +74,7 @@ from teleweld.robot import (
     kuka_angle_between,
     parse_robot_packet,
 )
-from teleweld.robot._limits import CorrectionLimiter, CorrectionLimits
+from teleweld.robot._limits import CorrectionLimiter, CorrectionLimits, CorrectionRamp
 from teleweld.service._robotsession import RobotSession
 from teleweld.wire import AlarmKind, EventKind
 
@@ -102,6 +106,10 @@ class RsiLink:
         The robot's configured cycle (s).
     limits : CorrectionLimits, optional
         Correction limits of the reply (Cartesian, also in joint mode).
+    ramp : CorrectionRamp, optional
+        Speed and change-of-speed limits of the Cartesian correction (the reply's in
+        Cartesian mode, the cell's offset before the joint corrector in joint mode); the
+        service builds it from its ``[limits]`` (:class:`~teleweld.control.MotionLimits`).
     mode : {"absolute", "relative"}
         Correction mode (see :class:`~teleweld.robot.RsiResponder`).
     precision : int
@@ -141,6 +149,7 @@ class RsiLink:
         *,
         cycle_time: float = 0.004,
         limits: CorrectionLimits | None = None,
+        ramp: CorrectionRamp | None = None,
         mode: str = "absolute",
         precision: int = 4,
         values: dict[str, object] | None = None,
@@ -160,11 +169,11 @@ class RsiLink:
         self.correction = find_correction(config)
         self.joint = self.correction.kind == "joint"
         self._kinematics = kinematics
-        rsi_limits = limits
+        rsi_limits, rsi_ramp = limits, ramp
         self._cart: CorrectionLimiter | None = None
         if self.joint:
-            self._cart = CorrectionLimiter(limits, precision=precision)
-            rsi_limits = _joint_limits(cycle_time)
+            self._cart = CorrectionLimiter(limits, ramp, precision=precision)
+            rsi_limits, rsi_ramp = _joint_limits(cycle_time), None
             if kinematics is None:
                 from teleweld.robot import RobotKinematics
 
@@ -174,6 +183,7 @@ class RsiLink:
         self.responder = RsiResponder(
             config,
             limits=rsi_limits,
+            ramp=rsi_ramp,
             mode=mode,  # type: ignore[arg-type]
             precision=precision,
             values=values,  # type: ignore[arg-type]
@@ -183,6 +193,9 @@ class RsiLink:
             cycle_time=cycle_time, robot=robot, handshake=handshake, timeout_s=session_timeout_s
         )
         self._absolute = mode == "absolute"
+        # the robot's configuration promises <Delay>: in absolute mode a session that starts
+        # without one cannot be told from one still running an earlier correction
+        self._needs_delay = self._absolute and any(e.tag == "DEF_Delay" for e in config.send)
         self._cycle_ns = round(cycle_time * 1e9)
         self._cycle_s = cycle_time
         self._max_packet = max_packet
@@ -277,7 +290,9 @@ class RsiLink:
                     refused = refused or (exc, data, sender)
                     continue
             self._skipped(mine, i)
-            return self._accepted(parsed, sender, t_ns, fresh=mine[i][3] is not None)
+            return self._accepted(
+                parsed, sender, t_ns, fresh=mine[i][3] is not None, older=mine[:i]
+            )
         if refused is not None and refused[0].reason == "bad-value":
             self._hold_bad(refused[1], refused[2])
         return None
@@ -312,7 +327,7 @@ class RsiLink:
             self._locking = True
             return packet
         self._counters.handshake += 1
-        if _stale_text(packet.delay):  # zero would be a jump for it: not answered
+        if _stale_text(packet.delay, self._needs_delay):  # zero would be a jump: not answered
             self._unanswered += 1
             return None
         self._send(self.responder.builder.build(packet.ipoc_text, self._zeros), sender)
@@ -356,7 +371,13 @@ class RsiLink:
     # -- one accepted packet ---------------------------------------------------------------------
 
     def _accepted(
-        self, packet: RobotPacket, sender: tuple, t_ns: int, *, fresh: bool
+        self,
+        packet: RobotPacket,
+        sender: tuple,
+        t_ns: int,
+        *,
+        fresh: bool,
+        older: Sequence[tuple[bytes, tuple, int, RobotPacket | None]] = (),
     ) -> LinkPacket:
         counters, session = self._counters, self.session
         locking, self._locking = self._locking, False
@@ -383,7 +404,7 @@ class RsiLink:
             _log.warning("%s; its correction goes on within its limits", step.resumed)
             events.append((EventKind.ROBOT, f"{step.resumed}; its correction goes on"))
         if reason:
-            self._new_session(packet)
+            self._new_session(packet, _first_delay(packet, older, self._max_packet))
             if reason == "handshake":
                 events.append((EventKind.ROBOT, session.lock_text()))
             if reason != "handshake" or session.session > 1:  # locked again after silence
@@ -465,9 +486,13 @@ class RsiLink:
             far.append(f"its orientation is {turn:.1f} deg from where the last correction put it")
         return "; ".join(far)
 
-    def _new_session(self, packet: RobotPacket) -> None:
-        """Zero correction from the robot's reported pose (joints, in joint mode)."""
-        self._stale = _stale_text(packet.delay)
+    def _new_session(self, packet: RobotPacket, first_delay: int | None) -> None:
+        """Zero correction from the robot's reported pose (joints, in joint mode).
+
+        ``first_delay`` is the ``<Delay>`` of the session's first packet read (see
+        :func:`_first_delay`): what the robot had counted before this service could answer.
+        """
+        self._stale = _stale_text(first_delay, self._needs_delay)
         if self._stale:
             _log.warning("%s", self._stale)
         self.responder.limiter.reset()
@@ -570,6 +595,8 @@ class RsiLink:
             return "total"
         if cart is not None and cart.clamped_step:
             return "per-cycle step"
+        if cart is not None and cart.ramped:
+            return "ramp"
         return drive
 
     def hold(self, packet: LinkPacket) -> None:
@@ -608,14 +635,49 @@ class RsiLink:
         }
 
 
-def _stale_text(delay: int | None) -> str:
+def _first_delay(
+    packet: RobotPacket,
+    older: Sequence[tuple[bytes, tuple, int, RobotPacket | None]],
+    max_packet: int,
+) -> int | None:
+    """The robot's late count at the first of its packets queued with ``packet``.
+
+    A session's first packets may be read together (the service busy or descheduled as
+    RSI started, a catch-up burst): each one before the newest went unanswered, so the
+    newest has counted them all as late, and its ``<Delay>`` says nothing about whether
+    the robot had counted late replies *before* this service could answer it. The oldest
+    well-formed packet of the robot queued with it does (read only at a session's start;
+    without one, or without a ``<Delay>`` in it, the newest's).
+    """
+    for data, _sender, _t, parsed in older:
+        if parsed is None:
+            try:
+                parsed = parse_robot_packet(data, max_size=max_packet)
+            except RsiPacketError:
+                continue
+        if parsed.delay is not None and packet.delay is not None:
+            return min(parsed.delay, packet.delay)
+        break
+    return packet.delay
+
+
+def _stale_text(delay: int | None, needed: bool = False) -> str:
     """Why a robot starting a session with this ``<Delay>`` is in an earlier one (or ``""``).
 
     A fresh RSI start has counted no late replies; a robot that has counted more than
     :data:`STALE_DELAY` before this service's first answer kept running RSI without one
     (the service restarted under it, or the robot's late limit exceeds the silence), with
-    a correction this service does not know: zero (absolute) would be a jump.
+    a correction this service does not know: zero (absolute) would be a jump. With
+    ``needed`` (absolute mode, a configuration whose SEND has ``DEF_Delay``) a session's
+    first packet without ``<Delay>`` cannot be judged, and is treated alike.
     """
+    if delay is None and needed:
+        return (
+            "the robot's packets carry no <Delay> although its RSI configuration sends "
+            "DEF_Delay: this service cannot tell whether it is still in an earlier RSI session "
+            "with a correction this service does not know, so it is not answered; make the "
+            "[rsi] config the robot's own RSI_EthernetConfig.xml"
+        )
     if delay is None or delay <= STALE_DELAY:
         return ""
     return (
