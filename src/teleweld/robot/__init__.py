@@ -4,6 +4,8 @@
   from the robot's own ``RSI_EthernetConfig.xml`` (pure, no sockets).
 * :mod:`~teleweld.robot._config` -- read that configuration file.
 * :mod:`~teleweld.robot._limits` -- keep every correction inside total and per-cycle limits.
+* :mod:`~teleweld.robot._ipocstep` -- the per-cycle step by the robot's clock (IPOC), so
+  replies to packets forged with the robot's address cannot add up to two steps.
 * :mod:`~teleweld.robot._kinematics` -- the KUKA KR 6 R900 sixx: forward and inverse
   kinematics (pinocchio), singularities, manipulability and joint-limit margins.
 * :mod:`~teleweld.robot._tool` -- the torch's tool frame (``$TOOL``, ``[robot.tool]``).
@@ -37,6 +39,7 @@ from teleweld.robot._drive import (
     JointCorrector,
     KinematicDrive,
 )
+from teleweld.robot._ipocstep import IPOC_WINDOW, IpocStepGuard
 from teleweld.robot._kinematics import (
     KR6_R900_HOME,
     KR6_R900_LINKS_MM,
@@ -102,6 +105,7 @@ __all__ = [
     "DEFAULT_RSI_PORT",
     "DEFAULT_START_POSE",
     "IPOC_STEP",
+    "IPOC_WINDOW",
     "JOINT_CORRECTION_TAGS",
     "KR6_R900_HOME",
     "KR6_R900_LINKS_MM",
@@ -120,6 +124,7 @@ __all__ = [
     "DriveStop",
     "IkSolution",
     "IkStatus",
+    "IpocStepGuard",
     "JointCorrector",
     "JointMotion",
     "KinematicDrive",

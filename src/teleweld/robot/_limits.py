@@ -405,6 +405,43 @@ class CorrectionLimiter:
         """The last offset let through, X Y Z (mm) A B C (deg)."""
         return tuple(n / self._scale for n in self._offset)
 
+    @property
+    def offset_steps(self) -> tuple[int, ...]:
+        """The last offset let through in grid units (:attr:`offset` times ``10**precision``)."""
+        return tuple(self._offset)
+
+    @property
+    def step_units(self) -> tuple[int, ...]:
+        """The per-cycle step limit per axis in grid units (floored onto the grid)."""
+        return self._step
+
+    def replace_last(self, steps: Sequence[int]) -> None:
+        """The offset sent was ``steps`` (grid units), not the last one let through.
+
+        For a rule on top of the limiter that changed the reply (the robot's clock,
+        :class:`~teleweld.robot.IpocStepGuard`): the next cycle is limited against what
+        was sent; the offsets the robot may still hold (:meth:`keep_unconfirmed`) include
+        it, and a changed axis restarts the ramp from rest (its last step is unknown).
+
+        Parameters
+        ----------
+        steps : sequence of 6 ints
+            The offset sent, each axis within the total limit.
+        """
+        new = [int(n) for n in steps]
+        if len(new) != 6:
+            raise ValueError(f"steps must have 6 values (X Y Z A B C), got {len(new)}")
+        for i in range(6):
+            if abs(new[i]) > self._total[i]:
+                raise ValueError(
+                    f"offset for {AXES[i]} beyond the total limit: {new[i] / self._scale}"
+                )
+            if new[i] != self._offset[i]:
+                self._velocity[i] = 0
+            self._low[i] = min(self._low[i], new[i])
+            self._high[i] = max(self._high[i], new[i])
+        self._offset = new
+
     def limit(self, command: Sequence[float]) -> LimitedCorrection:
         """Limit one cycle's command.
 

@@ -37,6 +37,7 @@ from teleweld.robot._config import (
     RsiConfigError,
     default_rsi_config,
 )
+from teleweld.robot._ipocstep import IpocStepGuard
 from teleweld.robot._limits import (
     AXES,
     CorrectionLimiter,
@@ -660,6 +661,14 @@ class RsiResponder:
     correction : CorrectionElement, optional
         The correction element (default Cartesian ``RKorr``); for a joint configuration
         (``AK``) the six values of :meth:`respond` and the limits are per joint, in deg.
+    ipoc_unit : int, optional
+        The robot's IPOC advance per cycle (4 for KUKA's 4 ms): in absolute mode every
+        reply, held ones included, is also kept within one step per robot cycle of each
+        recent reply by IPOC (:class:`~teleweld.robot.IpocStepGuard`, the last rule, in
+        :attr:`guard`), so that packets forged with the robot's address cannot make it
+        take two steps in one cycle. A genuine robot's stream is answered exactly as
+        without it. Default None: no such rule (and always none in relative mode, where
+        each reply carries one change of at most a step).
     """
 
     def __init__(
@@ -672,6 +681,7 @@ class RsiResponder:
         precision: int = 4,
         values: Mapping[str, object] | None = None,
         correction: CorrectionElement | None = None,
+        ipoc_unit: int | None = None,
     ) -> None:
         if mode not in ("absolute", "relative"):
             raise ValueError(f"mode must be 'absolute' or 'relative', got {mode!r}")
@@ -685,6 +695,9 @@ class RsiResponder:
         self._sent = (0,) * 6
         self.last: LimitedCorrection | None = None
         self.last_wire: tuple[float, ...] = (0.0,) * 6
+        self.guard: IpocStepGuard | None = None
+        if ipoc_unit is not None and mode == "absolute":
+            self.guard = IpocStepGuard(self.limiter.step_units, unit=ipoc_unit)
 
     def reset_sent(self) -> None:
         """Forget what was sent (a new robot session: relative mode counts from zero)."""
@@ -705,7 +718,27 @@ class RsiResponder:
         bytes
             The ``<Sen>`` reply.
         """
+        guard = self.guard
+        if guard is not None:
+            again = guard.sent_for(packet.ipoc)
+            if again is not None:  # an IPOC answered before: the same reply, no new step
+                guard.clamped += 1
+                self.last = self._resent(again)
+                return self.builder.build(packet.ipoc_text, self.last.offset)
         limited = self.limiter.limit(command)
+        if guard is not None:  # absolute mode: the step by the robot's clock, last
+            sent, changed = guard.clamp(packet.ipoc, limited.steps)
+            if changed:
+                self.limiter.replace_last(sent)
+                scale = self._scale
+                limited = LimitedCorrection(
+                    offset=tuple(n / scale for n in sent),
+                    steps=sent,
+                    clamped_total=limited.clamped_total,
+                    clamped_step=True,
+                    held=limited.held,
+                    ramped=limited.ramped,
+                )
         self.last = limited
         if self.mode == "absolute":
             wire = limited.offset
@@ -715,3 +748,52 @@ class RsiResponder:
         self._sent = limited.steps
         self.last_wire = wire
         return self.builder.build(packet.ipoc_text, wire)
+
+    def _resent(self, steps: tuple[int, ...]) -> LimitedCorrection:
+        """A reply sent again for its IPOC: the command was not taken (the step rule)."""
+        scale = self._scale
+        return LimitedCorrection(
+            offset=tuple(n / scale for n in steps),
+            steps=steps,
+            clamped_total=False,
+            clamped_step=True,
+            held=False,
+        )
+
+    def hold(self, ipoc_text: str, ipoc: int) -> bytes:
+        """The reply without a new correction: the last one (absolute) or zero change.
+
+        With a :attr:`guard` the held offset obeys it too: a repeated IPOC gets what was
+        sent for it (nothing else changes), and a held answer stays within one step per
+        robot cycle of each recent reply (the limiter then goes on from what was sent).
+
+        Parameters
+        ----------
+        ipoc_text : str
+            The IPOC exactly as the robot sent it.
+        ipoc : int
+            The same IPOC as a number.
+
+        Returns
+        -------
+        bytes
+            The ``<Sen>`` reply.
+        """
+        if self.mode != "absolute":
+            return self.builder.build(ipoc_text, (0.0,) * 6)
+        wire = self.last_wire
+        guard = self.guard
+        if guard is not None:
+            again = guard.sent_for(ipoc)
+            if again is not None:  # an IPOC answered before: the same reply
+                guard.clamped += again != self.limiter.offset_steps
+                scale = self._scale
+                return self.builder.build(ipoc_text, tuple(n / scale for n in again))
+            sent, changed = guard.clamp(ipoc, self.limiter.offset_steps)
+            if changed:
+                self.limiter.replace_last(sent)
+                scale = self._scale
+                wire = tuple(n / scale for n in sent)
+                self._sent = sent
+                self.last_wire = wire
+        return self.builder.build(ipoc_text, wire)

@@ -40,6 +40,15 @@ jump, so it is not answered at all, handshake included, and a ``robot-restart`` 
 for RSI to be started again. A robot packet never raises out of the link: joints the
 kinematics cannot start from leave the session without a corrector (zero AK, retried).
 
+**Forged packets.** A packet from the robot's address and port is the robot's to this link,
+but the robot applies only the replies carrying its own IPOCs: in absolute mode every reply
+and every held one is also kept within one step per robot cycle, by IPOC, of each recent
+reply of the session (:class:`~teleweld.robot.IpocStepGuard`, the responder's last rule; in
+joint mode on the AK joints at their rated step, reset with the session; the IPOC's advance
+per cycle is the session's measured one, until then the configured cycle in ms), and a
+repeated IPOC gets the reply already sent for it. A genuine robot's stream is answered
+exactly as without it.
+
 **Time.** :attr:`LinkPacket.t <teleweld.cell.LinkPacket.t>` is the robot's IPOC time,
 never ahead of the link's measured clock (``perf_counter_ns``) by more than two cycles
 (:class:`RobotSession` explains how the two combine); the cell's controller steps at most
@@ -188,7 +197,11 @@ class RsiLink:
             precision=precision,
             values=values,  # type: ignore[arg-type]
             correction=self.correction,
+            # until the session has measured the IPOC's advance: the configured cycle in
+            # ms (KUKA's IPOC), the tighter guess (a smaller one learned later only widens)
+            ipoc_unit=max(1, round(cycle_time * 1e3)),
         )
+        self._default_unit = max(1, round(cycle_time * 1e3))
         self.session = RobotSession(
             cycle_time=cycle_time, robot=robot, handshake=handshake, timeout_s=session_timeout_s
         )
@@ -364,8 +377,8 @@ class RsiLink:
     def _hold_bad(self, data: bytes, sender: tuple) -> None:
         found = _IPOC.findall(data)
         if len(found) == 1:
-            hold = self.responder.last_wire if self._absolute else self._zeros
-            self._send(self.responder.builder.build(found[0].decode(), hold), sender)
+            self._ipoc_unit()
+            self._send(self.responder.hold(found[0].decode(), int(found[0])), sender)
             self._counters.held += 1
 
     # -- one accepted packet ---------------------------------------------------------------------
@@ -497,6 +510,8 @@ class RsiLink:
             _log.warning("%s", self._stale)
         self.responder.limiter.reset()
         self.responder.reset_sent()
+        if self.responder.guard is not None:
+            self.responder.guard.reset(self.session.ipoc_step or self._default_unit)
         self.responder.last_wire = self._zeros
         self.responder.last = None
         self._last_late = False
@@ -573,17 +588,24 @@ class RsiLink:
         """Answer with the total correction; returns the limit that capped it, or ``""``."""
         responder = self.responder
         drive = ""
+        self._ipoc_unit()
         if self._cart is not None:
             corrector = self._corrector
             if corrector is None:  # no AIPos (or refused joints): nothing to correct from
                 self.hold(packet)
                 return "joint start unknown"
-            offset = self._cart.limit(correction)
-            joints = corrector.update(offset.offset)
-            if corrector.stop is not None:
-                drive = f"joint drive ({corrector.stop.reason})"
-            data = responder.respond(packet.raw, joints)
-            cart = offset
+            guard = responder.guard
+            if guard is not None and guard.sent_for(packet.raw.ipoc) is not None:
+                # an IPOC answered before: the joints sent for it, the corrector not stepped
+                data = responder.respond(packet.raw, self._zeros)
+                cart = responder.last
+            else:
+                offset = self._cart.limit(correction)
+                joints = corrector.update(offset.offset)
+                if corrector.stop is not None:
+                    drive = f"joint drive ({corrector.stop.reason})"
+                data = responder.respond(packet.raw, joints)
+                cart = offset
         else:
             data = responder.respond(packet.raw, correction)
             cart = responder.last
@@ -601,9 +623,14 @@ class RsiLink:
 
     def hold(self, packet: LinkPacket) -> None:
         """Answer without a new correction: the last one (absolute) or zero change."""
-        responder = self.responder
-        wire = responder.last_wire if self._absolute else self._zeros
-        self._send(responder.builder.build(packet.raw.ipoc_text, wire), packet.sender)
+        self._ipoc_unit()
+        self._send(self.responder.hold(packet.raw.ipoc_text, packet.raw.ipoc), packet.sender)
+
+    def _ipoc_unit(self) -> None:
+        """The reply guard counts robot cycles in the session's measured IPOC advance."""
+        guard, step = self.responder.guard, self.session.ipoc_step
+        if guard is not None and step is not None and guard.unit != step:
+            guard.unit = step
 
     def _send(self, reply: bytes, sender: tuple) -> None:
         if self._stale:  # a robot in an earlier RSI session: never commanded
@@ -618,7 +645,7 @@ class RsiLink:
 
     def describe(self) -> dict[str, Any]:
         """The robot link's session facts, for the service's summary."""
-        s = self.session
+        s, guard = self.session, self.responder.guard
         return {
             "robot": None if s.locked is None else f"{s.locked[0]}:{s.locked[1]}",
             "correction": f"{self.correction.element} ({self.correction.kind})",
@@ -632,6 +659,10 @@ class RsiLink:
             "resumed": s.resumed,
             "delay_resyncs": s.delay_resyncs,
             "unanswered_stale": self._unanswered,
+            # replies the robot-clock step rule changed: forged or repeated IPOCs (a genuine
+            # robot's stream: 0), and those without a common point (a changed IPOC advance)
+            "ipoc_clamped": 0 if guard is None else guard.clamped,
+            "ipoc_conflicts": 0 if guard is None else guard.conflicts,
         }
 
 

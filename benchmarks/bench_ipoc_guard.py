@@ -1,0 +1,97 @@
+"""What the per-cycle step by the robot's clock costs per reply (IpocStepGuard).
+
+Times :meth:`RsiResponder.respond <teleweld.robot.RsiResponder.respond>` on a genuine
+robot's stream (IPOC +4, a weave the step limit cuts) with the guard (``ipoc_unit=4``,
+as :class:`~teleweld.service.RsiLink` builds it) and without (``ipoc_unit=None``), in the
+same run, interleaved; and the guard's :meth:`~teleweld.robot.IpocStepGuard.clamp` alone
+with a full window of 64 replies, for the robot's next IPOC (its shortcut) and for forged
+IPOCs below it (the full pass). Prints median and p99 per call (µs) and the ratios.
+
+    .venv/bin/python benchmarks/bench_ipoc_guard.py [N]
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import sys
+import time
+
+from teleweld.robot import (
+    CorrectionLimits,
+    IpocStepGuard,
+    RsiResponder,
+    parse_robot_packet,
+)
+
+LIMITS = CorrectionLimits(total=(300, 300, 300, 15, 15, 15), step=(1, 1, 1, 0.5, 0.5, 0.5))
+
+
+def rob(ipoc: int) -> bytes:
+    return (
+        b'<Rob Type="KUKA"><RIst X="445.0" Y="0.0" Z="900.0" A="180.0" B="0.0" C="180.0"/>'
+        b'<RSol X="445.0" Y="0.0" Z="900.0" A="180.0" B="0.0" C="180.0"/><Delay D="0"/>'
+        b"<IPOC>%d</IPOC></Rob>" % ipoc
+    )
+
+
+def weave(k: int) -> list[float]:
+    return [40.0 * math.sin(k / 9.0 + i) for i in range(3)] + [
+        8.0 * math.sin(k / 6.0 + i) for i in range(3)
+    ]
+
+
+def stats(samples: list[int]) -> tuple[float, float]:
+    ordered = sorted(samples)
+    return statistics.median(ordered) / 1e3, ordered[int(0.99 * (len(ordered) - 1))] / 1e3
+
+
+def main() -> int:
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 20000
+    packets = [parse_robot_packet(rob(1000 + 4 * k)) for k in range(n)]
+    commands = [weave(k) for k in range(n)]
+    with_guard = RsiResponder(limits=LIMITS, ipoc_unit=4)
+    without = RsiResponder(limits=LIMITS)
+    clock = time.perf_counter_ns
+    a: list[int] = []
+    b: list[int] = []
+    for k in range(n):
+        packet, command = packets[k], commands[k]
+        t0 = clock()
+        reply_a = with_guard.respond(packet, command)
+        t1 = clock()
+        reply_b = without.respond(packet, command)
+        t2 = clock()
+        if reply_a != reply_b:
+            raise SystemExit(f"reply {k} differs: {reply_a!r} != {reply_b!r}")
+        a.append(t1 - t0)
+        b.append(t2 - t1)
+    guard = IpocStepGuard(with_guard.limiter.step_units, unit=4)
+    values = [(0,) * 6] * 64
+    for k in range(64):
+        guard.clamp(1000 + 4 * k, values[k])
+    c: list[int] = []
+    for k in range(n):
+        steps = (k % 7, 0, 0, 0, 0, 0)
+        t0 = clock()
+        guard.clamp(1256 + 4 * k, steps)
+        c.append(clock() - t0)
+    d: list[int] = []
+    top = 1256 + 4 * (n - 1)
+    for k in range(n):  # forged IPOCs below the robot's: the full pass over the 64 kept
+        steps = (k % 7, 0, 0, 0, 0, 0)
+        t0 = clock()
+        guard.clamp(top - 1 - 2 * k, steps)
+        d.append(clock() - t0)
+    (ma, pa), (mb, pb), (mc, pc), (md, pd) = stats(a), stats(b), stats(c), stats(d)
+    print(f"respond with the guard:    median {ma:7.1f} us  p99 {pa:7.1f} us")
+    print(f"respond without the guard: median {mb:7.1f} us  p99 {pb:7.1f} us")
+    print(f"ratio with/without:        median {ma / mb:5.2f}      p99 {pa / pb:5.2f}")
+    print(f"guard.clamp, the robot's next IPOC: median {mc:5.1f} us  p99 {pc:6.1f} us")
+    print(f"guard.clamp, a forged IPOC (64 kept): median {md:5.1f} us  p99 {pd:6.1f} us")
+    print(f"replies identical: {n} of {n}; guard changed {with_guard.guard.clamped}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
