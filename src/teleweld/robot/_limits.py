@@ -490,11 +490,8 @@ class CorrectionLimiter:
             lo, hi = low[i], high[i]
             target = targets[i]
             if not held_axes[i]:  # a held axis keeps its last offset
-                step = self._step[i]
-                if target - lo > step:
-                    target, clamped_step = lo + step, True
-                if hi - target > step:
-                    target, clamped_step = hi - step, True
+                target, cut = self._within_step(i, target, lo, hi)
+                clamped_step = clamped_step or cut
             new[i] = target
             # what the robot may hold at the next cycle: the last confirmed offset (the
             # previous one, unless the caller said otherwise) or any offset sent since
@@ -510,6 +507,19 @@ class CorrectionLimiter:
             clamped_step=clamped_step,
             held=any(held_axes),
         )
+
+    def _within_step(self, i: int, target: int, lo: int, hi: int) -> tuple[int, bool]:
+        """``target`` on axis ``i`` kept within one step of every offset in ``lo``..``hi``.
+
+        ``hi - lo`` never exceeds the step (each offset sent obeyed this rule), so the
+        interval is never empty. Returns the target and whether it was cut.
+        """
+        step = self._step[i]
+        if target - lo > step:
+            return lo + step, True
+        if hi - target > step:
+            return hi - step, True
+        return target, False
 
     def _targets(self, command: Sequence[float]) -> tuple[list[int], list[bool], bool]:
         """Per axis: the total-limited command on the grid, whether it was held, clamped."""
@@ -568,11 +578,8 @@ class CorrectionLimiter:
                 elif target < hi - reach:
                     target, moving = hi - reach, False
                 clamped_step = clamped_step or not moving
-            step = self._step[i]
-            if target - lo > step:
-                target, clamped_step = lo + step, True
-            if hi - target > step:
-                target, clamped_step = hi - step, True
+            target, cut = self._within_step(i, target, lo, hi)
+            clamped_step = clamped_step or cut
             new[i] = target
             new_low[i] = lo if lo < target else target
             new_high[i] = hi if hi > target else target
