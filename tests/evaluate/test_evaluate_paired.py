@@ -78,3 +78,62 @@ def test_bad_arguments_name_the_parameter():
         paired_comparison([1.0], [1.0], resamples=10)
     with pytest.raises(ValueError, match="min_cases"):
         paired_comparison([1.0], [1.0], min_cases=1)
+
+
+def test_windows_of_one_recording_count_once_and_give_no_interval():
+    # 16 windows cut from one walk: one recording, however many cases
+    default = np.linspace(0.2, 3.0, 16)
+    result = paired_comparison(default, default + 0.4, groups=["treadmill"] * 16)
+    assert (result.n, result.recordings, result.wins) == (16, 1, 16)
+    assert math.isnan(result.low) and result.verdict == "open"
+    # without the grouping the same numbers are taken for 16 independent cases
+    assert paired_comparison(default, default + 0.4).verdict == "ahead"
+    with pytest.raises(ValueError, match="groups"):
+        paired_comparison(default, default, groups=["a"] * 15)
+
+
+def test_copies_of_a_case_in_its_own_recording_change_nothing():
+    # Each of 20 recordings cut into 5 identical windows: resampling recordings sees the
+    # same 20 independent results as the plain bootstrap of 20 cases (the median of a
+    # multiset in which every value appears 5 times is the median of the values), while
+    # taking the 100 windows for independent cases narrows the interval by about sqrt(5).
+    rng = np.random.default_rng(3)
+    a, b = rng.exponential(2.0, 20), rng.exponential(2.0, 20) + 0.3
+    plain = paired_comparison(a, b, resamples=4000)
+    copies = np.repeat(np.arange(20), 5)
+    grouped = paired_comparison(a[copies], b[copies], groups=copies.tolist(), resamples=4000)
+    naive = paired_comparison(a[copies], b[copies], resamples=4000)
+    assert grouped.difference == pytest.approx(plain.difference)
+    assert (grouped.n, grouped.recordings) == (100, 20)
+    width = plain.high - plain.low
+    assert grouped.high - grouped.low == pytest.approx(width, rel=0.15)
+    assert grouped.low == pytest.approx(plain.low, abs=0.15 * width)
+    assert (naive.high - naive.low) < 0.7 * width
+
+
+def test_the_recording_interval_covers_the_truth_where_the_case_interval_does_not():
+    # 8 recordings of 6 windows each; the peer is better or worse by a whole recording
+    # (v per recording, shared by its windows), on top of a true shift of delta.
+    rng = np.random.default_rng(11)
+    delta, recordings, windows = 0.5, 8, 6
+    groups = np.repeat(np.arange(recordings), windows)
+
+    def draw():
+        x = rng.exponential(0.2, recordings * windows)
+        v = rng.normal(0.0, 1.0, recordings)[groups]
+        a = x + rng.normal(0.0, 0.2, x.size)
+        return a, x + delta + v + rng.normal(0.0, 0.2, x.size)
+
+    fresh = [np.median(a) - np.median(b) for a, b in (draw() for _ in range(3000))]
+    truth = float(np.median(fresh))  # the statistic's centre over fresh recordings
+    covered = naive_covered = 0
+    trials = 120
+    for trial in range(trials):
+        a, b = draw()
+        r = paired_comparison(a, b, groups=groups.tolist(), resamples=1000, seed=trial)
+        covered += r.low <= truth <= r.high
+        n = paired_comparison(a, b, resamples=1000, seed=trial)
+        naive_covered += n.low <= truth <= n.high
+    assert 0.78 <= covered / trials <= 0.99
+    # the 48 windows taken for independent cases: about 60 % covered of a promised 90 %
+    assert naive_covered / trials < 0.75

@@ -90,6 +90,19 @@ def test_real_suite_scores_every_method_on_recorded_motion(tmp_path):
             ]
             assert c["n"] == len(pairs), (source, key)
             assert c["wins"] == sum(a < b for a, b in pairs), (source, key)
+            # windows of one walk are one recording: resampled together, counted once
+            walks = {
+                r["recording"]
+                for r in rows
+                if r["source"] == source
+                and r["method"] == "teleweld"
+                and r["case"] in mine
+                and r[key] not in ("", "nan")
+                and theirs.get(r["case"]) not in (None, "", "nan")
+            }
+            assert c["recordings"] == len(walks), (source, key)
+            if c["recordings"] < 6:
+                assert c["low"] is None and c["verdict"] == "open", (source, key)
             if c["low"] is not None:
                 assert c["low"] <= c["difference"] <= c["high"]
     assert "### Refusals, with their reasons" in per_source

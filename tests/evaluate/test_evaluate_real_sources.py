@@ -178,6 +178,9 @@ def test_grf_cases_put_the_force_across_the_travel_and_nothing_along_it(tmp_path
         wave = np.sin(2 * np.pi * (t[0] + 0.004 * k) / GRF_STRIDE_S)
         assert np.corrcoef(y, wave)[0, 1] > 0.9999
         assert "mm/N" in case.shaping
+        # 16 windows of one walk: one recording, not 16 independent cases
+        assert case.recording_name == "treadmill grf"
+    assert len({c.name for c in cases}) == count
 
 
 @pytest.mark.real_data

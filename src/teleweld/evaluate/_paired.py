@@ -11,7 +11,7 @@ that a hard case counts against both).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,18 +28,21 @@ class PairedComparison:
     ----------
     n : int
         Cases with a finite result of both.
+    recordings : int
+        The independent recordings among them (``n`` when no ``groups`` were given).
     wins : int
         Cases where the default's error is the lower.
     difference : float
         median(default) − median(peer) over those cases (negative: the default ahead).
     low, high : float
         The bootstrap interval of ``difference`` (``confidence``); nan with fewer than
-        ``min_cases`` cases.
+        ``min_cases`` recordings.
     confidence : float
         Its confidence level.
     """
 
     n: int
+    recordings: int
     wins: int
     difference: float
     low: float
@@ -64,6 +67,7 @@ def paired_comparison(
     resamples: int = 4000,
     seed: int = 0,
     min_cases: int = 6,
+    groups: Sequence[Hashable] | None = None,
 ) -> PairedComparison:
     """Compare two methods' errors on the same cases.
 
@@ -81,6 +85,10 @@ def paired_comparison(
         Fewest cases for an interval (≥ 2): below six, a resample of n cases is one of only
         C(2n − 1, n) ≤ 126 distinct multisets, and a percentile interval of a median from so
         few is no interval (a resample of four cases has at most ten distinct medians).
+        With ``groups``, the fewest recordings.
+    groups : sequence of hashable, optional
+        The recording each case was cut from (same length as ``default``): the bootstrap
+        then resamples recordings with all their cases. None: every case its own.
 
     Returns
     -------
@@ -90,6 +98,8 @@ def paired_comparison(
     b = np.asarray(peer, dtype=float)
     if a.shape != b.shape or a.ndim != 1:
         raise ValueError(f"need two sequences of one length, got {a.shape} and {b.shape}")
+    if groups is not None and len(groups) != a.size:
+        raise ValueError(f"groups must have one entry per case ({a.size}), got {len(groups)}")
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
     if resamples < 100:
@@ -98,14 +108,21 @@ def paired_comparison(
         raise ValueError(f"min_cases must be >= 2, got {min_cases!r}")
     both = np.isfinite(a) & np.isfinite(b)
     a, b = a[both], b[both]
+    if groups is None:
+        label = np.arange(a.size)
+    else:
+        label = np.unique(
+            [str(g) for g, kept in zip(groups, both, strict=True) if kept], return_inverse=True
+        )[1]
+    recordings = int(np.unique(label).size)
     if a.size == 0:
-        return PairedComparison(0, 0, np.nan, np.nan, np.nan, confidence)
+        return PairedComparison(0, 0, 0, np.nan, np.nan, np.nan, confidence)
     difference = float(np.median(a) - np.median(b))
     low = high = np.nan
-    if a.size >= min_cases:
+    if recordings >= min_cases:
         if np.all(a == a[0]) and np.all(b == b[0]):  # every resample gives the same
             low = high = difference
-        else:
+        elif recordings == a.size:
             result = bootstrap(
                 (a, b),
                 _median_difference,
@@ -118,7 +135,30 @@ def paired_comparison(
             )
             low = float(result.confidence_interval.low)
             high = float(result.confidence_interval.high)
-    return PairedComparison(int(a.size), int(np.sum(a < b)), difference, low, high, confidence)
+        else:
+            low, high = _cluster_interval(a, b, label, confidence, resamples, seed)
+    wins = int(np.sum(a < b))
+    return PairedComparison(int(a.size), recordings, wins, difference, low, high, confidence)
+
+
+def _cluster_interval(
+    a: np.ndarray, b: np.ndarray, label: np.ndarray, confidence: float, resamples: int, seed: int
+) -> tuple[float, float]:
+    """Percentile interval of median(a) − median(b), resampling whole recordings.
+
+    Each resample draws as many recordings as there are, with replacement, and takes every
+    case of each drawn recording (both methods' results on it).
+    """
+    rng = np.random.default_rng(seed)
+    members = [np.flatnonzero(label == g) for g in range(int(label.max()) + 1)]
+    draws = rng.integers(0, len(members), size=(resamples, len(members)))
+    statistic = np.empty(resamples)
+    for r, drawn in enumerate(draws):
+        rows = np.concatenate([members[g] for g in drawn])
+        statistic[r] = np.median(a[rows]) - np.median(b[rows])
+    tail = 50.0 * (1.0 - confidence)
+    low, high = np.percentile(statistic, [tail, 100.0 - tail])
+    return float(low), float(high)
 
 
 def _median_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:

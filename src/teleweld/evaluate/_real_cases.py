@@ -103,6 +103,10 @@ class RealCase:
         T (s).
     shaping : str
         How the recording was turned into this case.
+    recording : str
+        The recording the case was cut from: cases of one recording (windows of one walk,
+        two sensors worn in it) are not independent evidence. Empty: a recording of its own
+        (:attr:`recording_name`).
     """
 
     name: str
@@ -112,6 +116,12 @@ class RealCase:
     activation_index: int
     sample_time: float
     shaping: str
+    recording: str = ""
+
+    @property
+    def recording_name(self) -> str:
+        """:attr:`recording`, or the case's own name if it is a recording of its own."""
+        return self.recording or self.name
 
     @property
     def continuation(self) -> np.ndarray:

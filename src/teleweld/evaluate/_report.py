@@ -661,13 +661,14 @@ def _paired_per_source(
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """Per source and metric: the default against the best peer, case by case.
 
-    :func:`~teleweld.evaluate.paired_comparison` over the source's pattern cases.
+    :func:`~teleweld.evaluate.paired_comparison` over the source's pattern cases, resampling
+    the recordings they were cut from (the rows' ``recording``).
 
     Returns
     -------
     dict
-        ``{source: {metric: {"peer", "n", "wins", "difference", "low", "high",
-        "confidence", "verdict"}}}`` (nan as None).
+        ``{source: {metric: {"peer", "n", "recordings", "wins", "difference", "low",
+        "high", "confidence", "verdict"}}}`` (nan as None).
     """
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for source, per in verdicts.items():
@@ -676,13 +677,16 @@ def _paired_per_source(
                 r["case"] for r in rows if r["source"] == source and r["kind"] == "pattern"
             )
         )
+        recording = {r["case"]: r.get("recording") or r["case"] for r in rows}
         out[source] = {}
         for key, verdict in per.items():
             peer = verdict["peer"]
             if peer is None:
                 continue
             c = paired_comparison(
-                _case_errors(rows, default, key, cases), _case_errors(rows, peer, key, cases)
+                _case_errors(rows, default, key, cases),
+                _case_errors(rows, peer, key, cases),
+                groups=[recording.get(case, case) for case in cases],
             )
             out[source][key] = {
                 "peer": peer,
@@ -726,22 +730,26 @@ def _paired_lines(summary: Mapping[str, Any]) -> list[str]:
         "",
         "Over the cases both scored: on how many the default's error was the lower, the "
         "difference of the two medians (default − peer; negative: the default ahead) and its "
-        "90 % percentile-bootstrap interval over cases (each case resampled with both "
-        "results on it). Ahead or behind only where the whole interval is on one side of 0. "
+        "90 % percentile-bootstrap interval over recordings (each recording resampled with "
+        "all its cases and both results on them: windows cut from one walk are one piece of "
+        "evidence, not many), given from six recordings on. Ahead or behind only where the "
+        "whole interval is on one side of 0. "
         "The best peer is the one of lowest median, chosen on these same cases, which "
         "leans a little towards 'behind'.",
         "",
-        "| source | metric | best peer | wins / n | difference | 90 % interval | verdict |",
-        "|---|---|---|---:|---:|---|---|",
+        "| source | metric | best peer | wins / n | recordings | difference | 90 % interval "
+        "| verdict |",
+        "|---|---|---|---:|---:|---:|---|---|",
     ]
     for source, per in paired.items():
         for key, c in per.items():
-            interval = "too few cases"
+            interval = "too few recordings"
             if c["low"] is not None:
                 interval = f"{_fmt(c['low'])} … {_fmt(c['high'])}"
             lines.append(
                 f"| {source} | {labels[key]} | {c['peer']} | {c['wins']} / {c['n']} | "
-                f"{_fmt(c['difference'])} | {interval} | {words[c['verdict']]} |"
+                f"{c['recordings']} | {_fmt(c['difference'])} | {interval} | "
+                f"{words[c['verdict']]} |"
             )
     return [*lines, ""]
 
