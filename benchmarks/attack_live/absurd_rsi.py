@@ -28,12 +28,8 @@ service's malformed counters by reason and its sessions (ok: 1).
 from __future__ import annotations
 
 import sys
-import threading
-import time
 
-from live import TimedRobot, nonfinite_replies, pose_sim, report, rob, serve, speeds
-
-P = (445.0, 0.0, 890.0, 180.0, 0.0, 180.0)
+from live import Spoofer, report, rob, robot_figures, weld
 
 
 def absurd(r) -> list[bytes]:
@@ -84,36 +80,13 @@ def replaced(k: int, r) -> bytes | None:
     return good[: len(good) // 2]
 
 
-class Between(threading.Thread):
-    def __init__(self, robot, start_s, stop_s):
-        super().__init__(daemon=True)
-        self.robot, self.start_s, self.stop_s, self.sent = robot, start_s, stop_s, 0
-
-    def run(self) -> None:
-        r, seen, i = self.robot, -1, 0
-        while r.is_alive():
-            t = r.times[-1] if r.times else 0.0
-            if len(r.times) == seen or not self.start_s <= t < self.stop_s:
-                time.sleep(0.0005)
-                continue
-            seen = len(r.times)
-            time.sleep(0.0015)
-            pool = absurd(r)
-            try:
-                r.sock.sendto(pool[i % len(pool)], r.address)
-            except OSError:
-                pass
-            i += 1
-            self.sent += 1
-
-
 def main() -> int:
     jumps = {8.0: 2**32 - 200, 14.0: 2**63 - 200, 24.0: 2**64 - 200}
     wraps = {2**32 - 200: 2**32, 2**63 - 200: 2**63, 2**64 - 200: 2**64}
     st = {"modulus": None, "replaced": {}, "done": set(), "sent": [0, 0, 0, 0]}
 
     def hook(k, r):
-        t = r.times[-1] if r.times else 0.0
+        t = r.clock
         for at, value in jumps.items():
             if t >= at and at not in st["done"]:
                 st["done"].add(at)
@@ -127,16 +100,14 @@ def main() -> int:
             return replaced(k, r)
         return None
 
-    with serve() as s:
-        ps = pose_sim(s, 41.0, presses=(20.0, 30.0))
-        robot = TimedRobot(s.rsi, 10**6, lambda k, r: 0.004, until=40.0, origin=P, hook=hook)
-        between = Between(robot, 3.0, 36.0)
-        rss0 = s.rss_kb()
-        robot.start()
-        between.start()
-        robot.join()
-        rss1 = s.rss_kb()
-        ps.wait(30)
+    def between(n, r):
+        pool = absurd(r)
+        return pool[n % len(pool)]
+
+    def attack(served, robot):
+        return [Spoofer(robot, between, 3.0, 36.0, 0.0015)]
+
+    s, robot, (spoofer,) = weld(40.0, (20.0, 30.0), attackers=attack, hook=hook)
     read_at: dict[int, list[int]] = {}  # IPOC -> the cycles its replies were read in
     for j, ipoc, _t, _v in robot.replies:
         read_at.setdefault(ipoc, []).append(j)
@@ -144,20 +115,16 @@ def main() -> int:
     for k, (ipoc, kind) in st["replaced"].items():  # a reply read within 3 cycles of it
         if any(k < j <= k + 3 for j in read_at.get(ipoc, ())):
             answered[kind] += 1
-    sm = s.summary or {}
     return report(
         robot,
-        sm,
+        s.summary,
         {
-            "packets_sent": len(robot.times),
-            "absurd_between_sent": between.sent,
+            **robot_figures(robot),
+            "absurd_between_sent": spoofer.sent,
             "replaced_sent_nan_1e308_minus0_cut": st["sent"],
             "replaced_answered_nan_1e308_minus0_cut": list(answered.values()),
-            "robot_late": robot.late,
-            "nonfinite_or_bad_replies": nonfinite_replies(robot),
-            "speed_0.1s": speeds(robot.times, robot.positions, 0.1),
-            "rss_kb": [rss0, rss1],
-            "sessions": sm.get("robot", {}).get("sessions"),
+            "rss_kb": s.rss,
+            "sessions": (s.summary or {}).get("robot", {}).get("sessions"),
         },
     )
 

@@ -22,15 +22,12 @@ replies the robot got, the foreign count, and what ``serve --check`` says about 
 
 from __future__ import annotations
 
-import json
 import socket
-import subprocess
 import sys
-import tempfile
 import threading
 import time
 
-from live import BIN, Hand, Robot, free_ports, report, rob, serve, y_travel
+from live import Hand, Robot, check_config, free_ports, report, rob, serve, show, y_travel
 
 
 class Stealer(threading.Thread):
@@ -64,34 +61,23 @@ class Stealer(threading.Thread):
 
 def main() -> int:
     case = sys.argv[1] if len(sys.argv) > 1 else "steal"
-    extra = {
-        "steal": '[link]\nrsi_host = "::"\n',
-        "configured": '[link]\nrsi_host = "::"\n[rsi]\nrobot_address = "127.0.0.1"\n',
-        "localhost": '[rsi]\nrobot_address = "localhost"\n',
+    link, extra = {  # keys of the [link] table, other tables
+        "steal": ('rsi_host = "::"\n', ""),
+        "configured": ('rsi_host = "::"\n', '[rsi]\nrobot_address = "127.0.0.1"\n'),
+        "localhost": ("", '[rsi]\nrobot_address = "localhost"\n'),
     }[case]
     ports = free_ports(4)
-    head = f"[link]\nrsi_port = {ports[0]}\npose_port = {ports[1]}\n"
-    head += f"footswitch_port = {ports[2]}\ntelemetry_port = {ports[3]}\n"
-    toml = head + extra.replace("[link]\n", "")
-    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
-        f.write(toml)
-    check = subprocess.run(
-        [str(BIN), "serve", "--check", "--config", f.name], capture_output=True, text=True
-    )
+    check = check_config(extra, link=link, ports=ports)
     robot_line = [x for x in check.stdout.splitlines() if x.startswith(("robot:", "RSI:"))]
     if check.returncode:  # the configuration is refused: serve would not start either
-        print(
-            json.dumps(
-                {
-                    "case": case,
-                    "check_exit": check.returncode,
-                    "check_says": check.stderr.strip().splitlines()[-1:],
-                },
-                indent=1,
-            )
+        return show(
+            {
+                "case": case,
+                "check_exit": check.returncode,
+                "check_says": check.stderr.strip().splitlines()[-1:],
+            }
         )
-        return 0
-    with serve(toml_override(toml), ports=ports) as s:
+    with serve(extra, link=link, ports=ports) as s:
         hand = Hand(s.pose, 10.0)
         robot = Robot(s.rsi, 2500)
         stealer = Stealer(robot, s.rsi) if case == "steal" else None
@@ -117,14 +103,6 @@ def main() -> int:
             "foreign": sm.get("robot", {}).get("foreign"),
         },
     )
-
-
-def toml_override(toml: str) -> str:
-    """``serve`` writes the ports' [link] table itself: ours without that table's head."""
-    lines = toml.splitlines(keepends=True)
-    body = [x for x in lines if not x.startswith(("[link]", "rsi_port", "pose_port"))]
-    body = [x for x in body if not x.startswith(("footswitch_port", "telemetry_port"))]
-    return "".join(body)
 
 
 if __name__ == "__main__":

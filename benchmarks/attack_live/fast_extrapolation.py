@@ -22,7 +22,7 @@ from __future__ import annotations
 import random
 import sys
 
-from live import TimedRobot, nonfinite_replies, pose_sim, report, serve, speeds
+from live import report, robot_figures, state_changes, weld
 
 ROUND = ((160, 0.0025), (1, 0.15), (40, 0.0), (60, 0.004), (100, None))
 CHAOS = (17.0, 41.0)
@@ -36,8 +36,7 @@ def main() -> int:
     state = {"i": 0, "chaos_packets": 0}
 
     def gap(k, r):
-        t = r.times[-1] if r.times else 0.0
-        if not CHAOS[0] <= t < CHAOS[1]:
+        if not CHAOS[0] <= r.clock < CHAOS[1]:
             return 0.004
         state["chaos_packets"] += 1
         g = plan[state["i"] % len(plan)]
@@ -45,31 +44,20 @@ def main() -> int:
         return 0.003 + rng.uniform(-0.0015, 0.0015) if g is None else g
 
     def hook(k, r):
-        if mode == "clock" and r.times:
-            r.ipoc = 1000 + 4 * round(r.times[-1] / 0.004)
+        if mode == "clock":
+            r.ipoc = 1000 + 4 * round(r.clock / 0.004)
         return None
 
-    with serve() as s:
-        ps = pose_sim(s, END_S + 1, presses=(20.0, 38.0))
-        robot = TimedRobot(s.rsi, 10**6, gap, until=END_S, hook=hook)
-        robot.start()
-        robot.join()
-        ps.wait(30)
-    sm = s.summary or {}
-    states = [e["message"][:90] for e in sm.get("events", []) if e.get("kind") == "state"]
+    s, robot, _ = weld(END_S, (20.0, 38.0), gap=gap, hook=hook)
     return report(
         robot,
-        sm,
+        s.summary,
         {
             "mode": mode,
-            "packets_sent": len(robot.times),
+            **robot_figures(robot, (0.1, 1.0)),
             "chaos_packets": state["chaos_packets"],
-            "robot_late": robot.late,
-            "nonfinite_or_bad_replies": nonfinite_replies(robot),
-            "speed_0.1s": speeds(robot.times, robot.positions, 0.1),
-            "speed_1s": speeds(robot.times, robot.positions, 1.0),
-            "states": states[:8],
-            "early": sm.get("robot", {}).get("early"),
+            "states": state_changes(s.summary),
+            "early": (s.summary or {}).get("robot", {}).get("early"),
         },
     )
 

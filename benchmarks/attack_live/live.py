@@ -3,7 +3,8 @@
 Nothing of teleweld is imported: the robot here is the standard library's XML and a UDP
 socket, the service is the installed ``teleweld`` command started the way a user starts it.
 Each attack script under ``benchmarks/attack_live/`` builds on :func:`serve`,
-:class:`Robot` and :func:`check_replies` and prints plain numbers.
+:class:`Robot` and :func:`check_replies` (or, during a weld with extrapolation, on
+:func:`weld`, :class:`TimedRobot` and :class:`Spoofer`) and prints plain numbers.
 """
 
 from __future__ import annotations
@@ -47,13 +48,10 @@ class Served:
         self.rsi, self.pose, self.footswitch, self.telemetry = ports
         self.summary: dict | None = None
         self.stderr = ""
+        self.rss: list[int] = []  # resident memory (kB) at the marks :func:`weld` takes
 
     def rss_kb(self) -> int:
-        with open(f"/proc/{self.proc.pid}/status") as f:
-            for line in f:
-                if line.startswith("VmRSS"):
-                    return int(line.split()[1])
-        return -1
+        return rss_kb(self.proc.pid)
 
     def stop(self) -> None:
         if self.proc.poll() is None:
@@ -69,16 +67,34 @@ class Served:
             self.summary = json.loads(path.read_text())
 
 
-@contextlib.contextmanager
-def serve(extra_toml: str = "", *, env: dict | None = None, ports=None, keep=None):
-    """Start ``teleweld serve`` on free loopback ports with ``extra_toml`` appended."""
-    rsi, pose, fs, tel = ports or free_ports(4)
-    workdir = keep or tempfile.mkdtemp(prefix="attack-live-")
+def write_config(workdir, ports, extra_toml: str = "", link: str = "") -> Path:
+    """``workdir``/cell.toml: a ``[link]`` table of the four ``ports`` (RSI, pose, footswitch,
+    telemetry) and the keys in ``link``, then ``extra_toml``."""
+    rsi, pose, fs, tel = ports
     cfg = Path(workdir) / "cell.toml"
     cfg.write_text(
         f"[link]\nrsi_port = {rsi}\npose_port = {pose}\nfootswitch_port = {fs}\n"
-        f"telemetry_port = {tel}\n" + extra_toml
+        f"telemetry_port = {tel}\n" + link + extra_toml
     )
+    return cfg
+
+
+def check_config(extra_toml: str = "", *, link: str = "", ports=None):
+    """``teleweld serve --check`` of the configuration :func:`serve` would start with."""
+    workdir = tempfile.mkdtemp(prefix="attack-live-")
+    cfg = write_config(workdir, ports or free_ports(4), extra_toml, link)
+    return subprocess.run(
+        [str(BIN), "serve", "--check", "--config", str(cfg)], capture_output=True, text=True
+    )
+
+
+@contextlib.contextmanager
+def serve(extra_toml: str = "", *, link: str = "", env: dict | None = None, ports=None, keep=None):
+    """Start ``teleweld serve`` on free loopback ports with ``extra_toml`` appended (and
+    the keys in ``link`` added to its ``[link]`` table)."""
+    rsi, pose, fs, tel = ports or free_ports(4)
+    workdir = keep or tempfile.mkdtemp(prefix="attack-live-")
+    cfg = write_config(workdir, (rsi, pose, fs, tel), extra_toml, link)
     err = open(Path(workdir) / "stderr.txt", "w")
     proc = subprocess.Popen(
         [str(BIN), "serve", "--config", str(cfg), "--summary-json", f"{workdir}/summary.json"],
@@ -112,9 +128,9 @@ def pose_sim(served: Served, duration: float, *, env=None, presses=()) -> subpro
 
 
 def rss_kb(pid: int) -> int:
-    """Resident memory of process ``pid`` (kB, from /proc)."""
+    """Resident memory of process ``pid`` (kB, from /proc; -1 if it has none, a zombie)."""
     with open(f"/proc/{pid}/status") as f:
-        return next(int(x.split()[1]) for x in f if x.startswith("VmRSS"))
+        return next((int(x.split()[1]) for x in f if x.startswith("VmRSS")), -1)
 
 
 def gui(served: Served, http_port: int, *, token: str | None = None, env=None) -> subprocess.Popen:
@@ -162,8 +178,12 @@ class Robot(threading.Thread):
     """A 4 ms absolute-RKorr robot standing at origin + last applied correction.
 
     ``hook(k, robot)`` may return bytes to send instead of the normal packet in cycle k,
-    or ``False`` to send nothing. The robot records every reply (cycle, ipoc, values) and
-    every position it stood at.
+    or ``False`` to send nothing. The robot records every reply (cycle, ipoc, values),
+    every position it stood at and when (``times``, s from its start, one per entry of
+    ``positions``), and the cycles before which the reply to its previous packet had not
+    come (``late_cycles``). It applies only the reply to the packet it last sent, read just
+    before the next packet goes out, and stops after ``cycles`` packets or ``until`` s of
+    its schedule, whichever comes first.
     """
 
     def __init__(
@@ -177,11 +197,11 @@ class Robot(threading.Thread):
         period=0.004,
         bind_port=0,
         catch_up=True,
+        until=math.inf,
     ):
         super().__init__(daemon=True)
         self.address = ("127.0.0.1", port)
-        self.cycles, self.period, self.hook = cycles, period, hook
-        self.catch_up, self.t0_shift = catch_up, 0.0
+        self.cycles, self.period, self.hook, self.until = cycles, period, hook, until
         self.catch_up, self.t0_shift = catch_up, 0.0
         self.origin = list(origin)
         self.joints = None if joints is None else list(joints)
@@ -194,7 +214,14 @@ class Robot(threading.Thread):
         self.replies: list[tuple[int, int, str, list[float]]] = []
         self.bad_replies: list[bytes] = []
         self.late = 0
+        self.late_cycles: set[int] = set()
         self.positions: list[list[float]] = []  # where it stood, every cycle
+        self.times: list[float] = []  # when it sent from there (s from its start)
+
+    @property
+    def clock(self) -> float:
+        """When its last packet went out (s from its start; 0 before the first)."""
+        return self.times[-1] if self.times else 0.0
 
     def position(self):
         base = self.origin if self.joints is None else self.joints
@@ -205,26 +232,35 @@ class Robot(threading.Thread):
             return rob(self.ipoc, self.position(), delay=self.delay)
         return rob(self.ipoc, self.origin, delay=self.delay, joints=self.position())
 
+    def interval(self, k: int) -> float:
+        """The time (s) from packet k - 1's due time to packet k's: one period (0 for the
+        first); time lost in a stall given as ``t0_shift`` is skipped, not caught up."""
+        shift, self.t0_shift = self.t0_shift, 0.0
+        return (self.period if k else 0.0) + shift
+
     def run(self) -> None:
         t0 = time.perf_counter()
-        waiting = None
+        due, waiting = t0, None
         for k in range(self.cycles):
             self.k = k
-            if self.t0_shift:  # a controller's clock: the time lost is skipped, not caught up
-                t0, self.t0_shift = t0 + self.t0_shift, 0.0
-            wait = t0 + k * self.period - time.perf_counter()
+            due += self.interval(k)
+            if due - t0 > self.until:
+                break
+            wait = due - time.perf_counter()
             if wait > 0:
                 time.sleep(wait)
             elif not self.catch_up and wait < -self.period:
-                t0 -= wait
+                due -= wait  # too far behind: from now on, not back to back
             got = self.collect(waiting)
             if waiting is not None and got is None:
                 self.delay += 1
                 self.late += 1
+                self.late_cycles.add(k)
             elif got is not None:
                 self.applied = got
             data = self.hook(k, self) if self.hook else None
             self.positions.append(self.position())
+            self.times.append(time.perf_counter() - t0)
             if data is False:
                 waiting = None
                 continue
@@ -390,55 +426,107 @@ def report(robot, summary: dict | None, fields: dict) -> int:
         "motion": check_motion(robot),
         "service": brief(summary),
     }
-    print(json.dumps({**fields, **checks}, indent=1))
+    return show({**fields, **checks})
+
+
+def show(fields: dict) -> int:
+    """Print ``fields`` as one JSON object; 0 (a script's exit status)."""
+    print(json.dumps(fields, indent=1))
     return 0
 
 
 class TimedRobot(Robot):
-    """A :class:`Robot` that sends on a schedule: ``gap(k, robot)`` is the wait (s) before
-    packet k (0: back to back), and it records each packet's send time (``times``, s from
-    its start, one per entry of ``positions``). Replies apply as in :class:`Robot`: only the
-    one to the packet it last sent, read just before the next packet goes out. It stops
-    after ``cycles`` packets or ``until`` s, whichever comes first; ``late_cycles`` are
-    the packets before which the reply to the previous one had not come.
-    """
+    """A :class:`Robot` that sends on a schedule: ``gap(k, robot)`` is the time (s) from
+    packet k - 1's due time (from its start, for k = 0) to packet k's (0: back to back)."""
 
     def __init__(self, port, cycles, gap, *, until=math.inf, **kwargs):
-        super().__init__(port, cycles, **kwargs)
-        self.gap, self.until = gap, until
-        self.times: list[float] = []
-        self.late_cycles: set[int] = set()
+        super().__init__(port, cycles, until=until, **kwargs)
+        self.gap = gap
+
+    def interval(self, k: int) -> float:
+        return self.gap(k, self)
+
+
+def four_ms(k: int, robot: Robot) -> float:
+    """A :class:`TimedRobot` ``gap``: 4 ms before every packet (the first one's too)."""
+    return 0.004
+
+
+def weld(end_s: float, presses, *, attackers=None, gap=four_ms, **robot_kwargs):
+    """An attack during a weld with extrapolation: ``teleweld serve``, ``teleweld pose-sim``
+    welding for ``end_s`` + 1 s and pressing the footswitch at ``presses`` (s), a
+    :class:`TimedRobot` (``gap``, ``robot_kwargs``) on the RSI port for ``end_s`` s, and
+    the threads ``attackers(served, robot)`` returns, started just after the robot.
+
+    Returns the stopped service (its ``rss``: resident kB before the robot started and after
+    it stopped), the robot and the attackers' threads.
+    """
+    with serve() as s:
+        ps = pose_sim(s, end_s + 1, presses=presses)
+        robot = TimedRobot(s.rsi, 10**6, gap, until=end_s, **robot_kwargs)
+        threads = tuple(attackers(s, robot)) if attackers else ()
+        s.rss.append(s.rss_kb())
+        robot.start()
+        for t in threads:
+            t.start()
+        robot.join()
+        s.rss.append(s.rss_kb())
+        ps.wait(30)
+    return s, robot, threads
+
+
+class Spoofer(threading.Thread):
+    """A forger with the robot's own address: ``after`` s after each packet the robot sends
+    from ``start_s`` to ``stop_s`` of its clock, ``make(n, robot)`` (n: 0, 1, ...) goes out
+    from the robot's very socket, so the service sees the robot's address and port.
+    ``sent``: how many went out.
+    """
+
+    def __init__(self, robot: Robot, make, start_s: float, stop_s: float, after: float):
+        super().__init__(daemon=True)
+        self.robot, self.make, self.after = robot, make, after
+        self.start_s, self.stop_s = start_s, stop_s
+        self.sent = 0
 
     def run(self) -> None:
-        t0 = time.perf_counter()
-        due, waiting = t0, None
-        for k in range(self.cycles):
-            self.k = k
-            due += self.gap(k, self)
-            if due - t0 > self.until:
-                break
-            wait = due - time.perf_counter()
-            if wait > 0:
-                time.sleep(wait)
-            got = self.collect(waiting)
-            if waiting is not None and got is None:
-                self.delay += 1
-                self.late += 1
-                self.late_cycles.add(k)
-            elif got is not None:
-                self.applied = got
-            data = self.hook(k, self) if self.hook else None
-            self.positions.append(self.position())
-            self.times.append(time.perf_counter() - t0)
-            if data is False:
-                waiting = None
+        r, seen, n = self.robot, -1, 0
+        while r.is_alive():
+            if len(r.times) == seen or not self.start_s <= r.clock < self.stop_s:
+                time.sleep(0.0005)
                 continue
-            self.sock.sendto(data if data is not None else self.packet(), self.address)
-            waiting = self.ipoc
-            self.ipoc += 4
-        time.sleep(0.02)
-        self.collect(None)
-        self.sock.close()
+            seen = len(r.times)
+            time.sleep(self.after)
+            data, n = self.make(n, r), n + 1
+            try:
+                r.sock.sendto(data, r.address)
+            except OSError:  # the robot closed its socket: it is done
+                continue
+            self.sent += 1
+
+
+def footswitch(seq: int, source: str, action: str = "press") -> bytes:
+    """A keyless footswitch datagram (``action`` "press" or "hold")."""
+    body = {"v": 1, "type": "footswitch", "seq": seq, "source": source, "action": action}
+    return json.dumps(body).encode()
+
+
+def state_changes(summary: dict | None, n: int = 8) -> list[str]:
+    """The first ``n`` state changes in a service summary's events (messages, 90 characters)."""
+    events = (summary or {}).get("events", [])
+    return [e["message"][:90] for e in events if e.get("kind") == "state"][:n]
+
+
+def robot_figures(robot: Robot, windows=(0.1,)) -> dict:
+    """A timed robot's own figures: packets sent, late replies, replies not finite or not
+    parsed, and its fastest speeds (:func:`speeds`) over each of ``windows`` (s)."""
+    out = {
+        "packets_sent": len(robot.times),
+        "robot_late": robot.late,
+        "nonfinite_or_bad_replies": nonfinite_replies(robot),
+    }
+    for w in windows:
+        out[f"speed_{w:g}s"] = speeds(robot.times, robot.positions, w)
+    return out
 
 
 def speeds(times, positions, window=0.1) -> dict:

@@ -23,16 +23,14 @@ refusals.
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import socket
 import sys
 import threading
 import time
 
-from live import TimedRobot, nonfinite_replies, pose_sim, report, serve, speeds
+from live import footswitch, report, robot_figures, weld
 
-P = (445.0, 0.0, 890.0, 180.0, 0.0, 180.0)
 POSES = (
     "[NaN,0,0,0,0,0]",
     "[1e308,1e308,1e308,1e308,1e308,1e308]",
@@ -42,11 +40,6 @@ POSES = (
     "[150,0,0,0,0]",
     "[300,260,148,0,0,0]",
 )
-
-
-def footswitch(seq: int, source: str, action: str = "press") -> bytes:
-    body = {"v": 1, "type": "footswitch", "seq": seq, "source": source, "action": action}
-    return json.dumps(body).encode()
 
 
 def pose(seq: int, i: int) -> bytes:
@@ -73,7 +66,7 @@ class Attacker(threading.Thread):
                 if sock is not None:
                     sock.close()
                 sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            t = r.times[-1] if r.times else 0.0
+            t = r.clock
             seq = seq0 + n
             data = None
             if 5.0 <= t < 12.0:
@@ -115,14 +108,9 @@ def worst_accel(robot) -> dict:
 
 
 def main() -> int:
-    with serve() as s:
-        ps = pose_sim(s, 41.0, presses=(20.0,))
-        robot = TimedRobot(s.rsi, 10**6, lambda k, r: 0.004, until=40.0, origin=P)
-        attacker = Attacker(robot, s.footswitch, s.pose)
-        robot.start()
-        attacker.start()
-        robot.join()
-        ps.wait(30)
+    s, robot, (attacker,) = weld(
+        40.0, (20.0,), attackers=lambda served, r: [Attacker(r, served.footswitch, served.pose)]
+    )
     sm = s.summary or {}
     events = sm.get("events", [])
     kinds: dict[str, int] = {}
@@ -134,9 +122,7 @@ def main() -> int:
         sm,
         {
             "attack_sent": attacker.sent,
-            "robot_late": robot.late,
-            "nonfinite_or_bad_replies": nonfinite_replies(robot),
-            "speed_0.1s": speeds(robot.times, robot.positions, 0.1),
+            **robot_figures(robot),
             "worst_accel_mm_per_cycle2": worst_accel(robot),
             "event_kinds": kinds,
             "states": [

@@ -28,7 +28,6 @@ doing. Printed also: the robot's position change over the 20 cycles around the r
 
 from __future__ import annotations
 
-import json
 import re
 import sys
 import time
@@ -38,11 +37,12 @@ from live import (
     brief,
     check_motion,
     check_replies,
+    four_ms,
     free_ports,
-    nonfinite_replies,
     pose_sim,
+    robot_figures,
     serve,
-    speeds,
+    show,
 )
 
 AT_S = 26.0
@@ -57,16 +57,19 @@ def main() -> int:
     st = {"consec": 0, "seen": 0, "stopped": False, "up": not restarts_service}
     mark: dict[str, object] = {}
 
+    def held(r):
+        return [round(v, 3) for v in r.applied]
+
     def hook(k, r):
-        t = r.times[-1] if r.times else 0.0
+        t = r.clock
         st["consec"] = st["consec"] + 1 if r.late > st["seen"] else 0
         st["seen"] = r.late
         if case == "robot" and t >= AT_S and "k" not in mark:
-            mark["k"], mark["held"] = k, [round(v, 3) for v in r.applied]
+            mark["k"], mark["held"] = k, held(r)
             time.sleep(0.6)
             r.origin, r.applied, r.ipoc, r.delay = r.position(), [0.0] * 6, 8, 0
         if case == "ipoc" and t >= AT_S and "k" not in mark:
-            mark["k"], mark["held"] = k, [round(v, 3) for v in r.applied]
+            mark["k"], mark["held"] = k, held(r)
             r.ipoc = 4
         if case == "kuka" and st["consec"] >= 100 and not st["stopped"] and not st["up"]:
             st["stopped"], mark["k_stop"] = True, k
@@ -79,16 +82,16 @@ def main() -> int:
             return DELAY.sub(b"", r.packet())
         return None
 
-    robot = TimedRobot(ports[0], 10**6, lambda k, r: 0.004, until=END_S, hook=hook)
+    robot = TimedRobot(ports[0], 10**6, four_ms, until=END_S, hook=hook)
     summaries, events = [], []
     with serve(ports=ports) as s1:
         ps = pose_sim(s1, END_S + 1, presses=(20.0,))
         robot.start()
-        while (robot.times[-1] if robot.times else 0.0) < AT_S:
+        while robot.clock < AT_S:
             time.sleep(0.01)
         if restarts_service:
             mark.setdefault("k", robot.k)
-            mark.setdefault("held", [round(v, 3) for v in robot.applied])
+            mark.setdefault("held", held(robot))
             s1.stop()
         else:
             robot.join()
@@ -105,29 +108,23 @@ def main() -> int:
     ps.wait(30)
     k = int(mark.get("k", 0))
     around = robot.positions[max(0, k - 10) : k + 10]
-    print(
-        json.dumps(
-            {
-                "case": case,
-                "restart_cycle": k,
-                "held_at_restart": mark.get("held"),
-                "k_robot_stopped": mark.get("k_stop"),
-                "k_second_up": mark.get("k_up"),
-                "robot_late": robot.late,
-                "nonfinite_or_bad_replies": nonfinite_replies(robot),
-                "move_around_restart_mm": [round(around[-1][i] - around[0][i], 3) for i in range(3)]
-                if around
-                else None,
-                "motion": check_motion(robot),
-                "check": check_replies(robot.replies),
-                "speed_0.1s": speeds(robot.times, robot.positions, 0.1),
-                "services": summaries,
-                "events": [e for e in events if "state" in e or "robot" in e or "--" in e][:12],
-            },
-            indent=1,
-        )
+    return show(
+        {
+            "case": case,
+            "restart_cycle": k,
+            "held_at_restart": mark.get("held"),
+            "k_robot_stopped": mark.get("k_stop"),
+            "k_second_up": mark.get("k_up"),
+            **robot_figures(robot),
+            "move_around_restart_mm": [round(around[-1][i] - around[0][i], 3) for i in range(3)]
+            if around
+            else None,
+            "motion": check_motion(robot),
+            "check": check_replies(robot.replies),
+            "services": summaries,
+            "events": [e for e in events if "state" in e or "robot" in e or "--" in e][:12],
+        }
     )
-    return 0
 
 
 if __name__ == "__main__":

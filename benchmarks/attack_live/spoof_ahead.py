@@ -23,12 +23,9 @@ would zero the correction: a jump), and the states the cell went through.
 from __future__ import annotations
 
 import sys
-import threading
-import time
 
-from live import TimedRobot, nonfinite_replies, pose_sim, report, rob, serve, speeds
+from live import Spoofer, report, rob, robot_figures, state_changes, weld
 
-P = (445.0, 0.0, 890.0, 180.0, 0.0, 180.0)
 MODES = ("ahead", "far", "dup", "future")
 
 
@@ -43,54 +40,24 @@ def forged(mode: str, robot) -> bytes:
     return rob(robot.ipoc + 400, pose, delay=robot.delay)
 
 
-class Forger(threading.Thread):
-    def __init__(self, robot, mode, start_s, stop_s):
-        super().__init__(daemon=True)
-        self.robot, self.mode, self.start_s, self.stop_s = robot, mode, start_s, stop_s
-        self.sent = 0
-
-    def run(self) -> None:
-        r, seen, n = self.robot, -1, 0
-        while r.is_alive():
-            t = r.times[-1] if r.times else 0.0
-            if len(r.times) == seen or not self.start_s <= t < self.stop_s:
-                time.sleep(0.0005)
-                continue
-            seen = len(r.times)
-            time.sleep(0.003)
-            mode = MODES[n % len(MODES)] if self.mode == "mix" else self.mode
-            n += 1
-            try:
-                r.sock.sendto(forged(mode, r), r.address)
-            except OSError:
-                return
-            self.sent += 1
-
-
 def main() -> int:
     mode = sys.argv[1] if len(sys.argv) > 1 else "ahead"
-    with serve() as s:
-        ps = pose_sim(s, 41.0, presses=(20.0, 34.0))
-        robot = TimedRobot(s.rsi, 10**6, lambda k, r: 0.004, until=40.0, origin=P)
-        forger = Forger(robot, mode, 5.0, 38.0)
-        robot.start()
-        forger.start()
-        robot.join()
-        ps.wait(30)
-    sm = s.summary or {}
-    states = [e["message"][:90] for e in sm.get("events", []) if e.get("kind") == "state"]
+
+    def make(n, r):
+        return forged(MODES[n % len(MODES)] if mode == "mix" else mode, r)
+
+    def attack(served, robot):
+        return [Spoofer(robot, make, 5.0, 38.0, 0.003)]
+
+    s, robot, (forger,) = weld(40.0, (20.0, 34.0), attackers=attack)
     return report(
         robot,
-        sm,
+        s.summary,
         {
             "mode": mode,
-            "packets_sent": len(robot.times),
+            **robot_figures(robot, (0.1, 1.0)),
             "forged_sent": forger.sent,
-            "robot_late": robot.late,
-            "nonfinite_or_bad_replies": nonfinite_replies(robot),
-            "speed_0.1s": speeds(robot.times, robot.positions, 0.1),
-            "speed_1s": speeds(robot.times, robot.positions, 1.0),
-            "states": states[:8],
+            "states": state_changes(s.summary),
         },
     )
 
