@@ -187,6 +187,13 @@ def _cannot_release_hold(d: Drive) -> None:
     d.press(hand=None)
 
 
+def _plain_press_on_a_page_hold(d: Drive) -> None:
+    d.run(1.0)
+    d.step(events=[HoldRequest(d.k * T, "gui", authenticated=True)])
+    d.run(0.5)
+    d.step(events=[Footswitch(d.k * T, "forged", authenticated=False)])
+
+
 class _Blocking:
     """A method whose fit never returns until released: the controller gives up after 1 s."""
 
@@ -246,6 +253,7 @@ CASES = {
     "already-waiting-for-holding": (_already_waiting_for_holding, {}),
     "already-resuming": (_already_resuming, {"resume_at_holding_position": False}),
     "cannot-release-hold": (_cannot_release_hold, {}),
+    "plain-press-on-page-hold": (_plain_press_on_a_page_hold, {}),
     "fit-too-slow": (_fit_too_slow, {"fit_worker": "thread"}),
     "fit-failed": (_fit_failed, {"fit_worker": "thread"}),
     "fit-unavailable": (_fit_unavailable, {"fit_worker": "process"}),

@@ -123,3 +123,47 @@ def test_bad_hold_settings_are_named():
         ControllerParams(max_unattended_s=-1.0)
     with pytest.raises(ValueError, match="velocity"):
         HoldRamp(100.0, 10.0, T, np.array([np.nan] * 6))
+
+
+def _page_held(authenticated_hold=True):
+    """A robot tracking the line, held by a request (authenticated or plain) at cycle 500."""
+    controller = HandoverController(START, ControllerParams(hold_deceleration_mm_s2=1000.0))
+    for i in range(1, 801):
+        events = [HoldRequest(i * T, "gui", authenticated_hold)] if i == 500 else []
+        controller.step(line(i * T), events)
+    return controller, 800
+
+
+def test_a_plain_press_does_not_release_a_hold_an_authenticated_request_set():
+    controller, n = _page_held()
+    stood = controller.step(line((n + 1) * T)).pose.copy()
+    refusals = []
+    for i in range(n + 2, n + 502):  # a forged press every 4 cycles for 2 s
+        events = [Footswitch(i * T, "forged", authenticated=False)] if i % 4 == 0 else []
+        command = controller.step(line(i * T), events)
+        refusals += [e for e in command.events if e.kind is EventKind.REFUSED]
+        assert controller.held
+        np.testing.assert_array_equal(command.pose, stood)  # not a µm of motion
+    assert controller.releases_refused == 125
+    assert len(refusals) == 2  # one a second, not one a press
+    assert "'forged'" in refusals[0].message and "on the page" in refusals[0].message
+    # the page's own press (authenticated) releases it
+    released = controller.step(line((n + 502) * T), [Footswitch((n + 502) * T, "gui")])
+    assert not controller.held
+    assert [e.details.get("action") for e in released.events] == ["release"]
+
+
+def test_a_plain_hold_is_released_by_a_plain_press_as_before():
+    controller, n = _page_held(authenticated_hold=False)
+    controller.step(line((n + 1) * T), [Footswitch((n + 1) * T, "pedal", authenticated=False)])
+    assert not controller.held and controller.releases_refused == 0
+
+
+def test_an_authenticated_hold_on_top_of_a_plain_one_guards_it_and_a_plain_one_never_unguards():
+    controller, n = _page_held(authenticated_hold=False)
+    controller.step(line((n + 1) * T), [HoldRequest((n + 1) * T, "gui")])  # the page's
+    controller.step(line((n + 2) * T), [HoldRequest((n + 2) * T, "x", authenticated=False)])
+    controller.step(line((n + 3) * T), [Footswitch((n + 3) * T, "x", authenticated=False)])
+    assert controller.held and controller.releases_refused == 1
+    controller.step(line((n + 4) * T), [Footswitch((n + 4) * T, "gui")])
+    assert not controller.held

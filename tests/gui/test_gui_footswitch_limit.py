@@ -129,7 +129,7 @@ def test_a_double_press_with_its_repeats_reaches_the_service_as_two_presses():
         for _ in range(3):  # the page's three copies
             sender.sendto(encode_footswitch(seq, "gui"), foot.getsockname())
         inputs.drain(cycle_input, clock.now)
-    assert [source for source, _ in cycle_input.presses] == ["gui", "gui"]
+    assert [source for source, _, _ in cycle_input.presses] == ["gui", "gui"]
     for sock in (sender, pose, foot):
         sock.close()
 

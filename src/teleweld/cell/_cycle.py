@@ -68,10 +68,13 @@ class CycleInput:
     frames : list of (t_sender, t_read, pose)
         Pose frames: capture time on the sender's clock, read time on the caller's clock,
         6 finite floats (decoded by :func:`teleweld.wire.decode_pose`).
-    presses : list of (source, t_read)
-        Footswitch presses, already de-duplicated.
-    holds : list of (source, t_read)
-        Hold requests (a ``footswitch`` datagram with ``"action": "hold"``).
+    presses : list of (source, t_read, authenticated)
+        Footswitch presses, already de-duplicated; ``authenticated``: from the operator
+        page's own channel or sealed with the cell's key (False: a keyless cell's plain
+        datagram, which any local process can send).
+    holds : list of (source, t_read, authenticated)
+        Hold requests (a ``footswitch`` datagram with ``"action": "hold"``). A hold an
+        authenticated request set is released only by an authenticated press.
     robot_session : int
         The robot link's session (:attr:`LinkPacket.session`); a change after the first
         restarts the cell from :attr:`robot_pose` with zero correction.
@@ -102,8 +105,8 @@ class CycleInput:
         self.link_clamped = ""
         self.log_error = ""
         self.frames: list[tuple[float, float, Sequence[float]]] = []
-        self.presses: list[tuple[str, float]] = []
-        self.holds: list[tuple[str, float]] = []
+        self.presses: list[tuple[str, float, bool]] = []
+        self.holds: list[tuple[str, float, bool]] = []
         self.robot_session = 0
         self.link_alarms: Sequence[tuple[AlarmKind, str]] = ()
         self.link_events: Sequence[tuple[EventKind, str]] = ()
@@ -120,15 +123,15 @@ class CycleInput:
             del self.frames[0]
         self.frames.append((t_sender, t_read, pose))
 
-    def add_press(self, source: str, t_read: float) -> None:
+    def add_press(self, source: str, t_read: float, *, authenticated: bool = True) -> None:
         """One footswitch press (at most 16 per cycle are kept)."""
         if len(self.presses) < _MAX_PRESSES:
-            self.presses.append((source, t_read))
+            self.presses.append((source, t_read, authenticated))
 
-    def add_hold(self, source: str, t_read: float) -> None:
+    def add_hold(self, source: str, t_read: float, *, authenticated: bool = True) -> None:
         """One hold request (at most 16 per cycle are kept)."""
         if len(self.holds) < _MAX_PRESSES:
-            self.holds.append((source, t_read))
+            self.holds.append((source, t_read, authenticated))
 
 
 class CycleOutput:
@@ -441,8 +444,8 @@ class CellCycle:
                 hand[3:] = self.start_pose[3:] + (device[3:] - self._angle_ref)  # type: ignore[index]
         controller = self.controller
         t_press = (controller.cycle + 1) * self.cycle_time
-        presses: list = [Footswitch(t_press, source) for source, _ in cycle_input.presses]
-        presses += [HoldRequest(t_press, source) for source, _ in cycle_input.holds]  # wins
+        presses: list = [Footswitch(t_press, s, a) for s, _, a in cycle_input.presses]
+        presses += [HoldRequest(t_press, s, a) for s, _, a in cycle_input.holds]  # wins
         self.counters.presses += len(presses)
         command = controller.step(hand, presses)
         out.cycle, out.t, out.state = controller.cycle, command.t, command.state

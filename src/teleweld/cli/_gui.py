@@ -33,6 +33,13 @@ def gui(
             show_default=False,
         ),
     ] = None,
+    page_socket: Annotated[
+        str,
+        typer.Option(
+            help="The service's page channel (Unix socket): '' = where serve puts it for "
+            "--footswitch-port, 'off' = none (the footswitch port only).",
+        ),
+    ] = "",
     allowed_host: Annotated[
         list[str] | None,
         typer.Option(help="Another name the page is reached by (repeatable)."),
@@ -47,7 +54,9 @@ def gui(
     telemetry is taken only from --service-host. With $TELEWELD_KEY set (a keyed cell: the
     GUI seals what it forwards) it refuses to start without --token, and the websocket and
     every POST also need an Origin header, so a local process without the token cannot
-    drive the robot through it.
+    drive the robot through it. With the service on this machine the page's presses and
+    HOLD go over the service's page channel (a Unix socket only this user can write to), so
+    no other local process can flood them away or release the page's HOLD.
     """
     import uvicorn
 
@@ -70,6 +79,7 @@ def gui(
             footswitch_port=footswitch_port,
             pose_port=pose_port,
             access_token=token,
+            page_socket=page_socket,
             allowed_hosts=tuple(allowed_host or ()),
         )
     except ValueError as exc:

@@ -18,6 +18,7 @@ from teleweld.service import (
     load_config,
     run_service,
 )
+from teleweld.wire import PageChannelError
 
 __all__ = ["serve"]
 
@@ -74,6 +75,8 @@ def serve(
         return
     try:
         summary = run_service(settings, duration)
+    except PageChannelError as exc:  # the page channel's directory is not this user's alone
+        fail(str(exc))
     except OSError as exc:
         link = settings.link
         fail(

@@ -311,6 +311,11 @@ class HandoverController:
         self._j = 0
         self._hold: HoldRamp | None = None
         self._hold_reason = ""
+        self._hold_guarded = False  # set by an authenticated request: only such a press ends it
+        self._refused_release_t = -math.inf
+        self._refused_releases = 0  # since the last refused event
+        self.releases_refused = 0
+        """Plain presses that did not release a hold an authenticated request set."""
         self._extrapolating_since = 0.0
         self._loss: HoldRamp | None = None
 
@@ -352,7 +357,9 @@ class HandoverController:
             A pose with NaN or inf is treated as lost (and raises an alarm).
         events : iterable of Footswitch or HoldRequest
             Footswitch presses and hold requests since the last cycle. A press while held
-            releases the hold (and does nothing else).
+            releases the hold (and does nothing else), unless an authenticated request set
+            the hold and the press is not authenticated: that press is counted in
+            :attr:`releases_refused` (a ``refused`` event at most once a second).
 
         Returns
         -------
@@ -375,8 +382,12 @@ class HandoverController:
         for event in events:
             if isinstance(event, HoldRequest):
                 self._start_hold(t, "request", out_events)
+                self._hold_guarded |= event.authenticated
             elif isinstance(event, Footswitch) and self._hold is not None:
-                self._release_hold(t, hand, out_events)
+                if self._hold_guarded and not event.authenticated:
+                    self._ignore_release(t, event, out_events)
+                else:
+                    self._release_hold(t, hand, out_events)
             elif isinstance(event, Footswitch):
                 self._press(t, hand, out_events)
         self._check_unattended(t, conditions, out_events)
@@ -754,6 +765,7 @@ class HandoverController:
             self.limiter.velocity,
         )
         self._hold_reason = reason
+        self._hold_guarded = False
         self._holding = None  # no take-over waits, no fit switches while held
         self._pending = None
         speed = float(np.linalg.norm(self.limiter.velocity[:3]))
@@ -783,6 +795,27 @@ class HandoverController:
                 )
             )
         return target
+
+    def _ignore_release(self, t: float, press: Footswitch, out: list[ControllerEvent]) -> None:
+        """A plain press while a guarded hold stands: counted, refused at most once a second.
+
+        The hold was set by an authenticated request (the operator page's own channel, or
+        a keyed sender); a press any local process could have sent (a keyless cell's plain
+        datagram) must not take the robot out of it.
+        """
+        self.releases_refused += 1
+        self._refused_releases += 1
+        if t - self._refused_release_t < 1.0:
+            return
+        n, self._refused_release_t, self._refused_releases = self._refused_releases, t, 0
+        self._refuse(
+            t,
+            f"the hold stays: {n} press{'es' if n > 1 else ''} within 1 s from a sender "
+            f"without the page's channel or the cell's key ({press.source!r}) cannot release "
+            "a hold set from the operator page; press the footswitch on the page to take "
+            "the robot back",
+            out,
+        )
 
     def _release_hold(self, t: float, hand: np.ndarray | None, out: list[ControllerEvent]) -> None:
         if hand is None:

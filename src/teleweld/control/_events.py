@@ -32,10 +32,15 @@ class _OperatorRequest:
         When it was made (s, the controller's clock).
     source : str
         Where it came from, for the log.
+    authenticated : bool
+        Whether its sender is known to be the operator's: the operator page's own channel,
+        or a sender holding the cell's key (``docs/security.md``). False for a plain
+        datagram a keyless cell takes from any local process.
     """
 
     t: float
     source: str
+    authenticated: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,8 +55,10 @@ class HoldRequest(_OperatorRequest):
     """A request to bring the robot to a standstill (the operator's hold button).
 
     The robot decelerates within the motion limits and stays; the next footswitch press
-    releases it (tracking then takes up the hand relative to where the robot stands).
-    ``t`` and ``source`` as for every request (default source ``"gui"``).
+    releases it (tracking then takes up the hand relative to where the robot stands). A
+    hold an authenticated request set is released only by an authenticated press: a plain
+    press from an unknown sender cannot take the robot out of it. ``t``, ``source`` and
+    ``authenticated`` as for every request (default source ``"gui"``).
     """
 
     source: str = "gui"

@@ -147,6 +147,7 @@ def create_app(
             "footswitch_presses": footswitch.presses,
             "footswitch_relayed": footswitch.relayed,
             "footswitch_rate_limited": footswitch.rate_limited,
+            "footswitch_via_page": footswitch.via_page,
             "refused_requests": dict(refused),
         }
 
@@ -199,7 +200,7 @@ def create_app(
 
 
 def _footswitch_sender(config: GuiConfig, key: bytes | None) -> FootswitchSender:
-    """The page's footswitch: to the service, sealed with ``key``, at its own limit."""
+    """The page's footswitch: over the page channel, else sealed with ``key``; its limit."""
     return FootswitchSender(
         config.service_host,
         config.footswitch_port,
@@ -207,6 +208,7 @@ def _footswitch_sender(config: GuiConfig, key: bytes | None) -> FootswitchSender
         key=key,
         rate_hz=config.footswitch_rate_hz,
         burst=config.footswitch_burst,
+        page=config.page_path(),
     )
 
 

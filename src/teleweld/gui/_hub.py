@@ -19,6 +19,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,11 +33,15 @@ from teleweld.wire import (
     DEFAULT_FOOTSWITCH_PORT,
     DEFAULT_POSE_PORT,
     DEFAULT_TELEMETRY_PORT,
+    PAGE_CHANNEL_OFF,
     DropCounter,
     MessageError,
+    PageSender,
     decode_pose,
     decode_telemetry,
+    encode_footswitch,
     open_telemetry,
+    page_socket_path,
     seal_footswitch,
     seal_pose,
 )
@@ -100,6 +105,12 @@ class GuiConfig:
         Presses above it are dropped here, counted, and shown on the page; they never
         reach the service. A HOLD is never dropped (stopping must always work; a repeated
         hold changes nothing).
+    page_socket : str
+        The service's page channel (``docs/security.md``), over which the page's presses
+        and holds go when the service runs on this machine (``service_host`` loopback):
+        ``""`` (default) the place ``teleweld serve`` derives from ``footswitch_port``,
+        ``"off"`` none, else that absolute path. When it cannot be reached (no service, an
+        old one, the channel off), a press goes to ``footswitch_port`` as before.
     box : InputBox
         The input box until telemetry reports one; the pen maps onto it.
     pen_orientation : tuple of 3 floats
@@ -131,6 +142,7 @@ class GuiConfig:
     footswitch_repeats: int = 3
     footswitch_rate_hz: float = 4.0
     footswitch_burst: float = 3.0
+    page_socket: str = ""
     box: InputBox = field(default_factory=InputBox)
     pen_orientation: tuple[float, float, float] = (0.0, 15.0, 0.0)
     access_token: str | None = None
@@ -167,6 +179,11 @@ class GuiConfig:
                 "footswitch_rate_hz must be in (0, 20] and footswitch_burst in [1, 10], got "
                 f"{self.footswitch_rate_hz!r} and {self.footswitch_burst!r}"
             )
+        path = self.page_socket
+        if not isinstance(path, str) or (
+            path not in ("", PAGE_CHANNEL_OFF) and not (path.startswith("/") and len(path) < 100)
+        ):
+            raise ValueError(f'page_socket must be "", "off" or an absolute path, got {path!r}')
         # the decimator checks the rates
         FrameDecimator(self.frame_rate_hz, self.point_rate_hz)
         if self.access_token is not None and (
@@ -179,6 +196,12 @@ class GuiConfig:
                 "page and press the footswitch; give --token (or $TELEWELD_GUI_TOKEN), at "
                 "least 16 characters"
             )
+
+    def page_path(self) -> Path | None:
+        """The service's page channel, or None (off, or the service on another host)."""
+        if not is_loopback(self.service_host):
+            return None
+        return page_socket_path(self.footswitch_port, self.page_socket)
 
     def allowed_host_names(self) -> tuple[str, ...]:
         """Host names the page answers to; ``("*",)`` for a wildcard bind (with a token)."""
@@ -281,6 +304,10 @@ class FootswitchSender:
     rate_hz, burst : float
         The footswitch's limit (see :class:`GuiConfig`); presses above it are dropped and
         counted in :attr:`rate_limited`.
+    page : Path, optional
+        The service's page channel (:meth:`GuiConfig.page_path`): each press and hold goes
+        there (plain: the kernel tells the service who sent it) while it can be reached,
+        counted in :attr:`via_page`; else to the UDP port, sealed with ``key``.
     clock : callable
         Monotonic seconds (for the limit).
     """
@@ -294,9 +321,13 @@ class FootswitchSender:
         *,
         rate_hz: float = 4.0,
         burst: float = 3.0,
+        page: Path | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.address = (host, port)
+        self.page = PageSender(page)
+        self.via_page = 0
+        """Datagrams that went over the page channel (the rest: the UDP port)."""
         self.repeats = repeats
         self.key = key
         self._clock = clock
@@ -311,6 +342,14 @@ class FootswitchSender:
         self.sent = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
+
+    def _send_own(self, page_data: bytes, data: bytes) -> None:
+        """One copy of the page's own press: over the page channel if it is there, else UDP."""
+        if self.page.send(page_data):
+            self.via_page += 1
+            self.sent += 1
+            return
+        self._send(data)
 
     def _send(self, data: bytes) -> None:
         try:
@@ -331,16 +370,17 @@ class FootswitchSender:
         self.seq += 1
         self.presses += action == "press"
         data = seal_footswitch(self.key, self.seq, source, action)
-        self._send(data)
+        page_data = encode_footswitch(self.seq, source, action)
+        self._send_own(page_data, data)
         try:
             loop = asyncio.get_running_loop()
         except RuntimeError:
             loop = None
         for k in range(1, self.repeats):
             if loop is not None:
-                loop.call_later(0.02 * k, self._send, data)
+                loop.call_later(0.02 * k, self._send_own, page_data, data)
             else:
-                self._send(data)
+                self._send_own(page_data, data)
         log.debug("footswitch %s %d from %s", action, self.seq, source)
         return self.seq
 
@@ -350,8 +390,9 @@ class FootswitchSender:
         self._send(data)
 
     def close(self) -> None:
-        """Close the socket."""
+        """Close the sockets."""
         self._sock.close()
+        self.page.close()
 
 
 class PoseSwitch:

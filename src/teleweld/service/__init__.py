@@ -5,6 +5,8 @@
   :class:`~teleweld.cell.RobotLink` protocol (socket, parse, reply, IPOC and late counts).
 * :mod:`~teleweld.service._inputs` -- :class:`InputSockets`: pose and footswitch datagrams
   into a cycle's input.
+* :mod:`~teleweld.service._pageinput` -- :class:`PageInput`: the operator page's presses and
+  holds from its own channel (a Unix socket only this user reaches), authenticated.
 * :mod:`~teleweld.service._telemetry` -- :class:`CycleReporter` (journal and ``telemetry``)
   and :class:`TelemetrySender` (never blocks).
 * :mod:`~teleweld.service._loop` -- :class:`Service`: receive → :class:`~teleweld.cell.CellCycle`
@@ -39,6 +41,7 @@ from teleweld.service._config import (
 )
 from teleweld.service._inputs import InputSockets
 from teleweld.service._loop import LatencyStats, Service, ServiceSummary, run_service, warm_up
+from teleweld.service._pageinput import PageInput
 from teleweld.service._posesim import PoseSimResult, PoseSimulator
 from teleweld.service._process import Cell, CellError, CellResult, ServiceProcess, run_cell
 from teleweld.service._rsilink import RsiLink
@@ -58,6 +61,7 @@ __all__ = [
     "LinkConfig",
     "LogConfig",
     "MappingConfig",
+    "PageInput",
     "PoseSimResult",
     "PoseSimulator",
     "ProcessConfig",

@@ -77,6 +77,7 @@ from teleweld.service._safety import (
     check_one_port_per_role,
     check_session_timeout,
 )
+from teleweld.wire import PAGE_CHANNEL_OFF, page_socket_path
 
 __all__ = [
     "BUILT_IN",
@@ -147,6 +148,12 @@ class LinkConfig:
         Where it listens for ``pose`` datagrams (port 0: ephemeral).
     footswitch_host, footswitch_port : str, int
         Where it listens for ``footswitch`` datagrams (port 0: ephemeral).
+    page_socket : str
+        The operator page's own channel (``docs/security.md``): a Unix datagram socket only
+        this user can write to, over which the GUI server sends the page's presses and
+        holds (a HOLD sent so is released only by an authenticated press). ``""``
+        (default): ``$XDG_RUNTIME_DIR/teleweld/page-<footswitch port>.sock``, else
+        ``<tmp>/teleweld-<uid>/page-<port>.sock``; ``"off"``: none; else an absolute path.
     telemetry_host, telemetry_port : str, int
         Where every cycle's ``telemetry`` datagram goes (the GUI server).
     telemetry_copy_port : int
@@ -171,6 +178,7 @@ class LinkConfig:
     pose_port: int = 49153
     footswitch_host: str = "127.0.0.1"
     footswitch_port: int = 49154
+    page_socket: str = ""
     telemetry_host: str = "127.0.0.1"
     telemetry_port: int = 49155
     telemetry_copy_port: int = 0
@@ -184,6 +192,14 @@ class LinkConfig:
             _host(f"{name}_host", getattr(self, f"{name}_host"))
             _port(f"{name}_port", getattr(self, f"{name}_port"), allow_zero=name != "telemetry")
         _port("telemetry_copy_port", self.telemetry_copy_port, allow_zero=True)
+        path = self.page_socket
+        if not isinstance(path, str) or (
+            path not in ("", "off") and not (path.startswith("/") and len(path.encode()) < 100)
+        ):
+            raise ValueError(
+                'page_socket must be "" (the default place), "off", or an absolute path of '
+                f"fewer than 100 bytes, got {path!r}"
+            )
         if not isinstance(self.telemetry, bool):
             raise ValueError(f"telemetry must be true or false, got {self.telemetry!r}")
         w = self.watchdog_timeout_s
@@ -868,6 +884,7 @@ def describe_config(config: ServiceConfig) -> list[str]:
         f"pose source: listen on {link.pose_host}:{link.pose_port} (UDP, 'pose'); "
         f"watchdog after {link.watchdog_timeout_s * 1e3:g} ms without a frame",
         f"footswitch: listen on {link.footswitch_host}:{link.footswitch_port} (UDP, 'footswitch')",
+        _page_line(link),
         "telemetry: "
         + (
             f"every cycle to {link.telemetry_host}:{link.telemetry_port} (UDP, non-blocking)"
@@ -994,4 +1011,17 @@ def correction_ramp(config: ServiceConfig) -> CorrectionRamp:
         limits.max_angular_speed_deg_s,
         limits.max_angular_acceleration_deg_s2,
         config.cycle_time,
+    )
+
+
+def _page_line(link: LinkConfig) -> str:
+    """What ``--check`` says of the operator page's own channel."""
+    if link.page_socket == PAGE_CHANNEL_OFF:
+        return "page channel: off (the page's presses and holds use the footswitch port)"
+    where = link.page_socket or str(page_socket_path(link.footswitch_port))
+    if not link.page_socket and link.footswitch_port == 0:
+        where = where.replace("page-0", "page-<bound port>")
+    return (
+        f"page channel: {where} (Unix datagram, this user only; the page's HOLD is released "
+        "only by an authenticated press)"
     )

@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from teleweld.cell import CycleInput
+from teleweld.service._pageinput import PageInput
 from teleweld.wire import InputGate, InputRefusedError
 
 __all__ = ["ADMITTED_STRIKES", "BEFORE_REPLY", "FLOOD_STRIKES", "MAX_PER_CYCLE", "InputSockets"]
@@ -193,6 +194,11 @@ class InputSockets:
         share 100/s, burst 10. The camera's 100/s is no
         footswitch's: a flood of presses is cut to this here (the page already cuts its
         own presses to 4/s, ``teleweld.gui.GuiConfig.footswitch_rate_hz``).
+    page_sock : socket.socket, optional
+        The operator page's own channel (:func:`teleweld.wire.bind_page_socket`), read
+        first every cycle (:class:`~teleweld.service._pageinput.PageInput`): its presses
+        and holds are authenticated by the kernel, so a hold it sets is released only by
+        an authenticated press, and no flood of the UDP port delays it.
     clock : callable
         Monotonic seconds for the rate limits and the log's rate (default
         :func:`time.monotonic`).
@@ -208,6 +214,7 @@ class InputSockets:
         burst: float = 20.0,
         foot_rate: float = 50.0,
         foot_burst: float = 10.0,
+        page_sock: socket.socket | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.pose_sock = pose_sock
@@ -219,6 +226,7 @@ class InputSockets:
         self.pose = self._pose.counts
         self.foot = self._foot.counts
         self._clock = clock
+        self._page = None if page_sock is None else PageInput(page_sock)
         self._started = False
         self.discard_backlog()
         self._seen: dict[str, tuple[list[int], set[int]]] = {}
@@ -247,6 +255,8 @@ class InputSockets:
             self._started = True
             self.discard_backlog()
         self._hand_held(cycle_input, t_read)
+        if self._page is not None:  # first: the page's HOLD waits for no flood
+            self.foot["presses"] += self._page.take(cycle_input, t_read, self._clock())
         self._read = (self._pose.counts["received"], self._foot.counts["received"])
         self.foot["presses"] += self._take(
             cycle_input, t_read, (BEFORE_REPLY, BEFORE_REPLY), last=False
@@ -273,10 +283,10 @@ class InputSockets:
         held = self._held
         for t_sender, _, pose in held.frames:
             cycle_input.add_frame(t_sender, t_read, pose)
-        for source, _ in held.presses:
-            cycle_input.add_press(source, t_read)
-        for source, _ in held.holds:
-            cycle_input.add_hold(source, t_read)
+        for source, _, authenticated in held.presses:
+            cycle_input.add_press(source, t_read, authenticated=authenticated)
+        for source, _, authenticated in held.holds:
+            cycle_input.add_hold(source, t_read, authenticated=authenticated)
         held.frames.clear()
         held.presses.clear()
         held.holds.clear()
@@ -299,13 +309,14 @@ class InputSockets:
         port = self._foot
         for press, address in port.messages(self.foot_sock, now, limits[1], last=last):
             hold = press.action == "hold"
-            if port.gate.authenticated or self._first_time(press.source, press.seq, port, hold):
+            keyed = port.gate.authenticated
+            if keyed or self._first_time(press.source, press.seq, port, hold):
                 port.admitted(address, press.source)
                 taken += 1
                 if hold:
-                    cycle_input.add_hold(press.source, t_read)
+                    cycle_input.add_hold(press.source, t_read, authenticated=keyed)
                 else:
-                    cycle_input.add_press(press.source, t_read)
+                    cycle_input.add_press(press.source, t_read, authenticated=keyed)
                 _log.info("footswitch press %d from %s", press.seq, press.source)
         return taken
 
@@ -371,6 +382,8 @@ class InputSockets:
             "malformed_reasons": _malformed(reasons),
             **self._foot.summary(),
         }
+        if self._page is not None:
+            foot["page"] = self._page.summary()
         return pose, foot
 
     def telemetry(self, filter_counters: Any = None) -> dict[str, int]:
@@ -390,6 +403,9 @@ class InputSockets:
             for reason, n in port.reasons.items():
                 out[f"{port.role}_refused_{reason}"] = n
         out["footswitch_presses"] = self.foot["presses"]
+        if self._page is not None:
+            for name in ("received", "refused", "holds"):
+                out[f"page_{name}"] = self._page.counts[name]
         return out
 
 

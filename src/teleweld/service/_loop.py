@@ -17,6 +17,7 @@ answer, not before it).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import gc
 import logging
@@ -28,19 +29,26 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from teleweld.cell import CellCycle, CellSettings, CycleInput, CycleOutput, LinkCounters, RobotLink
 from teleweld.robot import DEFAULT_START_POSE
-from teleweld.service._config import ServiceConfig, cell_settings, correction_ramp
+from teleweld.service._config import LinkConfig, ServiceConfig, cell_settings, correction_ramp
 from teleweld.service._inputs import InputSockets
 from teleweld.service._realtime import set_realtime
 from teleweld.service._rsilink import RsiLink
 from teleweld.service._telemetry import CycleReporter, TelemetrySender
 from teleweld.sessionlog import CellLogger, SessionLogSink
-from teleweld.wire import AlarmKind, CellPhase
+from teleweld.wire import (
+    AlarmKind,
+    CellPhase,
+    PageChannelError,
+    bind_page_socket,
+    page_socket_path,
+)
 
 __all__ = ["LatencyStats", "Service", "ServiceSummary", "run_service", "warm_up"]
 
@@ -295,6 +303,7 @@ class Service:
         self.rsi_config = config.rsi.load()
         self.link: RsiLink | None = None
         self._sockets: list[socket.socket] = []
+        self.page_path: Path | None = None
         try:
             self.rsi = _bind(link.rsi_host, link.rsi_port, blocking=True)
             self._sockets.append(self.rsi)
@@ -302,6 +311,7 @@ class Service:
             self._sockets.append(self.pose_sock)
             self.foot_sock = _bind(link.footswitch_host, link.footswitch_port, blocking=False)
             self._sockets.append(self.foot_sock)
+            self.page_sock, self.page_path = self._bind_page(link)
         except OSError:
             self.close()
             raise
@@ -327,12 +337,36 @@ class Service:
             "footswitch": tuple(self.foot_sock.getsockname()[:2]),  # type: ignore[dict-item]
         }
 
+    def _bind_page(self, link: LinkConfig) -> tuple[socket.socket | None, Path | None]:
+        """The operator page's own channel, named after the bound footswitch port.
+
+        A directory that is not this user's alone fails the start (``PageChannelError``);
+        a system without the channel (no ``SO_PASSCRED``, no Unix sockets) runs without it,
+        with a warning: the page then sends over the footswitch port.
+        """
+        path = page_socket_path(self.foot_sock.getsockname()[1], link.page_socket)
+        if path is None:
+            return None, None
+        try:
+            sock = bind_page_socket(path)
+        except PageChannelError:
+            raise
+        except OSError as exc:
+            _log.warning("no page channel at %s (%s): the page uses the footswitch port", path, exc)
+            return None, None
+        self._sockets.append(sock)
+        return sock, path
+
     def stop(self, reason: str = "stopped") -> None:
         """Ask the loop to end (safe from a signal handler); it ends within 0.1 s."""
         self._stop_reason = reason
 
     def close(self) -> None:
-        """Release the sockets."""
+        """Release the sockets (and remove the page channel's socket file)."""
+        if self.page_path is not None:
+            with contextlib.suppress(OSError):
+                self.page_path.unlink()
+            self.page_path = None
         for sock in self._sockets:
             sock.close()
         self._sockets = []
@@ -414,7 +448,12 @@ class Service:
         reporter = CycleReporter(self.config.box, self.telemetry, log=sink, cell=cycle)
         auth = self.config.auth
         inputs = InputSockets(
-            self.pose_sock, self.foot_sock, self.config.key, rate=auth.rate_hz, burst=auth.burst
+            self.pose_sock,
+            self.foot_sock,
+            self.config.key,
+            rate=auth.rate_hz,
+            burst=auth.burst,
+            page_sock=self.page_sock,
         )
         try:
             # after the warm-up and the fit worker's start: a real-time CPU only for the loop
@@ -521,10 +560,11 @@ class Service:
     def _log_start(self) -> None:
         link = self.config.link
         _log.info(
-            "serving: RSI on %s, pose on %s, footswitch on %s, telemetry %s",
+            "serving: RSI on %s, pose on %s, footswitch on %s, page channel %s, telemetry %s",
             self.addresses["rsi"],
             self.addresses["pose"],
             self.addresses["footswitch"],
+            self.page_path or "off",
             f"to {link.telemetry_host}:{link.telemetry_port}" if self.telemetry else "off",
         )
 

@@ -80,7 +80,7 @@ class CellLogger:
         self._interval = float(diagnostics_interval_s)
         self._next_diagnostics = 0.0
         self._frames: list[tuple[float, float, Any]] = []
-        self._presses: list[tuple[str, float]] = []
+        self._presses: list[tuple[str, float, bool]] = []
         self._frame_seq = 0
         self._press_seq = 0
         self._start_written = False
@@ -148,7 +148,7 @@ class CellLogger:
                 source=self.frame_source,
                 cycle=number,
             )
-        for source, _t_read in self._presses:
+        for source, _t_read, _authenticated in self._presses:
             self._press_seq += 1
             log.write_press(t, source=source, seq=self._press_seq, cycle=number)
         self._frames, self._presses = [], []

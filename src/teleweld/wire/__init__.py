@@ -10,6 +10,8 @@ nothing here imports numpy, FastAPI or matplotlib (``docs/wire-formats.md`` is t
 * :mod:`~teleweld.wire._sealed` -- sealing ``pose`` / ``footswitch`` with the cell's key, and
   :class:`InputGate`, a port's admission (MAC, parse, replay, rate; only
   :class:`InputRefusedError` escapes).
+* :mod:`~teleweld.wire._pagechannel` -- the operator page's own channel to the service, a
+  Unix datagram socket only the service's user reaches (the kernel names each sender).
 * :mod:`~teleweld.wire._telemetry` -- the per-cycle ``telemetry`` encoder.
 * :mod:`~teleweld.wire._kinds` -- the closed enums of states, phases, events, alarms and
   severities.
@@ -60,6 +62,14 @@ from teleweld.wire._messages import (
     encode_footswitch,
     encode_pose,
 )
+from teleweld.wire._pagechannel import (
+    PAGE_CHANNEL_OFF,
+    PageChannelError,
+    PageSender,
+    bind_page_socket,
+    page_socket_path,
+    receive_page,
+)
 from teleweld.wire._sealed import (
     AUTH_REASONS,
     INPUT_REASONS,
@@ -86,6 +96,7 @@ __all__ = [
     "MAX_SOURCE",
     "MAX_VIEW_DATAGRAM",
     "MESSAGE_REASONS",
+    "PAGE_CHANNEL_OFF",
     "POSE_SOURCES",
     "VIEW_DROP_REASONS",
     "VIEW_STATUSES",
@@ -102,10 +113,13 @@ __all__ = [
     "InputGate",
     "InputRefusedError",
     "MessageError",
+    "PageChannelError",
+    "PageSender",
     "PoseMessage",
     "Severity",
     "TelemetryEncoder",
     "ViewError",
+    "bind_page_socket",
     "decode_footswitch",
     "decode_pose",
     "decode_telemetry",
@@ -116,6 +130,8 @@ __all__ = [
     "envelope",
     "jsonable",
     "open_telemetry",
+    "page_socket_path",
+    "receive_page",
     "seal_footswitch",
     "seal_pose",
     "seal_telemetry",
