@@ -9,7 +9,9 @@ over time (uPlot), the state in the colours of :data:`teleweld.session.STATE_COL
 last extrapolation's summary and any refusal, the input box with an edge warning (colour
 and sound) and the alarms (:class:`AlarmPanel`: one row per active condition, acknowledged
 for every page, history apart, routine clamps counted). It sends the footswitch (space
-bar, button, or a USB footswitch that types a key) as ``footswitch`` datagrams and a pen,
+bar, button, or a USB footswitch that types a key) as ``footswitch`` datagrams (over the
+service's page channel, a Unix socket only this user reaches, when the request is this
+user's browser's or gave the access token: ``teleweld.gui._peer``) and a pen,
 touch or mouse on the box canvas as
 ``pose`` datagrams (:class:`PoseSwitch`). Same origin only (:class:`PageGuard`): Host on
 every request, Origin and the page's per-start token on ``/ws`` and ``/api/``, JSON-only

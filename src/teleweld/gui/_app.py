@@ -7,7 +7,10 @@ all active alarms without a kind). Same origin only
 (:mod:`teleweld.gui._guard`): every request's Host must be this server's; ``/ws`` and
 ``/api/`` need the page token embedded in the served page and this server's Origin; a POST
 must be JSON. With ``$TELEWELD_KEY`` set (the GUI seals what it forwards) the page needs the
-access token even on loopback, and ``/ws`` and every POST need an Origin header.
+access token even on loopback, and ``/ws`` and every POST need an Origin header. The
+page's presses and holds go over the service's page channel when the request is the
+operator's (a client running as this user, or any request when an access token is set),
+else to the footswitch port (``docs/security.md``).
 Websocket ``/ws``: the server sends ``hello`` (snapshot, with ``seam``: the whole seam so
 far, coarse, and its exact extent) once, then ``frame`` (about 30 per second, each with
 ``seam_extent``), ``status`` (twice a second), ``alarms`` (the operator's alarm list,
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import secrets
 import socket
@@ -30,7 +34,7 @@ from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from typing import Any
 
-from fastapi import Body, FastAPI, HTTPException, WebSocket, WebSocketDisconnect
+from fastapi import Body, FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -43,6 +47,7 @@ from teleweld.gui._hub import (
     PoseSwitch,
     TelemetryHub,
 )
+from teleweld.gui._peer import same_user
 from teleweld.gui._record import bind_udp
 from teleweld.security import key_from_environment
 from teleweld.session import STATE_COLOURS
@@ -151,9 +156,9 @@ def create_app(
             "refused_requests": dict(refused),
         }
 
-    def press(source: str = "gui", action: str = "press") -> int | None:
+    def press(source: str = "gui", action: str = "press", own: bool = True) -> int | None:
         limited = footswitch.rate_limited
-        seq = footswitch.press(source, action)
+        seq = footswitch.press(source, action, own=own)
         if seq is None:  # above the footswitch's limit: dropped; the page shows the count
             if limited == 0 or footswitch.rate_limited % 10 == 1:
                 hub.broadcast(status())
@@ -303,13 +308,24 @@ def _add_routes(
     async def api_snapshot() -> dict[str, Any]:
         return {**hub.snapshot(), **_page_config(config, poses)}
 
+    def operator(client: Any) -> bool:
+        """Whether a request is the operator's (page channel) or anyone's (footswitch port).
+
+        With an access token every request that got here gave it; without one (a keyless
+        loopback page, whose page token ``GET /`` hands to anyone) only a client running as
+        this user is (``teleweld.gui._peer``).
+        """
+        return config.access_token is not None or same_user(
+            None if client is None else (client.host, client.port)
+        )
+
     @app.post("/api/footswitch")
-    async def api_footswitch() -> dict[str, Any]:
-        return {"seq": press("gui")}
+    async def api_footswitch(request: Request) -> dict[str, Any]:
+        return {"seq": press("gui", own=operator(request.client))}
 
     @app.post("/api/hold")
-    async def api_hold() -> dict[str, Any]:
-        return {"seq": press("gui", "hold")}
+    async def api_hold(request: Request) -> dict[str, Any]:
+        return {"seq": press("gui", "hold", own=operator(request.client))}
 
     @app.post("/api/alarms/ack")
     async def api_ack(kind: str | None = Body(None, embed=True)) -> dict[str, Any]:
@@ -328,6 +344,7 @@ def _add_routes(
     @app.websocket("/ws")
     async def websocket(ws: WebSocket) -> None:
         await ws.accept()
+        own = operator(ws.client)
         channel = hub.subscribe()
         try:
             await ws.send_json({**hub.snapshot(), **_page_config(config, poses)})
@@ -340,7 +357,8 @@ def _add_routes(
             sender = asyncio.create_task(send())
             try:
                 while True:
-                    _handle(await ws.receive_json(), press, select, poses, hub)
+                    message = await ws.receive_json()
+                    _handle(message, functools.partial(press, own=own), select, poses, hub)
             finally:
                 sender.cancel()
         except WebSocketDisconnect:

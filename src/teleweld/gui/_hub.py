@@ -345,7 +345,7 @@ class FootswitchSender:
 
     def _send_own(self, page_data: bytes, data: bytes) -> None:
         """One copy of the page's own press: over the page channel if it is there, else UDP."""
-        if self.page.send(page_data):
+        if page_data and self.page.send(page_data):
             self.via_page += 1
             self.sent += 1
             return
@@ -358,11 +358,14 @@ class FootswitchSender:
         except OSError as exc:  # full buffer or nobody listening: never fatal
             log.warning("footswitch datagram to %s:%d not sent: %s", *self.address, exc)
 
-    def press(self, source: str = "gui", action: str = "press") -> int | None:
+    def press(self, source: str = "gui", action: str = "press", *, own: bool = True) -> int | None:
         """Send a press now (and its repeats later, if an event loop runs); return its seq.
 
         ``action="hold"`` asks the service to bring the robot to a standstill instead. A
         press above the footswitch's limit is dropped and counted: None (a hold never is).
+        ``own``: the request came from the operator (this user's browser, or one that
+        gave the access token): only then may it go over the page channel; otherwise it
+        goes to the footswitch port, as any other plain sender's.
         """
         if action != "hold" and not self._bucket.take(self._clock()):
             self.rate_limited += 1
@@ -370,7 +373,7 @@ class FootswitchSender:
         self.seq += 1
         self.presses += action == "press"
         data = seal_footswitch(self.key, self.seq, source, action)
-        page_data = encode_footswitch(self.seq, source, action)
+        page_data = encode_footswitch(self.seq, source, action) if own else b""
         self._send_own(page_data, data)
         try:
             loop = asyncio.get_running_loop()

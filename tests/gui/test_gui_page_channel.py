@@ -1,0 +1,134 @@
+"""The GUI server's presses over the service's page channel: only the operator's.
+
+A real GUI server (uvicorn on a thread) with a real page socket (the service's end,
+:func:`teleweld.wire.bind_page_socket`) and a real UDP footswitch port. The page token a
+keyless page hands to anyone does not make a request the operator's: the kernel's table
+of loopback sockets says which user runs the client (``teleweld.gui._peer``), checked here
+against ``os.geteuid()`` and against a client run as user 65534.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from teleweld.gui import GuiConfig, GuiServer
+from teleweld.gui._peer import peer_uid
+from teleweld.wire import bind_page_socket, decode_footswitch, receive_page
+
+
+@pytest.fixture
+def cell():
+    """A page socket and a footswitch port (the service's ends), and a GUI pointed at them."""
+    base = Path(tempfile.mkdtemp(prefix="teleweld-gui-page-"))
+    base.chmod(0o755)  # user 65534 may reach the GUI over TCP; the channel itself is 0700
+    path = base / "run" / "page.sock"
+    page = bind_page_socket(path)
+    foot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    foot.bind(("127.0.0.1", 0))
+    foot.settimeout(0.5)
+    config = GuiConfig(
+        http_port=0,
+        telemetry_port=0,
+        footswitch_port=foot.getsockname()[1],
+        pose_port=9,
+        page_socket=str(path),
+    )
+    with GuiServer(config) as server:
+        yield server, page, foot
+    page.close()
+    foot.close()
+    shutil.rmtree(base)
+
+
+def _token(url: str) -> str:
+    text = httpx.get(url, timeout=10).text
+    return re.search(r'name="teleweld-token" content="([^"]+)"', text).group(1)
+
+
+def _page_messages(page: socket.socket) -> list:
+    time.sleep(0.1)  # loopback delivery of the three copies
+    out = []
+    while (item := receive_page(page)) is not None:
+        out.append((decode_footswitch(item[0]).action, item[1]))
+    return out
+
+
+def _udp_messages(foot: socket.socket) -> list:
+    out = []
+    try:
+        while True:
+            out.append(decode_footswitch(foot.recv(4096)).action)
+    except TimeoutError:
+        return out
+
+
+def test_this_users_hold_and_press_go_over_the_page_channel(cell):
+    server, page, foot = cell
+    headers = {"Content-Type": "application/json", "X-Teleweld-Token": _token(server.url)}
+    with httpx.Client(base_url=server.url, headers=headers, timeout=10) as client:
+        assert client.post("/api/hold").status_code == 200
+        assert _page_messages(page) == [("hold", os.geteuid())] * 3
+        assert client.post("/api/footswitch").status_code == 200
+        assert _page_messages(page) == [("press", os.geteuid())] * 3
+        assert client.get("/api/status").json()["footswitch_via_page"] == 6
+    assert _udp_messages(foot) == []
+
+
+_AS_NOBODY = """
+import encodings.idna, os, re, socket, sys  # the codec loaded while its file is readable
+port = int(sys.argv[1])
+os.setgid(65534); os.setuid(65534)  # from here on no file of root's is read (plain HTTP/1.0)
+
+
+def http(request):
+    with socket.create_connection(("127.0.0.1", port)) as s:
+        s.sendall(request.encode())
+        data = b""
+        while chunk := s.recv(65536):
+            data += chunk
+    return data.decode()
+
+
+page = http(f"GET / HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n\\r\\n")
+token = re.search(r'name="teleweld-token" content="([^"]+)"', page).group(1)
+for what in ("hold", "footswitch"):
+    reply = http(
+        f"POST /api/{what} HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n"
+        f"Content-Type: application/json\\r\\nX-Teleweld-Token: {token}\\r\\n"
+        "Content-Length: 2\\r\\n\\r\\n{}"
+    )
+    print(reply.split()[1])
+"""
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to run a client as another user")
+def test_another_users_requests_go_to_the_footswitch_port_not_the_page_channel(cell):
+    server, page, foot = cell
+    run = [sys.executable, "-c", _AS_NOBODY, server.url.rstrip("/").rsplit(":", 1)[1]]
+    done = subprocess.run(run, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["200", "200"]  # the keyless page lets it in, as before
+    assert _page_messages(page) == []  # but not as the operator
+    assert sorted(_udp_messages(foot)) == ["hold"] * 3 + ["press"] * 3  # repeats interleave
+
+
+def test_the_peer_of_a_loopback_connection_is_this_user_and_a_remote_one_is_unknown():
+    server = socket.create_server(("127.0.0.1", 0))
+    client = socket.create_connection(server.getsockname())
+    accepted, address = server.accept()
+    assert peer_uid(address) == os.geteuid()
+    assert peer_uid(("192.0.2.7", address[1])) is None  # not this machine's socket
+    assert peer_uid(("127.0.0.1", address[1]), tables=("/nonexistent",)) is None
+    for s in (accepted, client, server):
+        s.close()
