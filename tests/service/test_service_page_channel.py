@@ -29,7 +29,7 @@ import pytest
 from teleweld.cell import CellCycle, CellSettings, CycleInput, CycleOutput
 from teleweld.control import ControllerParams
 from teleweld.extrapolation import ExtrapolationParams
-from teleweld.gui import FootswitchSender
+from teleweld.gui import FootswitchSender, GuiConfig
 from teleweld.service import InputSockets, PageInput
 from teleweld.wire import (
     EventKind,
@@ -262,3 +262,51 @@ def test_another_user_can_neither_reach_the_socket_nor_pass_as_the_page():
     finally:
         page.close()
         shutil.rmtree(base)
+
+
+def _config(page_socket: str):
+    from teleweld.service import LinkConfig, ServiceConfig
+
+    link = LinkConfig(rsi_port=0, pose_port=0, footswitch_port=0, page_socket=page_socket)
+    return ServiceConfig(link=link)
+
+
+def test_the_service_binds_the_channel_named_by_its_bound_port_and_removes_it(monkeypatch):
+    from teleweld.service import Service
+
+    runtime = Path(tempfile.mkdtemp(prefix="teleweld-xdg-"))
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(runtime))
+    try:
+        service = Service(_config(""))
+        port = service.addresses["footswitch"][1]
+        assert service.page_path == runtime / "teleweld" / f"page-{port}.sock"
+        assert stat.S_ISSOCK(os.lstat(service.page_path).st_mode)
+        gui_side = GuiConfig(footswitch_port=port).page_path()  # the GUI's own derivation
+        assert gui_side == service.page_path
+        sender = PageSender(gui_side)
+        assert sender.send(encode_footswitch(1, "gui", "hold"))
+        sender.close()
+        path = service.page_path
+        service.close()
+        assert not path.exists()
+        off = Service(_config("off"))
+        assert off.page_path is None and off.page_sock is None
+        off.close()
+    finally:
+        shutil.rmtree(runtime)
+
+
+def test_the_service_refuses_to_start_on_a_channel_directory_others_can_enter(tmp_path):
+    from teleweld.service import Service
+
+    (tmp_path / "open").mkdir()
+    (tmp_path / "open").chmod(0o777)
+    with pytest.raises(PageChannelError, match=r"open has mode 777; it must be 700"):
+        Service(_config(str(tmp_path / "open" / "page.sock")))
+
+
+def test_a_bad_page_socket_setting_is_named():
+    from teleweld.service import LinkConfig
+
+    with pytest.raises(ValueError, match=r"page_socket must be .* got 'relative/page.sock'"):
+        LinkConfig(page_socket="relative/page.sock")
