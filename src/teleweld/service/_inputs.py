@@ -19,6 +19,11 @@ is authenticated: a forged ``source`` is never believed), and logged at most onc
 second per port with the sender and the count since the last line. The pose backlog that
 queued before the first robot packet is dropped unread at the first drain (``stale``), so
 the first replies do not wait for a filter working through old frames.
+
+With the operator page's own channel (``page_sock``, :class:`~teleweld.service.PageInput`)
+its presses and holds are read first in each cycle, before either UDP port, and marked
+authenticated, as are presses sealed with the cell's key; a keyless cell's plain presses
+are not (a hold an authenticated request set is released only by an authenticated press).
 """
 
 from __future__ import annotations
