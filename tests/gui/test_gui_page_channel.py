@@ -132,3 +132,23 @@ def test_the_peer_of_a_loopback_connection_is_this_user_and_a_remote_one_is_unkn
     assert peer_uid(("127.0.0.1", address[1]), tables=("/nonexistent",)) is None
     for s in (accepted, client, server):
         s.close()
+
+
+@pytest.mark.browser
+def test_the_pages_hold_button_and_space_bar_go_over_the_page_channel(cell, page):
+    """Chromium (this user's browser) on the real page: its HOLD and its press both arrive
+    on the service's page channel, named by the kernel as this user, none on the UDP port."""
+    server, channel, foot = cell
+    page.goto(server.url)
+    page.locator("#hold").click()
+    deadline = time.monotonic() + 30.0
+    got: list = []
+    while len(got) < 3 and time.monotonic() < deadline:
+        got += _page_messages(channel)
+    assert got == [("hold", os.geteuid())] * 3
+    page.keyboard.press("Space")
+    got = []
+    while len(got) < 3 and time.monotonic() < deadline:
+        got += _page_messages(channel)
+    assert got == [("press", os.geteuid())] * 3
+    assert _udp_messages(foot) == []
