@@ -216,7 +216,9 @@ def main() -> int:
             "y_travel_after_page_press": round(
                 y_travel(robot.replies, marks["release"], marks["release"] + 500), 1
             ),
-            "footswitch": {k: fs.get(k) for k in ("received", "presses", "refused")},
+            "footswitch": {
+                k: fs.get(k) for k in ("received", "presses", "refused", "releases_refused")
+            },
             "footswitch_reasons": fs.get("refused_reasons"),
             "page_channel": fs.get("page"),
             "gui_footswitch_via_page": gui_status.get("footswitch_via_page"),

@@ -585,6 +585,7 @@ class Service:
             cell.frames_accepted, cell.frames_rejected, cycle.frame_clock.resyncs
         )
         pose["filter"] = cycle.filter.counters.as_dict()
+        footswitch["releases_refused"] = cycle.controller.releases_refused  # kept a page hold
         sender = self.telemetry
         start = cycle.start_pose
         summary = ServiceSummary(
