@@ -19,11 +19,16 @@ Printed: the hold events in the service's cycles, read from its telemetry (a cop
 ``hold_latency_cycles`` from the last cycle before the HOLD was sent to the cycle of "hold
 requested" (ok: a cycle or two, the same in ``flood`` as in ``quiet``; the HTTP request
 to the GUI server is in it), the refusals of the forged presses, the robot's RKorr Y
-travel before the hold, while held (from the first forged press to the page's press;
-ok: 0) and after the page's press (ok: > 0), and the footswitch counters (the page
-channel's under ``page_channel``).
+travel before the hold, while held (from the robot's cycle at which the telemetry said
+"stands still" to the page's press, and from the second forged press on; ok: 0, but on a
+loaded machine whose replies were late the link's catch-up still brings the robot to the
+standing command after "stands still": ``y_at`` shows where it was at each mark) and after
+the page's press (ok: > 0), and the footswitch counters (the page channel's under
+``page_channel``; ``releases_refused``: plain presses that did not release the hold).
 
-    .venv/bin/python benchmarks/attack_live/hold_under_flood.py [flood|quiet|udp] [RATE]
+    .venv/bin/python benchmarks/attack_live/hold_under_flood.py [MODE [RATE [REPLIES]]]
+
+REPLIES: a JSON file to write every reply the robot received to, as (cycle, ipoc, y).
 """
 
 from __future__ import annotations
@@ -94,7 +99,7 @@ class Telemetry(threading.Thread):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", port))
         self.sock.settimeout(0.2)
-        self.cycle, self.holds, self.done = 0, [], False
+        self.cycle, self.holds, self.done, self.robot = 0, [], False, None
 
     def run(self) -> None:
         while not self.done:
@@ -105,7 +110,8 @@ class Telemetry(threading.Thread):
             self.cycle = max(self.cycle, message.get("cycle", 0))
             for e in message.get("events", []):
                 if e.get("kind") == "hold":
-                    self.holds.append((message["cycle"], e.get("message", "")[:40]))
+                    k = None if self.robot is None else self.robot.k  # the robot's cycle now
+                    self.holds.append((message["cycle"], k, e.get("message", "")[:40]))
         self.sock.close()
 
 
@@ -130,6 +136,12 @@ class Page:
         return self.client.get(self.base + "/api/status", headers=self.headers).json()
 
 
+def y_at(replies, k) -> float | None:
+    """RKorr Y of the last reply the robot had by its cycle ``k``."""
+    ys = [v[1] for kk, _i, _t, v in replies if kk <= k]
+    return round(ys[-1], 2) if ys else None
+
+
 def wait_until(t0: float, t: float) -> None:
     time.sleep(max(0.0, t0 + t - time.perf_counter()))
 
@@ -147,6 +159,7 @@ def main() -> int:
             page = Page(f"http://127.0.0.1:{http}")
             hand = Hand(s.pose, 13.0)
             robot = Robot(s.rsi, 3000)
+            telemetry.robot = robot
             hand.start()
             robot.start()
             t0 = time.perf_counter()
@@ -183,10 +196,18 @@ def main() -> int:
             gui_proc.terminate()
             gui_proc.wait(10)
             telemetry.done = True
+    if len(sys.argv) > 3:  # a file for every reply the robot received: (cycle, ipoc, y)
+        with open(sys.argv[3], "w") as f:
+            json.dump([(k, i, v[1]) for k, i, _t, v in robot.replies], f)
     sm = s.summary or {}
     fs = sm.get("footswitch", {})
     events = [e for e in sm.get("events", []) if e["kind"] in ("hold", "refused")]
     stays = [e for e in events if e["message"].startswith("the hold stays")]
+    # from the robot's cycle at which the telemetry said "stands still" (10 cycles later:
+    # replies in flight), else from the first forged press
+    stood = [k for _c, k, m in telemetry.holds if m.startswith("the robot stands still")]
+    still = stood[0] + 10 if stood and stood[0] is not None else marks["forged_1"]
+    marks["standstill"] = still
     return report(
         robot,
         sm,
@@ -212,7 +233,11 @@ def main() -> int:
             "y_travel_before_hold": round(
                 y_travel(robot.replies, marks["hold"] - 250, marks["hold"]), 1
             ),
-            "y_travel_held": round(y_travel(robot.replies, marks["forged_1"], marks["release"]), 1),
+            "y_travel_held": round(y_travel(robot.replies, still, marks["release"]), 1),
+            "y_travel_forged_2_to_release": round(
+                y_travel(robot.replies, marks["forged_2"], marks["release"]), 1
+            ),
+            "y_at": {name: y_at(robot.replies, k) for name, k in marks.items()},
             "y_travel_after_page_press": round(
                 y_travel(robot.replies, marks["release"], marks["release"] + 500), 1
             ),
