@@ -2,7 +2,7 @@
 
 :class:`PageInput` reads the service's end of :mod:`teleweld.wire`'s page channel (a Unix
 datagram socket only the service's user can reach): each datagram's sender must be this
-user by the kernel's word (``SCM_CREDENTIALS``; else ``foreign-user``), its body a plain
+user (or root) by the kernel's word (``SCM_CREDENTIALS``; else ``foreign-user``), its body a plain
 ``footswitch`` message (the wire's decoder; else its reason), each ``(source, seq)``
 taken once (the page repeats every press three times). What passes is handed to the
 cycle as *authenticated*: a hold set this way is released only by an authenticated press

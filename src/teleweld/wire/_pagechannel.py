@@ -130,11 +130,7 @@ def bind_page_socket(path: Path) -> socket.socket:
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     try:
         sock.setsockopt(socket.SOL_SOCKET, passcred, 1)
-        old = os.umask(0o177)
-        try:
-            sock.bind(str(path))
-        finally:
-            os.umask(old)
+        sock.bind(str(path))  # no other user reaches it meanwhile: the directory is 0700
         os.chmod(path, 0o600)
         sock.setblocking(False)
     except OSError:
