@@ -42,14 +42,9 @@ import threading
 import time
 
 import httpx
-from live import Hand, Robot, free_ports, gui, report, serve, y_travel
+from live import Hand, Robot, footswitch, free_ports, gui, report, serve, y_travel
 
 CYCLE_S = 0.004
-
-
-def press(seq: int, source: str, action: str = "press") -> bytes:
-    body = {"v": 1, "type": "footswitch", "seq": seq, "source": source, "action": action}
-    return json.dumps(body).encode()
 
 
 class Flooder(multiprocessing.Process):
@@ -75,7 +70,7 @@ class Flooder(multiprocessing.Process):
                     sock.close()
                 sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             try:
-                sock.sendto(press(seq + sent, f"s{sent % 7}"), self.address)
+                sock.sendto(footswitch(seq + sent, f"s{sent % 7}"), self.address)
             except OSError:
                 pass
             sent += 1
@@ -88,7 +83,7 @@ def forge(port: int, seq: int) -> None:
     """A press from another local process, with the page's own source name."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         for _ in range(3):
-            s.sendto(press(seq, "gui"), ("127.0.0.1", port))
+            s.sendto(footswitch(seq, "gui"), ("127.0.0.1", port))
 
 
 class Telemetry(threading.Thread):
@@ -173,7 +168,7 @@ def main() -> int:
             if mode == "udp":  # the page's old way, a plain datagram
                 forge_hold = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 for _ in range(3):
-                    forge_hold.sendto(press(77, "gui", "hold"), ("127.0.0.1", s.footswitch))
+                    forge_hold.sendto(footswitch(77, "gui", "hold"), ("127.0.0.1", s.footswitch))
                 forge_hold.close()
             else:
                 posted["hold"] = page.post("hold")
