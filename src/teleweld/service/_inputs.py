@@ -37,6 +37,7 @@ from typing import Any
 
 from teleweld.cell import CycleInput
 from teleweld.service._pageinput import PageInput
+from teleweld.service._seen import SeenPresses
 from teleweld.wire import InputGate, InputRefusedError
 
 __all__ = ["ADMITTED_STRIKES", "BEFORE_REPLY", "FLOOD_STRIKES", "MAX_PER_CYCLE", "InputSockets"]
@@ -57,7 +58,6 @@ ADMITTED_STRIKES = 200
 rest of that second): no genuine sender is refused that often, a forged or replaying one is."""
 _MAX_BACKLOG = 4 * MAX_PER_CYCLE
 _MAX_SOURCES = 32
-_SEEN_PER_SOURCE = 256
 _MAX_SENDERS = 64
 _RECV_BYTES = 65536
 _LOG_EVERY_S = 1.0
@@ -234,7 +234,7 @@ class InputSockets:
         self._page = None if page_sock is None else PageInput(page_sock)
         self._started = False
         self.discard_backlog()
-        self._seen: dict[str, tuple[list[int], set[int]]] = {}
+        self._seen = SeenPresses(_MAX_SOURCES)
         self._read = (0, 0)  # datagrams received per port when this cycle's drain began
         self._held = CycleInput()  # read after the last reply: the next cycle's
         self._held_presses = 0  # admitted into _held: counted when a cycle takes them
@@ -340,30 +340,20 @@ class InputSockets:
         return dropped
 
     def _first_time(self, source: str, seq: int, port: _Port, hold: bool = False) -> bool:
-        """Keyless de-duplication: a bounded table that never evicts a source.
+        """Keyless de-duplication (:class:`~teleweld.service._seen.SeenPresses`).
 
         A ``hold`` from a source the full table has no room for is taken all the same,
         unrecorded (docs/security.md: a HOLD is never cut; a repeated one changes nothing),
         so 32 names another local process sent first cannot keep the page from stopping.
         """
-        entry = self._seen.get(source)
-        if entry is None:
-            if hold and len(self._seen) >= _MAX_SOURCES:
-                return True
-            if len(self._seen) >= _MAX_SOURCES:
-                port.counts["refused"] += 1
-                port.reasons["table-full"] += 1
-                return False
-            entry = self._seen[source] = ([], set())
-        order, members = entry
-        if seq in members:
-            self.foot["duplicates"] += 1
+        new = self._seen.first_time(source, seq, hold)
+        if new is None:
+            port.counts["refused"] += 1
+            port.reasons["table-full"] += 1
             return False
-        order.append(seq)
-        members.add(seq)
-        if len(order) > _SEEN_PER_SOURCE:
-            members.discard(order.pop(0))
-        return True
+        if not new:
+            self.foot["duplicates"] += 1
+        return new
 
     def summary(self, accepted: int, rejected: int, resyncs: int) -> tuple[dict, dict]:
         """The ``pose`` and ``footswitch`` sections of the service summary."""

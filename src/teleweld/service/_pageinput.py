@@ -22,6 +22,7 @@ from typing import Any
 
 from teleweld.cell import CycleInput
 from teleweld.security import TokenBucket
+from teleweld.service._seen import SeenPresses
 from teleweld.wire import MessageError, decode_footswitch, receive_page
 
 __all__ = ["PAGE_PER_CYCLE", "PageInput"]
@@ -31,7 +32,6 @@ _log = logging.getLogger("teleweld.service")
 PAGE_PER_CYCLE = 16
 """Datagrams read from the page channel per cycle at most (the page sends 3 per press)."""
 _MAX_SOURCES = 8
-_SEEN_PER_SOURCE = 256
 _LOG_EVERY_S = 1.0
 
 
@@ -57,7 +57,7 @@ class PageInput:
         self.reasons: Counter[str] = Counter()
         self._rate, self._burst = rate, burst
         self._bucket: TokenBucket | None = None
-        self._seen: dict[str, tuple[list[int], set[int]]] = {}
+        self._seen = SeenPresses(_MAX_SOURCES)
         self._last_log = -float("inf")
 
     def take(self, cycle_input: CycleInput, t_read: float, now: float) -> int:
@@ -105,28 +105,18 @@ class PageInput:
         return message
 
     def _first_time(self, source: str, seq: int, hold: bool, now: float) -> bool:
-        """Whether ``(source, seq)`` is new.
+        """Whether ``(source, seq)`` is new (:class:`~teleweld.service._seen.SeenPresses`).
 
         A hold from a source a full table has no room for is taken unrecorded (a HOLD is
         never cut; a repeated one changes nothing).
         """
-        entry = self._seen.get(source)
-        if entry is None:
-            if hold and len(self._seen) >= _MAX_SOURCES:
-                return True
-            if len(self._seen) >= _MAX_SOURCES:
-                self._refuse("table-full", f"source {source!r} is one too many", now)
-                return False
-            entry = self._seen[source] = ([], set())
-        order, members = entry
-        if seq in members:
-            self.counts["duplicates"] += 1
+        new = self._seen.first_time(source, seq, hold)
+        if new is None:
+            self._refuse("table-full", f"source {source!r} is one too many", now)
             return False
-        order.append(seq)
-        members.add(seq)
-        if len(order) > _SEEN_PER_SOURCE:
-            members.discard(order.pop(0))
-        return True
+        if not new:
+            self.counts["duplicates"] += 1
+        return new
 
     def _refuse(self, reason: str, why: str, now: float) -> None:
         self.counts["refused"] += 1
