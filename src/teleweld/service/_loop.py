@@ -223,7 +223,8 @@ def warm_up(settings: CellSettings) -> None:
     """Run every code path of a cycle once (imports, caches, a fit) before the loop.
 
     A :class:`~teleweld.cell.CellCycle` (its fit inline) on a synthetic weave filmed at
-    50 Hz, with one press; then one telemetry datagram is formatted.
+    50 Hz, with one press; then one telemetry datagram is formatted. Its events and alarms
+    are not announced on the service's logger: they are no session of the robot's.
     """
     controller = settings.controller
     if hasattr(controller, "fit_worker"):  # fit in this process: warm the fit's code too
@@ -234,7 +235,7 @@ def warm_up(settings: CellSettings) -> None:
     dt = settings.cycle_time
     n = controller.extrapolation.fit_window_samples + 60
     center = np.asarray(settings.box.center, dtype=float)
-    reporter = CycleReporter(settings.box, None)
+    reporter = CycleReporter(settings.box, None, announce=False)
     try:
         for k in range(n + getattr(controller, "fit_delay_cycles", 0) + 5):
             t = (k + 1) * dt

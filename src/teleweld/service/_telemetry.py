@@ -41,6 +41,9 @@ class CycleReporter:
         The session log; None: none.
     cell : CellCycle, optional
         The cell whose cycles are logged (needed with ``log``).
+    announce : bool
+        Also write each event and alarm change to the ``teleweld.service`` logger (the
+        service's console); False for the warm-up, whose synthetic cycles are no session.
     """
 
     def __init__(
@@ -50,6 +53,7 @@ class CycleReporter:
         *,
         log: SessionLogSink | None = None,
         cell: CellCycle | None = None,
+        announce: bool = True,
     ) -> None:
         if log is not None and cell is None:
             raise ValueError("a session log needs the cell whose cycles it logs")
@@ -61,6 +65,7 @@ class CycleReporter:
         self.cell = cell
         self.logger = None if log is None else CellLogger(log, frame_source="udp")
         self.log_error = ""
+        self.announce = announce
         self.unencodable = 0
         """Cycles whose telemetry could not be encoded (a non-finite command): not sent."""
         """Why the session log stopped ("" while it writes): the ``log-failed`` condition."""
@@ -121,7 +126,8 @@ class CycleReporter:
             kind = event.kind.value
             encoder.add_event(event.t, kind, event.message, event.details)
             self._keep(self.events, {"t": event.t, "kind": kind, "message": event.message})
-            _log.info("t=%.3f s %s: %s", event.t, kind, event.message)
+            if self.announce:
+                _log.info("t=%.3f s %s: %s", event.t, kind, event.message)
         for alarm in out.alarms:
             kind, severity = alarm.kind.value, alarm.severity.value
             encoder.add_alarm(
@@ -135,9 +141,10 @@ class CycleReporter:
             item = {"t": alarm.t, "kind": kind, "severity": severity, "message": alarm.message}
             if alarm.active:
                 self._keep(self.alarms, item)
-                _log.warning("t=%.3f s alarm %s: %s", alarm.t, kind, alarm.message)
-            else:
-                _log.info("t=%.3f s alarm %s cleared (%d times)", alarm.t, kind, alarm.count)
+                if self.announce:
+                    _log.warning("t=%.3f s alarm %s: %s", alarm.t, kind, alarm.message)
+            elif self.announce:
+                _log.info("t=%.3f s alarm %s cleared (%s)", alarm.t, kind, _times(alarm.count))
 
     def _send(
         self,
@@ -170,6 +177,11 @@ class CycleReporter:
     def _keep(store: list[dict[str, Any]], item: dict[str, Any]) -> None:
         if len(store) < _MAX_KEPT:
             store.append(item)
+
+
+def _times(count: int) -> str:
+    """How often a cleared alarm condition occurred while it was active, in words."""
+    return "occurred once" if count == 1 else f"occurred {count} times"
 
 
 class TelemetrySender:
