@@ -14,6 +14,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import tomllib
+import types
+import typing
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -82,14 +84,51 @@ def _replace(obj: Any, values: Mapping[str, Any], section: str) -> Any:
             raise ValueError(f"[{section}] has no key {key!r} (known: {known})")
         if _nested(obj, key):
             raise ValueError(f"[{section}] {key} is a section of its own: use --set {key}.…")
-        current = getattr(obj, key)
-        if isinstance(value, list) and (current is None or isinstance(current, tuple)):
-            value = tuple(value)
-        given[key] = value
+        given[key] = _typed(value, typing.get_type_hints(type(obj))[key], f"[{section}] {key}")
     try:
         return dataclasses.replace(obj, **given)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"[{section}]: {exc}") from None
+
+
+def _typed(value: Any, hint: Any, name: str) -> Any:
+    """``value`` as the field's annotated type, or a ValueError naming ``name``.
+
+    The types are bool, int, float, str, a tuple (of floats), or one of those or None; a
+    dataclass does not check them, so without this ``--set x.flag=maybe`` would be taken.
+    """
+    options = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
+    if value is None and type(None) in options:
+        return None
+    kind = next(o for o in options if o is not type(None))
+    origin = typing.get_origin(kind) or kind
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ValueError(f"{name} must be a list, got {value!r}")
+        if float not in typing.get_args(kind):
+            return tuple(value)
+        if all(_is_number(v) for v in value):
+            return tuple(float(v) for v in value)
+        raise ValueError(f"{name} must be a list of numbers, got {list(value)!r}")
+    if kind is bool:
+        if isinstance(value, bool):
+            return value
+        raise ValueError(f"{name} must be true or false, got {value!r}")
+    if kind is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if kind is float:
+        if _is_number(value):
+            return float(value)
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if kind is str and not isinstance(value, str):
+        raise ValueError(f"{name} must be a string, got {value!r}")
+    return value
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _nested(obj: Any, name: str) -> bool:
