@@ -139,7 +139,9 @@ class ServiceSummary:
         records ``dropped`` (full queue or failed writer) and ``rejected``, the queue's
         ``high_water``; empty without a log.
     robot : dict
-        The robot link's session facts: the locked robot, the correction element, sessions,
+        The robot link's session facts: the locked robot (``robot``; None when none is
+        locked at the end, and then ``released``: the one its silence released, if any),
+        the correction element, sessions,
         IPOC step, measured cycle (ms), foreign packets per sender, refused ``<Delay>``s,
         handshake packets, packets before the controller's step was due (``early``).
     """
@@ -183,6 +185,10 @@ class ServiceSummary:
         """A human-readable summary, one fact per line."""
         robot = "not reported" if self.robot_late is None else str(self.robot_late)
         reasons = ", ".join(f"{k} {v}" for k, v in sorted(self.malformed_reasons.items()))
+        who = self.robot.get("robot")
+        if who is None:  # none locked at the end: say whom its silence released, if anyone
+            released = self.robot.get("released")
+            who = "none locked" if released is None else f"{released}, silent at the end,"
         return [
             f"stopped: {self.stop_reason} after {self.run_s:.1f} s; final state {self.state} "
             f"({self.phase})",
@@ -190,7 +196,7 @@ class ServiceSummary:
             f"(holds {self.held}), late {self.late} (robot's Delay: {robot}; own: "
             f"{self.own_late}, superseded {self.superseded}), IPOC gaps {self.ipoc_gaps}",
             f"malformed {self.malformed}" + (f" ({reasons})" if reasons else ""),
-            f"robot {self.robot.get('robot')} ({self.robot.get('correction')}): sessions "
+            f"robot {who} ({self.robot.get('correction')}): sessions "
             f"{self.robot.get('sessions')}, foreign packets {self.robot.get('foreign_total', 0)}, "
             f"refused Delay {self.robot.get('delay_refused', 0)}, measured cycle "
             f"{self.robot.get('cycle_ms')} ms",

@@ -344,6 +344,11 @@ class RobotSession:
         """The robot's last believed ``<Delay>`` value."""
         return self._last_delay
 
+    @property
+    def released(self) -> tuple | None:
+        """The robot whose lock its silence released (until it or another locks), or None."""
+        return self._released
+
     def release_if_silent(self, now_ns: int) -> bool:
         """Unlock a robot that was not configured by address after ``timeout_s`` of silence."""
         if self.locked is None or self.configured is not None:

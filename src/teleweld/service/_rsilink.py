@@ -249,7 +249,8 @@ class RsiLink:
         while True:
             if not self._poll.poll(wait_ms):
                 if self.session.release_if_silent(clock()):
-                    _log.warning("the robot at %s is silent: its lock is released", self.robot)
+                    robot = _address(self.session.released)
+                    _log.warning("the robot at %s is silent: its lock is released", robot)
                 return None
             packet = self._take()
             if packet is not None:
@@ -647,7 +648,8 @@ class RsiLink:
         """The robot link's session facts, for the service's summary."""
         s, guard = self.session, self.responder.guard
         return {
-            "robot": None if s.locked is None else f"{s.locked[0]}:{s.locked[1]}",
+            "robot": None if s.locked is None else _address(s.locked),
+            "released": None if s.released is None else _address(s.released),
             "correction": f"{self.correction.element} ({self.correction.kind})",
             "tool": None if self._kinematics is None else list(self._kinematics.tool),
             "sessions": s.session,
@@ -725,3 +727,11 @@ def _joint_limits(cycle_time: float) -> CorrectionLimits:
     return CorrectionLimits(
         total=_JOINT_TOTAL_DEG, step=tuple(v * cycle_time for v in KR6_R900_SPEED_DEG_S)
     )
+
+
+def _address(sender: tuple | None) -> str:
+    """A robot's UDP address as ``host:port`` (``[host]:port`` for IPv6)."""
+    if sender is None:
+        return "none"
+    host, port = sender[0], sender[1]
+    return f"[{host}]:{port}" if ":" in str(host) else f"{host}:{port}"
