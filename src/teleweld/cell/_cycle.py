@@ -162,7 +162,8 @@ class CycleOutput:
     alarms : list of AlarmRecord
         Alarm conditions raised or cleared this cycle.
     compute_ns : int
-        How long the update took (ns).
+        How long the update took (ns), without a fit run inline (``fit_worker="inline"``,
+        the offline sessions': reported as the fit's ``fit_ms``), as the controller's own.
     """
 
     __slots__ = (
@@ -256,6 +257,7 @@ class CellCycle:
         self._warning = float(s.box.warning_margin_mm)
         self._session = 0
         self._next_due: float | None = None
+        self._inline_ns = 0
         self._events_out: list[ControllerEvent] = []
         extrapolation = s.controller.extrapolation
         self._refusal_words = RefusalContext(
@@ -283,6 +285,7 @@ class CellCycle:
     def update(self, cycle_input: CycleInput, out: CycleOutput) -> CycleOutput:
         """Run one cycle: consume ``cycle_input`` (emptied), fill ``out`` (returned)."""
         started = time.perf_counter_ns()
+        self._inline_ns = 0
         out.events.clear()
         session = cycle_input.robot_session
         if session != self._session:
@@ -315,7 +318,7 @@ class CellCycle:
         out.alarms[:] = self.alarms.changes
         out.phase = self.phase
         cycle_input.frames.clear()
-        out.compute_ns = time.perf_counter_ns() - started
+        out.compute_ns = time.perf_counter_ns() - started - self._inline_ns
         return out
 
     def close(self) -> None:
@@ -445,6 +448,7 @@ class CellCycle:
         presses += [HoldRequest(t_press, source) for source, _ in cycle_input.holds]  # wins
         self.counters.presses += len(presses)
         command = controller.step(hand, presses)
+        self._inline_ns = controller.inline_fit_ns
         out.cycle, out.t, out.state = controller.cycle, command.t, command.state
         out.command[:] = command.pose
         np.subtract(command.pose, self.start_pose, out=out.correction)

@@ -407,6 +407,14 @@ class HandoverController:
             compute_ns=time.perf_counter_ns() - started - self._inline_ns,
         )
 
+    @property
+    def inline_fit_ns(self) -> int:
+        """Time the last :meth:`step` spent fitting in the caller (``fit_worker="inline"``, ns).
+
+        Left out of that step's ``compute_ns``; 0 when it fitted nothing inline.
+        """
+        return self._inline_ns
+
     # -- one cycle, in pieces ---------------------------------------------------------------
 
     def _validate(self, hand_pose: np.ndarray | None, conditions: dict) -> np.ndarray | None:
