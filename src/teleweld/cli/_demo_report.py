@@ -46,21 +46,6 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _hand_in_robot_frame(session: Any) -> Any:
-    """The session with the hand shifted by the offset at which tracking started.
-
-    The hand lives in the input box's frame and the robot in its own, hundreds of mm apart;
-    the controller starts tracking relative to where the robot stands, so the hand plus
-    that first offset is where the robot would be had it followed the hand all along.
-    """
-    both = np.flatnonzero(np.all(np.isfinite(session.hand[:, :3]), axis=1))
-    if both.size == 0:
-        return session
-    hand = session.hand.copy()
-    hand[:, :3] += session.command[both[0], :3] - session.hand[both[0], :3]
-    return dataclasses.replace(session, hand=hand)
-
-
 def _summary(
     session: Any, log: Any, result: Any, extra: dict[str, Any], tool: tuple[float, ...]
 ) -> dict[str, Any]:
@@ -207,7 +192,7 @@ def write_demo_report(
     (output_dir / "executed.csv").unlink(missing_ok=True)  # from an earlier run
     files = [LOG_NAME, *(p.name for p in export_csv(log, output_dir))]
     plot_session(
-        _hand_in_robot_frame(session),
+        session,
         output_dir / "session.png",
         title=f"{pattern} seam in real time (teleweld demo, method "
         f"{config.controller.method}): tracking → extrapolation → back",

@@ -36,6 +36,7 @@ from teleweld.session._report import (
     STATE_COLOURS,
     plot_session,
     seam_coordinates,
+    tracked_hand,
     write_session_csv,
 )
 from teleweld.session._run import (
@@ -74,6 +75,7 @@ __all__ = [
     "seam_coordinates",
     "session_from_log",
     "simulate_welder_session",
+    "tracked_hand",
     "welder_from_log",
     "welder_metadata",
     "write_session_csv",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,13 @@ from teleweld.figures import path_and_time_axes, save_figure
 from teleweld.recording import COLUMNS
 from teleweld.session._run import SessionResult
 
-__all__ = ["STATE_COLOURS", "plot_session", "seam_coordinates", "write_session_csv"]
+__all__ = [
+    "STATE_COLOURS",
+    "plot_session",
+    "seam_coordinates",
+    "tracked_hand",
+    "write_session_csv",
+]
 
 STATE_COLOURS: dict[str, str] = {
     "tracking": "#1f77b4",
@@ -81,8 +88,42 @@ def seam_coordinates(
     return (yz - start) @ direction, (yz - start) @ normal, direction, start
 
 
+def tracked_hand(result: SessionResult) -> np.ndarray:
+    """The hand's positions where the robot put them while it first tracked the hand.
+
+    The hand lives in the input box's frame, the command in the robot's; while tracking, the
+    command is the hand plus a constant offset (Eq. 21), which the controller takes as the
+    robot rejoins the live hand, a few cycles after its first pose (so the first sample's
+    offset is not it). The offset is the median of command − hand over the first tracking
+    section; the hand plus it is where the robot would be had it followed the hand all
+    along. Orientations are left as they are.
+
+    Parameters
+    ----------
+    result : SessionResult
+        The session.
+
+    Returns
+    -------
+    ndarray, shape (N, 6)
+        The hand with x, y, z shifted by that offset (NaN rows stay NaN); unshifted when
+        no tracking cycle had a hand.
+    """
+    hand = result.hand.copy()
+    live = np.all(np.isfinite(hand[:, :3]), axis=1)
+    for section in result.sections():
+        rows = np.flatnonzero(live[section["start"] : section["end"]]) + section["start"]
+        if section["state"] == "tracking" and rows.size:
+            offset = np.median(result.command[rows, :3] - hand[rows, :3], axis=0)
+            hand[:, :3] += offset
+            break
+    return hand
+
+
 def plot_session(result: SessionResult, path: str | Path, *, title: str = "") -> None:
     """Draw the session like the paper's Fig. 8: the path coloured by state, y and z over time.
+
+    The hand is drawn where the robot would be had it followed it (:func:`tracked_hand`).
 
     Parameters
     ----------
@@ -94,6 +135,7 @@ def plot_session(result: SessionResult, path: str | Path, *, title: str = "") ->
         Figure title.
     """
     fig, plane, axes = path_and_time_axes((13, 7), 1.7)
+    result = dataclasses.replace(result, hand=tracked_hand(result))
     finite = np.all(np.isfinite(result.hand), axis=1)
     sections = result.sections()
     _seam_panel(plane, result, sections, finite)
