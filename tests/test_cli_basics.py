@@ -32,3 +32,17 @@ def test_a_file_in_an_existing_folder_is_written(tmp_path: Path) -> None:
     result = runner.invoke(app, ["simulate", "--duration", "1", "-o", str(target)])
     assert result.exit_code == 0, result.output
     assert target.is_file()
+
+
+def test_evaluate_names_every_suite_it_runs_in_its_help_and_the_readme() -> None:
+    from teleweld.evaluate import SUITES
+
+    names = [*SUITES, "real"]
+    result = runner.invoke(app, ["evaluate", "--help"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0
+    help_text = " ".join(result.output.split())
+    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    row = next(line for line in readme.splitlines() if line.startswith("| `teleweld evaluate"))
+    for name in names:
+        assert f"{name} (" in help_text, name
+        assert f"\\|{name}" in row or f"--suite {name}\\|" in row, name

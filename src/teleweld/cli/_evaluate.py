@@ -48,8 +48,9 @@ def evaluate(
     suite: Annotated[
         str,
         typer.Option(
-            help="Suite: standard (the report), quick (CI), smoke (tests), or real (recorded "
-            "human motion fetched from PyPI into the cache)."
+            help="Suite: standard (the report), quick (CI), steady (the standard cases by a "
+            "welder whose rhythm does not drift: the period's accuracy), smoke (tests), or "
+            "real (recorded human motion fetched from PyPI into the cache)."
         ),
     ] = "quick",
     seed: Annotated[int, typer.Option(help="Base seed of the synthetic welds.")] = 0,
