@@ -46,3 +46,26 @@ def test_evaluate_names_every_suite_it_runs_in_its_help_and_the_readme() -> None
     for name in names:
         assert f"{name} (" in help_text, name
         assert f"\\|{name}" in row or f"--suite {name}\\|" in row, name
+
+
+def test_outputs_written_after_a_run_are_checked_before_it(tmp_path: Path) -> None:
+    """robot-sim's -o and serve's --summary-json were written only after the run: a typo in
+    the folder cost the whole run and ended in a traceback (serve) or in "cannot talk to
+    127.0.0.1:49152" (robot-sim). They follow the rule of the other outputs now."""
+    config = tmp_path / "cell.toml"
+    config.write_text(
+        "[link]\nrsi_port = 0\npose_port = 0\nfootswitch_port = 0\ntelemetry = false\n"
+    )
+    missing = tmp_path / "no" / "such"
+    for args, target in [
+        (["robot-sim", "--duration", "1", "-o"], missing / "executed.csv"),
+        (
+            ["serve", "--config", str(config), "--duration", "1", "--summary-json"],
+            missing / "s.json",
+        ),
+    ]:
+        result = runner.invoke(app, [*args, str(target)])
+        assert result.exit_code == 2, (args, result.output)
+        assert f"cannot write {target}: the folder {missing} does not exist" in result.stderr
+        assert "Traceback" not in result.output
+    assert not (tmp_path / "no").exists()

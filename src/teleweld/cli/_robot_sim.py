@@ -18,7 +18,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, check_duration, fail
+from teleweld.cli._app import app, check_duration, ensure_writable, fail
 from teleweld.recording import POSE_COLUMNS
 from teleweld.robot import (
     DEFAULT_KINEMATIC_START_POSE,
@@ -175,6 +175,7 @@ def robot_sim(
         fail(f"{rsi_config.source}: ONLYSEND is TRUE, so the robot would read no replies")
     if not kinematics and joints is not None:
         fail("--start-joints needs --kinematics")
+    ensure_writable(output)  # before the run, not after it
     try:
         simulator = RobotSimulator(
             rsi_config,

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from teleweld.cli._app import app, check_duration, fail
+from teleweld.cli._app import app, check_duration, ensure_writable, fail
 from teleweld.robot import RsiConfigError
 from teleweld.service import (
     ConfigError,
@@ -72,6 +72,7 @@ def serve(
             typer.echo(line)
         typer.echo("configuration OK")
         return
+    ensure_writable(summary_json)  # before serving, not after a whole shift
     try:
         summary = run_service(settings, duration)
     except OSError as exc:
@@ -85,4 +86,7 @@ def serve(
         typer.echo(line)
     if summary_json is not None:
         text = json.dumps(summary.to_dict(), indent=2, default=str, allow_nan=False)
-        summary_json.write_text(text + "\n")
+        try:
+            summary_json.write_text(text + "\n")
+        except OSError as exc:
+            fail(f"cannot write {summary_json}: {exc.strerror or exc} (the summary is above)")
