@@ -69,13 +69,26 @@ def test_track_video_sends_one_datagram_per_pose(clip):
         (["--video", "/nonexistent/clip.avi"], "/nonexistent/clip.avi: no such file"),
         (["--camera", "0", "--video", "x.avi"], "either --camera or --video"),
         (["--camera", "0"], "a camera needs --calibration"),
-        (["--video", "x.avi", "--marker-mm", "0"], "marker_mm must be a finite number > 0"),
+        # the option as the user typed it, not the parameter class's field name
+        (
+            ["--video", "x.avi", "--marker-mm", "0"],
+            "error: --marker-mm must be a finite number > 0",
+        ),
+        (["--video", "x.avi", "--max-jump-mm", "-1"], "error: --max-jump-mm must be a finite"),
     ],
 )
 def test_bad_input_is_one_line(args, message):
     result = runner.invoke(app, ["track", *args])
     assert result.exit_code == 2
     assert message in result.output
+
+
+def test_a_bad_board_names_the_options_of_calibrate_camera(tmp_path):
+    result = runner.invoke(
+        app, ["calibrate-camera", "x.png", "--square-mm", "-3", "-o", str(tmp_path / "c.toml")]
+    )
+    assert result.exit_code == 2
+    assert "--marker-mm (22.0) must be > 0 and smaller than --square-mm (-3.0)" in result.output
 
 
 def test_bad_calibration_and_junk_video(clip, tmp_path):

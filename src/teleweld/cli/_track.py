@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import re
 import socket
 from pathlib import Path
 from types import ModuleType
@@ -130,7 +131,7 @@ def track(
             fps = capture.get(cv2.CAP_PROP_FPS) or math.nan
         first_t, first = next(frames)
     except (tracking.CalibrationError, tracking.VideoError, ValueError) as exc:
-        fail(str(exc))
+        fail(_as_flags(str(exc), _TRACKER_FLAGS))
     height, width = first.shape[:2]
     cal = _calibration_for(cal, calibration, width, height)
     tracker = tracking.MarkerTracker(
@@ -196,6 +197,17 @@ def _calibration_for(cal: Any, path: Path | None, width: int, height: int) -> An
         fail(f"{path}: {exc}")
 
 
+_TRACKER_FLAGS = ("marker_mm", "marker_id", "max_reprojection_px", "max_jump_mm", "max_jump_deg")
+_BOARD_FLAGS = ("squares_x", "squares_y", "square_mm", "marker_mm")
+
+
+def _as_flags(message: str, fields: tuple[str, ...]) -> str:
+    """A parameter class's message in the command line's words: ``marker_mm`` → ``--marker-mm``."""
+    for name in fields:
+        message = re.sub(rf"(?<![\w-]){name}\b", "--" + name.replace("_", "-"), message)
+    return message
+
+
 @app.command("calibrate-camera", help=_CALIBRATE_HELP)
 def calibrate_camera(
     images: Annotated[list[Path], typer.Argument(help="Board images, or one video file.")],
@@ -219,7 +231,7 @@ def calibrate_camera(
     try:
         spec = tracking.CharucoBoardSpec(squares_x, squares_y, square_mm, marker_mm, dictionary)
     except ValueError as exc:
-        fail(str(exc))
+        fail(_as_flags(str(exc), _BOARD_FLAGS))
     views = []
     if len(images) == 1 and images[0].suffix.lower() in (".avi", ".mp4", ".mkv", ".mov"):
         try:
