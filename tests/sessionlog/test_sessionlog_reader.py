@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -122,6 +123,13 @@ def test_cli_export(written_log, tmp_path):
     assert result.exit_code == 0, result.output
     assert (tmp_path / "out" / "session.csv").exists()
     assert "15000 cycles" in result.output
+    # every table it wrote is named where a user looks: --help and the README's row
+    tables = sorted(p.stem for p in (tmp_path / "out").glob("*.csv"))
+    helped = " ".join(CliRunner().invoke(app, ["export", "--help"]).output.split())
+    readme = (Path(__file__).parents[2] / "README.md").read_text(encoding="utf-8")
+    row = next(line for line in readme.splitlines() if line.startswith("| `teleweld export"))
+    for table in tables:
+        assert table in helped and table in row, table
 
 
 def test_cli_export_names_a_bad_file(tmp_path):

@@ -22,8 +22,9 @@ def export(
 ) -> None:
     """Export a session log as CSV tables.
 
-    session.csv (t,x,y,z,a,b,c of the command, state, hand), cycles.csv, frames.csv (a
-    recording of the raw frames), presses, events, alarms, fits and diagnostics.
+    session.csv (t,x,y,z,a,b,c of the command, state, hand), cycles.csv (margin, compute
+    time, velocities), frames.csv (a recording of the raw frames), presses, events,
+    alarms, link (what the robot link reported), fits and diagnostics.
     """
     ensure_writable(csv, directory=True)
     try:
