@@ -242,6 +242,35 @@ def test_50_hz_recording_is_resampled(files, tmp_path):
     assert summary["axes"]["z"]["residual_rms_mm"] == pytest.approx(SIGMA_Z, rel=0.1)
 
 
+def test_a_gap_inside_the_fit_window_is_named_and_a_50_hz_camera_is_none(files, tmp_path):
+    """A second without samples inside the window was bridged silently ("resampled from
+    250.0 Hz to 250 Hz"); a 50 Hz recording's 20 ms steps, or a dropped frame, are no gap."""
+    teleweld = ("--method", "teleweld")  # the gap check is the command's, whatever the method
+    t = uniform_times(250.0, DURATION)
+    keep = (t <= 20.0) | (t >= 21.0)  # no sample strictly between 20 and 21 s
+    gap = tmp_path / "gap.csv"
+    write_recording(gap, t[keep], make_poses(t)[keep])
+    result = run(gap, "-o", tmp_path / "out.csv", *teleweld)
+    assert result.exit_code == 0, result.output
+    assert "has no sample for 1.000 s inside the fit window (t=20 to 21 s)" in stderr_of(result)
+    assert "interpolated onto the 250 Hz grid where it has no sample" in result.stdout
+    summary = json_summary(run(gap, "-o", tmp_path / "out.csv", "--json", *teleweld))
+    assert summary["gaps_s"] == [[pytest.approx(20.0), pytest.approx(21.0)]]
+    assert (
+        json_summary(run(gap, "-o", tmp_path / "o.csv", "--at", 19.0, "--json", *teleweld))[
+            "gaps_s"
+        ]
+        == []
+    )
+    t50 = uniform_times(50.0, DURATION)
+    dropped = np.ones(t50.size, dtype=bool)
+    dropped[[1000, 1200, 1201]] = False  # one and two lost frames: 40 and 60 ms
+    camera = tmp_path / "camera.csv"
+    write_recording(camera, t50[dropped], make_poses(t50)[dropped])
+    summary = json_summary(run(camera, "-o", tmp_path / "out.csv", "--json", *teleweld))
+    assert summary["gaps_s"] == [] and summary["resampled"] is True
+
+
 def test_text_summary_and_plot(files, tmp_path):
     figure = tmp_path / "fig.png"
     result = run(files["rec"], "-o", tmp_path / "out.csv", "--plot", figure, "--duration", 3)

@@ -19,7 +19,40 @@ from teleweld.extrapolation import (
 )
 from teleweld.recording import RecordingError, read_recording, uniform_window, write_recording
 
-__all__ = ["extrapolate"]
+__all__ = ["extrapolate", "window_gaps"]
+
+_MAX_DROPOUT_S = 0.1
+"""The longest pause between samples taken as no gap: the cell's own (``[filter]
+max_dropout_s``), after which it takes the hand as lost."""
+
+
+def window_gaps(t: np.ndarray, start: float, end: float) -> list[list[float]]:
+    """The pauses longer than :data:`_MAX_DROPOUT_S` between samples within a fit window.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        The recording's sample times (s), increasing.
+    start, end : float
+        The fit window (s).
+
+    Returns
+    -------
+    list of [float, float]
+        Each gap's last sample before it and first after it (s), in order.
+    """
+    t = np.asarray(t, dtype=float)
+    lo = max(int(np.searchsorted(t, start, side="right")) - 1, 0)
+    hi = int(np.searchsorted(t, end, side="left"))
+    inside = t[lo : hi + 1]
+    wide = np.flatnonzero(np.diff(inside) > _MAX_DROPOUT_S + 1e-9)
+    return [[float(inside[i]), float(inside[i + 1])] for i in wide]
+
+
+def _resampled_words(source_hz: float | None, grid_hz: float) -> str:
+    if source_hz is not None and abs(source_hz / grid_hz - 1.0) > 0.01:
+        return f"recording resampled from {source_hz:.1f} Hz to {grid_hz:g} Hz"
+    return f"recording interpolated onto the {grid_hz:g} Hz grid where it has no sample on it"
 
 
 @app.command()
@@ -76,6 +109,14 @@ def extrapolate(
         )
     except RecordingError as exc:
         fail(str(exc))
+    gaps = window_gaps(rec.t, float(t_window[0]), float(end))
+    for start, stop in gaps:
+        typer.echo(
+            f"warning: {recording} has no sample for {stop - start:.3f} s inside the fit window "
+            f"(t={start:g} to {stop:g} s): the fit sees a spline across it, not the hand's "
+            f"motion (the cell takes a hand as lost after {_MAX_DROPOUT_S:g} s without a pose)",
+            err=True,
+        )
     if round(duration / params.sample_time) < 1:
         fail(f"--duration {duration:g} s is shorter than one sample ({params.sample_time:g} s)")
     try:
@@ -101,6 +142,7 @@ def extrapolate(
             "samples": int(k.size),
             "source_rate_hz": source_rate,
             "resampled": bool(resampled),
+            "gaps_s": gaps,
         }
     )
     if plot is not None:
@@ -114,9 +156,7 @@ def extrapolate(
         return
     lines = [f"mode: {summary['mode']} (method {method}), activation at t={end:g} s"]
     if resampled:
-        lines.append(
-            f"recording resampled from {source_rate:.1f} Hz to {1 / params.sample_time:g} Hz"
-        )
+        lines.append(_resampled_words(source_rate, 1 / params.sample_time))
     for name, axis in summary["axes"].items():
         period = "-" if axis["period_s"] is None else f"{axis['period_s']:.3f} s"
         lines.append(
