@@ -193,6 +193,20 @@ def test_serve_check_bad_config_prints_one_error_line(tmp_path):
     assert len(errors) == 1 and "[filter]" in errors[0] and "max_dropuot_s" in errors[0]
 
 
+def test_serve_check_refuses_a_host_the_service_could_not_bind(tmp_path):
+    """``.invalid`` never resolves (RFC 6761); --check said "configuration OK" for it, and
+    serve then failed with "is another service running?"."""
+    path = tmp_path / "host.toml"
+    path.write_text('[link]\nrsi_host = "robot-nic.invalid"\n', encoding="utf-8")
+    result = runner.invoke(app, ["serve", "--check", "--config", str(path)])
+    assert result.exit_code == 2
+    assert "configuration OK" not in result.output
+    assert f"{path}: [link] rsi_host 'robot-nic.invalid' does not resolve" in result.output
+    run = runner.invoke(app, ["serve", "--config", str(path), "--duration", "1"])
+    assert run.exit_code == 2
+    assert "another service running" not in run.output and "spelled right" in run.output
+
+
 # -- wire messages ---------------------------------------------------------------------------
 
 

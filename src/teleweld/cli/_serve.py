@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
 import json
+import socket
 from pathlib import Path
 from typing import Annotated
 
@@ -70,6 +72,7 @@ def serve(
     if check:
         for line in lines:
             typer.echo(line)
+        _check_hosts(settings)
         typer.echo("configuration OK")
         return
     ensure_writable(summary_json)  # before serving, not after a whole shift
@@ -80,7 +83,7 @@ def serve(
         fail(
             f"cannot open the service's sockets (RSI {link.rsi_host}:{link.rsi_port}, pose "
             f"{link.pose_host}:{link.pose_port}, footswitch {link.footswitch_host}:"
-            f"{link.footswitch_port}): {exc}; is another service running?"
+            f"{link.footswitch_port}): {exc}; {_bind_hint(exc)}"
         )
     for line in summary.lines():
         typer.echo(line)
@@ -90,3 +93,26 @@ def serve(
             summary_json.write_text(text + "\n")
         except OSError as exc:
             fail(f"cannot write {summary_json}: {exc.strerror or exc} (the summary is above)")
+
+
+def _check_hosts(settings: ServiceConfig) -> None:
+    """Fail if a [link] host does not resolve: serve could not bind or send to it."""
+    link = settings.link
+    for name in ("rsi", "pose", "footswitch", "telemetry"):
+        host = getattr(link, f"{name}_host")
+        try:
+            socket.getaddrinfo(host, None, type=socket.SOCK_DGRAM)
+        except (OSError, UnicodeError) as exc:
+            reason = getattr(exc, "strerror", None) or exc
+            fail(f"{settings.source}: [link] {name}_host {host!r} does not resolve ({reason})")
+
+
+def _bind_hint(exc: OSError) -> str:
+    """What to look at when the service's sockets cannot be opened."""
+    if exc.errno == errno.EADDRINUSE:
+        return "is another service running (or another program on that port)?"
+    if exc.errno == errno.EADDRNOTAVAIL:
+        return "is that host an address of this machine?"
+    if isinstance(exc, socket.gaierror):
+        return "is the host's name spelled right ([link] *_host)?"
+    return "check [link] in the configuration"
