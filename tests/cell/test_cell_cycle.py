@@ -54,6 +54,16 @@ def test_start_up_is_phases_not_alarms():
     cycle.close()
 
 
+def test_the_start_pose_is_said_as_the_robot_reported_it_without_minus_zero():
+    """A forward kinematics' y of -0.0 or -3e-13 read "robot at 445, -0, 700" in the demo."""
+    cycle = CellCycle(settings())
+    reported = (445.0, -0.0, 699.99999999997, 180.0, -3e-13, 180.0)
+    records = run(cycle, 2, robot_pose=reported)
+    cycle.close()
+    (phase,) = [e for r in records for e in r[3] if e.kind is EventKind.PHASE]
+    assert phase.message == "waiting-for-camera: robot at 445, 0, 700, 180, 0, 180"
+
+
 def test_a_silent_pose_source_is_one_watchdog_alarm_raised_then_cleared():
     cycle = CellCycle(settings(watchdog_timeout_s=0.1))
     records = run(cycle, 500, frames_until=1.0)  # frames stop after 1 s, cycles go on to 2 s

@@ -515,4 +515,5 @@ class CellCycle:
 
 
 def _text(pose: np.ndarray) -> str:
-    return ", ".join(f"{v:g}" for v in pose)
+    """A pose in words, to RSI's 4 digits: no "-0" or "-1e-09" for a coordinate at zero."""
+    return ", ".join(f"{round(float(v), 4) + 0.0:g}" for v in pose)
