@@ -137,11 +137,13 @@ class SessionResult:
         """Shape error (% of the width) of the commanded path in each section.
 
         One period of the command in the section (travel removed, measured from the command
-        itself, skipping its first second) against the welder's true figure at the middle of
-        the section, after the best phase alignment (``teleweld.evaluate.shape_error``). None
-        where there is no ground truth, no pattern, or the section is shorter than 4 s.
+        itself, skipping its first ``teleweld.evaluate.SETTLE_S`` = 2.5 s, the transition onto
+        the model) against the welder's true figure at the middle of the section, after the
+        best phase alignment (``teleweld.evaluate.shape_error``). None where there is no
+        ground truth, no pattern, or the section is shorter than twice that (5 s: the
+        25 s demo's extrapolation of 4.8 s has none).
         """
-        from teleweld.evaluate import analyse_output, shape_error, truth_at_activation
+        from teleweld.evaluate import SETTLE_S, analyse_output, shape_error, truth_at_activation
 
         out: list[float | None] = []
         for section in self.sections():
@@ -149,7 +151,7 @@ class SessionResult:
             if self.weld is None or not self.weld.pattern.is_periodic:
                 out.append(None)
                 continue
-            if length * self.sample_time < 4.0:
+            if length * self.sample_time < 2 * SETTLE_S:
                 out.append(None)
                 continue
             middle = min((section["start"] + section["end"]) // 2, self.weld.t.size - 1)
