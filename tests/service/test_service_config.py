@@ -184,6 +184,25 @@ def test_serve_check_on_the_example_exits_0():
     assert default.exit_code == 0
 
 
+def test_checking_a_config_warns_nothing_the_check_itself_says(caplog):
+    """serve printed "RSI reply: no value from teleweld for DEF_EStr…" three times at every
+    start (parse, describe, link), session --config and robot-sim --cell-config twice."""
+    import logging
+
+    from teleweld.robot import RsiResponder, find_correction
+
+    with caplog.at_level(logging.WARNING, logger="teleweld.robot._rsi"):
+        config = load_config(example_config_path())
+        lines = describe_config(config)
+        assert [r.getMessage() for r in caplog.records] == []
+        rsi_config = config.rsi.load()  # the link the service opens still says it, once
+        RsiResponder(rsi_config, limits=config.rsi.limits, correction=find_correction(rsi_config))
+    assert any(line.startswith("RSI reply elements defaulted: DEF_EStr") for line in lines)
+    assert [r.getMessage()[:38] for r in caplog.records] == [
+        "RSI reply: no value from teleweld for "
+    ]
+
+
 def test_serve_check_bad_config_prints_one_error_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text("[filter]\nmax_dropuot_s = 0.2\n", encoding="utf-8")

@@ -42,11 +42,13 @@ here. ``src/teleweld/service/data/cell.toml`` lists every key with its default.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import ipaddress
+import logging
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -656,14 +658,15 @@ def _rsi_section(table: Mapping[str, Any], source: str, base: Path | None) -> Rs
     settings = _build(RsiSettings, kwargs, "rsi", source)
     try:
         rsi_config = settings.load()
-        RsiResponder(
-            rsi_config,
-            limits=settings.limits,
-            mode=settings.mode,  # type: ignore[arg-type]
-            precision=settings.precision,
-            values=dict(settings.values),
-            correction=find_correction(rsi_config),
-        )
+        with _no_reply_warnings():  # a check: the service's own link says it, once
+            RsiResponder(
+                rsi_config,
+                limits=settings.limits,
+                mode=settings.mode,  # type: ignore[arg-type]
+                precision=settings.precision,
+                values=dict(settings.values),
+                correction=find_correction(rsi_config),
+            )
     except (RsiConfigError, OSError) as exc:
         raise ConfigError(f"{source}: [rsi] config: {exc}") from None
     except ValueError as exc:
@@ -835,19 +838,38 @@ def _fmt(values: tuple[float, ...]) -> str:
     return ", ".join(f"{v:g}" for v in values)
 
 
+@contextlib.contextmanager
+def _no_reply_warnings() -> Iterator[None]:
+    """Hold back the RSI reply builder's warnings while a configuration is only checked.
+
+    Parsing and describing a configuration each build a responder to validate it; the
+    builder's warning (reply elements sent at their defaults) came out twice before serve's
+    own link said it a third time, and in ``session``/``robot-sim --cell-config``, which
+    send no reply at all.
+    """
+    logger = logging.getLogger("teleweld.robot._rsi")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
 def describe_config(config: ServiceConfig) -> list[str]:
     """What a service with this configuration would do, one line per fact (``--check``)."""
     link, rsi, c = config.link, config.rsi, config.controller
     rsi_config = rsi.load()
     element = find_correction(rsi_config)
-    responder = RsiResponder(
-        rsi_config,
-        limits=rsi.limits,
-        mode=rsi.mode,  # type: ignore[arg-type]
-        precision=rsi.precision,
-        values=dict(rsi.values),
-        correction=element,
-    )
+    with _no_reply_warnings():  # its "RSI reply elements defaulted" line says it
+        responder = RsiResponder(
+            rsi_config,
+            limits=rsi.limits,
+            mode=rsi.mode,  # type: ignore[arg-type]
+            precision=rsi.precision,
+            values=dict(rsi.values),
+            correction=element,
+        )
     p = c.extrapolation
     start = rsi.start_pose if isinstance(rsi.start_pose, str) else _fmt(rsi.start_pose)
     lines = [
