@@ -6,6 +6,8 @@ Inputs are closed-form (a hand standing still or moving at a constant speed, fra
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -62,6 +64,34 @@ def test_the_start_pose_is_said_as_the_robot_reported_it_without_minus_zero():
     cycle.close()
     (phase,) = [e for r in records for e in r[3] if e.kind is EventKind.PHASE]
     assert phase.message == "waiting-for-camera: robot at 445, 0, 700, 180, 0, 180"
+
+
+def test_a_stall_of_the_robot_holds_the_hand_without_calling_the_camera_silent():
+    """The robot's packets stop for 200 ms while the camera goes on at 50 Hz; at the next
+    packet the queued frames arrive at once and the filter (stale after 100 ms on the
+    cell's clock) holds. The alarm said "pose source silent for 0 ms"."""
+    cycle = CellCycle(settings())
+    cycle_input, out = CycleInput(), CycleOutput()
+    taken = iter(np.arange(1, 200) * 0.02)
+    frame = next(taken)
+    messages = []
+    for k in range(1, 500):
+        t = k * DT
+        if 1.0 <= t < 1.2:
+            continue  # no packet: no cycle
+        while frame <= t + 1e-9:
+            cycle_input.add_frame(frame, t, HAND)
+            frame = next(taken)
+        cycle_input.t, cycle_input.robot_pose = t, START
+        cycle.update(cycle_input, out)
+        messages += [a.message for a in out.alarms if a.active and a.kind is AlarmKind.WATCHDOG]
+    cycle.close()
+    (message,) = messages
+    assert "silent" not in message
+    old = re.match(r"no usable pose frame: the newest is (\d+) ms old on the cell's clock", message)
+    assert old is not None, message
+    assert 100 < int(old[1]) <= 200, message  # stale after 100 ms; the stall was 200 ms
+    assert "(the last arrived 0 ms ago): the robot holds" in message
 
 
 def test_a_silent_pose_source_is_one_watchdog_alarm_raised_then_cleared():

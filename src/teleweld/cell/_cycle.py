@@ -26,6 +26,7 @@ What one update does, in order:
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 
@@ -401,13 +402,7 @@ class CellCycle:
             watchdog = True  # the same condition until the hand is usable again
         usable = usable_status and not watchdog
         if watchdog and self.phase is CellPhase.RUNNING:
-            if last is None:
-                message = f"no pose frame received: {self._what_the_robot_does()}"
-            else:
-                message = (
-                    f"pose source silent for {1e3 * (t - last):.0f} ms: "
-                    f"{self._what_the_robot_does()}"
-                )
+            message = f"{_why_no_hand(last, t, filtered)}: {self._what_the_robot_does()}"
             self.alarms.raise_alarm(AlarmKind.WATCHDOG, message)
         self._watchdog = watchdog
         out.watchdog = watchdog
@@ -512,6 +507,29 @@ class CellCycle:
                 {"from": before.value, "to": phase.value},
             )
         )
+
+
+def _why_no_hand(last: float | None, t: float, filtered: FilterOutput) -> str:
+    """Why the watchdog holds the hand: no frame yet, none for a while, or only old ones.
+
+    A frame may have arrived just now while the filter is stale: on the cell's clock the
+    newest frame is older than its ``max_dropout_s`` (or stamped ahead of the clock), as
+    after a stall of the robot's packets or frames that the camera PC delivers late. The
+    alarm said "pose source silent for 0 ms" then.
+    """
+    if last is None:
+        return "no pose frame received"
+    age = filtered.frame_age_s
+    if filtered.status is FilterStatus.STALE and math.isfinite(age) and (age < 0 or t - last < age):
+        if age < 0:
+            newest = f"stamped {-1e3 * age:.0f} ms ahead of the cell's clock"
+        else:
+            newest = f"{1e3 * age:.0f} ms old on the cell's clock"
+        return (
+            f"no usable pose frame: the newest is {newest} (the last arrived "
+            f"{1e3 * (t - last):.0f} ms ago)"
+        )
+    return f"pose source silent for {1e3 * (t - last):.0f} ms"
 
 
 def _text(pose: np.ndarray) -> str:
