@@ -407,11 +407,12 @@ def test_at_outside_the_recording(files, tmp_path, at):
     )
 
 
-@pytest.mark.parametrize("duration", ["-1", "0", "nan"])
-def test_duration_must_be_positive(files, tmp_path, duration):
+@pytest.mark.parametrize("duration", ["-1", "0", "nan", "1e9"])
+def test_duration_must_be_positive_and_at_most_an_hour(files, tmp_path, duration):
+    # 1e9 s asked numpy for 1.8 TiB and ended in a MemoryError traceback
     assert_clean_failure(
         run(files["rec"], "-o", tmp_path / "out.csv", "--duration", duration),
-        ["--duration must be a number of seconds > 0"],
+        ["--duration must be in (0, 3600] s"],
     )
 
 
@@ -425,7 +426,11 @@ def test_unknown_method(files, tmp_path):
 def test_bad_threshold(files, tmp_path):
     assert_clean_failure(
         run(files["rec"], "-o", tmp_path / "out.csv", "--threshold", "-1"),
-        ["tremor_threshold_mm must be in [0, 1000]"],
+        ["--threshold must be in [0, 1000]"],  # the option, not the parameter's field name
+    )
+    assert_clean_failure(
+        run(files["rec"], "-o", tmp_path / "out.csv", "--fit-window", "0"),
+        ["--fit-window must be in (0, 3600]"],
     )
 
 

@@ -21,6 +21,9 @@ from teleweld.recording import RecordingError, read_recording, uniform_window, w
 
 __all__ = ["extrapolate", "window_gaps"]
 
+_MAX_DURATION_S = 3600.0
+"""The longest extrapolation written (s): an hour, 900,000 samples."""
+
 _MAX_DROPOUT_S = 0.1
 """The longest pause between samples taken as no gap: the cell's own (``[filter]
 max_dropout_s``), after which it takes the hand as lost."""
@@ -88,7 +91,7 @@ def extrapolate(
     OUT.csv has the recording's header and starts with the first sample after T. Bad input
     prints one line on stderr and exits with code 2.
     """
-    check_duration(duration)
+    check_duration(duration, _MAX_DURATION_S)
     if at is not None and np.isnan(at):
         fail("--at must be a time in seconds, got nan")
     if method not in METHODS:
@@ -99,8 +102,9 @@ def extrapolate(
         fail(f"--axes must be yz or xyz, got {axes!r}")
     try:
         params = ExtrapolationParams(tremor_threshold_mm=threshold, fit_window_s=fit_window)
-    except ValueError as exc:
-        fail(str(exc))
+    except ValueError as exc:  # in the options' words
+        words = str(exc).replace("tremor_threshold_mm", "--threshold")
+        fail(words.replace("fit_window_s", "--fit-window"))
     try:
         rec = read_recording(recording)
         end = rec.t[-1] if at is None else at
