@@ -69,3 +69,19 @@ def test_outputs_written_after_a_run_are_checked_before_it(tmp_path: Path) -> No
         assert f"cannot write {target}: the folder {missing} does not exist" in result.stderr
         assert "Traceback" not in result.output
     assert not (tmp_path / "no").exists()
+
+
+def test_robot_sim_says_when_nothing_answered_at_all() -> None:
+    """A robot simulator started before (or without) serve stopped after 100 late replies
+    and left the integrator to guess; truth: a socket bound on the port that never replies."""
+    import socket
+
+    silent = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    silent.bind(("127.0.0.1", 0))
+    port = silent.getsockname()[1]
+    try:
+        result = runner.invoke(app, ["robot-sim", "--port", str(port), "--duration", "1"])
+    finally:
+        silent.close()
+    assert result.exit_code == 1, result.output
+    assert f"no reply at all from 127.0.0.1:{port}: is teleweld serve running" in result.stderr

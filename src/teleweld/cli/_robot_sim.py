@@ -236,6 +236,14 @@ def tool_from_options(
 
 def _print_result(result: SimulationResult, simulator: RobotSimulator, output: Path | None) -> None:
     typer.echo(result.message)
+    if result.cycles and not (
+        result.on_time or result.stale or result.malformed or result.mismatched
+    ):
+        typer.echo(
+            f"no reply at all from {simulator.host}:{simulator.port}: is teleweld serve running "
+            "there (its [link] rsi_port), and not locked to another robot?",
+            err=True,
+        )
     typer.echo(
         f"replies on time {result.on_time}, late {result.late}, stale {result.stale}, "
         f"malformed {result.malformed}, mismatched {result.mismatched}, "
