@@ -184,6 +184,25 @@ def test_serve_check_on_the_example_exits_0():
     assert default.exit_code == 0
 
 
+def test_checking_a_config_warns_nothing_the_check_itself_says(caplog):
+    """serve printed "RSI reply: no value from teleweld for DEF_EStr…" three times at every
+    start (parse, describe, link), session --config and robot-sim --cell-config twice."""
+    import logging
+
+    from teleweld.robot import RsiResponder, find_correction
+
+    with caplog.at_level(logging.WARNING, logger="teleweld.robot._rsi"):
+        config = load_config(example_config_path())
+        lines = describe_config(config)
+        assert [r.getMessage() for r in caplog.records] == []
+        rsi_config = config.rsi.load()  # the link the service opens still says it, once
+        RsiResponder(rsi_config, limits=config.rsi.limits, correction=find_correction(rsi_config))
+    assert any(line.startswith("RSI reply elements defaulted: DEF_EStr") for line in lines)
+    assert [r.getMessage()[:38] for r in caplog.records] == [
+        "RSI reply: no value from teleweld for "
+    ]
+
+
 def test_serve_check_bad_config_prints_one_error_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text("[filter]\nmax_dropuot_s = 0.2\n", encoding="utf-8")
@@ -191,6 +210,20 @@ def test_serve_check_bad_config_prints_one_error_line(tmp_path):
     assert result.exit_code == 2
     errors = [line for line in result.output.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and "[filter]" in errors[0] and "max_dropuot_s" in errors[0]
+
+
+def test_serve_check_refuses_a_host_the_service_could_not_bind(tmp_path):
+    """``.invalid`` never resolves (RFC 6761); --check said "configuration OK" for it, and
+    serve then failed with "is another service running?"."""
+    path = tmp_path / "host.toml"
+    path.write_text('[link]\nrsi_host = "robot-nic.invalid"\n', encoding="utf-8")
+    result = runner.invoke(app, ["serve", "--check", "--config", str(path)])
+    assert result.exit_code == 2
+    assert "configuration OK" not in result.output
+    assert f"{path}: [link] rsi_host 'robot-nic.invalid' does not resolve" in result.output
+    run = runner.invoke(app, ["serve", "--config", str(path), "--duration", "1"])
+    assert run.exit_code == 2
+    assert "another service running" not in run.output and "spelled right" in run.output
 
 
 # -- wire messages ---------------------------------------------------------------------------

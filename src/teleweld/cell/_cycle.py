@@ -26,6 +26,7 @@ What one update does, in order:
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 
@@ -165,7 +166,8 @@ class CycleOutput:
     alarms : list of AlarmRecord
         Alarm conditions raised or cleared this cycle.
     compute_ns : int
-        How long the update took (ns).
+        How long the update took (ns), without a fit run inline (``fit_worker="inline"``,
+        the offline sessions': reported as the fit's ``fit_ms``), as the controller's own.
     """
 
     __slots__ = (
@@ -259,6 +261,7 @@ class CellCycle:
         self._warning = float(s.box.warning_margin_mm)
         self._session = 0
         self._next_due: float | None = None
+        self._inline_ns = 0
         self._events_out: list[ControllerEvent] = []
         extrapolation = s.controller.extrapolation
         self._refusal_words = RefusalContext(
@@ -286,6 +289,7 @@ class CellCycle:
     def update(self, cycle_input: CycleInput, out: CycleOutput) -> CycleOutput:
         """Run one cycle: consume ``cycle_input`` (emptied), fill ``out`` (returned)."""
         started = time.perf_counter_ns()
+        self._inline_ns = 0
         out.events.clear()
         session = cycle_input.robot_session
         if session != self._session:
@@ -318,7 +322,7 @@ class CellCycle:
         out.alarms[:] = self.alarms.changes
         out.phase = self.phase
         cycle_input.frames.clear()
-        out.compute_ns = time.perf_counter_ns() - started
+        out.compute_ns = time.perf_counter_ns() - started - self._inline_ns
         return out
 
     def close(self) -> None:
@@ -401,13 +405,7 @@ class CellCycle:
             watchdog = True  # the same condition until the hand is usable again
         usable = usable_status and not watchdog
         if watchdog and self.phase is CellPhase.RUNNING:
-            if last is None:
-                message = f"no pose frame received: {self._what_the_robot_does()}"
-            else:
-                message = (
-                    f"pose source silent for {1e3 * (t - last):.0f} ms: "
-                    f"{self._what_the_robot_does()}"
-                )
+            message = f"{_why_no_hand(last, t, filtered)}: {self._what_the_robot_does()}"
             self.alarms.raise_alarm(AlarmKind.WATCHDOG, message)
         self._watchdog = watchdog
         out.watchdog = watchdog
@@ -448,6 +446,7 @@ class CellCycle:
         presses += [HoldRequest(t_press, s, a) for s, _, a in cycle_input.holds]  # wins
         self.counters.presses += len(presses)
         command = controller.step(hand, presses)
+        self._inline_ns = controller.inline_fit_ns
         out.cycle, out.t, out.state = controller.cycle, command.t, command.state
         out.command[:] = command.pose
         np.subtract(command.pose, self.start_pose, out=out.correction)
@@ -513,5 +512,29 @@ class CellCycle:
         )
 
 
+def _why_no_hand(last: float | None, t: float, filtered: FilterOutput) -> str:
+    """Why the watchdog holds the hand: no frame yet, none for a while, or only old ones.
+
+    A frame may have arrived just now while the filter is stale: on the cell's clock the
+    newest frame is older than its ``max_dropout_s`` (or stamped ahead of the clock), as
+    after a stall of the robot's packets or frames that the camera PC delivers late. The
+    alarm said "pose source silent for 0 ms" then.
+    """
+    if last is None:
+        return "no pose frame received"
+    age = filtered.frame_age_s
+    if filtered.status is FilterStatus.STALE and math.isfinite(age) and (age < 0 or t - last < age):
+        if age < 0:
+            newest = f"stamped {-1e3 * age:.0f} ms ahead of the cell's clock"
+        else:
+            newest = f"{1e3 * age:.0f} ms old on the cell's clock"
+        return (
+            f"no usable pose frame: the newest is {newest} (the last arrived "
+            f"{1e3 * (t - last):.0f} ms ago)"
+        )
+    return f"pose source silent for {1e3 * (t - last):.0f} ms"
+
+
 def _text(pose: np.ndarray) -> str:
-    return ", ".join(f"{v:g}" for v in pose)
+    """A pose in words, to RSI's 4 digits: no "-0" or "-1e-09" for a coordinate at zero."""
+    return ", ".join(f"{round(float(v), 4) + 0.0:g}" for v in pose)

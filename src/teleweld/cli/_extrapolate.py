@@ -19,7 +19,43 @@ from teleweld.extrapolation import (
 )
 from teleweld.recording import RecordingError, read_recording, uniform_window, write_recording
 
-__all__ = ["extrapolate"]
+__all__ = ["extrapolate", "window_gaps"]
+
+_MAX_DURATION_S = 3600.0
+"""The longest extrapolation written (s): an hour, 900,000 samples."""
+
+_MAX_DROPOUT_S = 0.1
+"""The longest pause between samples taken as no gap: the cell's own (``[filter]
+max_dropout_s``), after which it takes the hand as lost."""
+
+
+def window_gaps(t: np.ndarray, start: float, end: float) -> list[list[float]]:
+    """The pauses longer than :data:`_MAX_DROPOUT_S` between samples within a fit window.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        The recording's sample times (s), increasing.
+    start, end : float
+        The fit window (s).
+
+    Returns
+    -------
+    list of [float, float]
+        Each gap's last sample before it and first after it (s), in order.
+    """
+    t = np.asarray(t, dtype=float)
+    lo = max(int(np.searchsorted(t, start, side="right")) - 1, 0)
+    hi = int(np.searchsorted(t, end, side="left"))
+    inside = t[lo : hi + 1]
+    wide = np.flatnonzero(np.diff(inside) > _MAX_DROPOUT_S + 1e-9)
+    return [[float(inside[i]), float(inside[i + 1])] for i in wide]
+
+
+def _resampled_words(source_hz: float | None, grid_hz: float) -> str:
+    if source_hz is not None and abs(source_hz / grid_hz - 1.0) > 0.01:
+        return f"recording resampled from {source_hz:.1f} Hz to {grid_hz:g} Hz"
+    return f"recording interpolated onto the {grid_hz:g} Hz grid where it has no sample on it"
 
 
 @app.command()
@@ -55,7 +91,7 @@ def extrapolate(
     OUT.csv has the recording's header and starts with the first sample after T. Bad input
     prints one line on stderr and exits with code 2.
     """
-    check_duration(duration)
+    check_duration(duration, _MAX_DURATION_S)
     if at is not None and np.isnan(at):
         fail("--at must be a time in seconds, got nan")
     if method not in METHODS:
@@ -66,8 +102,9 @@ def extrapolate(
         fail(f"--axes must be yz or xyz, got {axes!r}")
     try:
         params = ExtrapolationParams(tremor_threshold_mm=threshold, fit_window_s=fit_window)
-    except ValueError as exc:
-        fail(str(exc))
+    except ValueError as exc:  # in the options' words
+        words = str(exc).replace("tremor_threshold_mm", "--threshold")
+        fail(words.replace("fit_window_s", "--fit-window"))
     try:
         rec = read_recording(recording)
         end = rec.t[-1] if at is None else at
@@ -76,6 +113,14 @@ def extrapolate(
         )
     except RecordingError as exc:
         fail(str(exc))
+    gaps = window_gaps(rec.t, float(t_window[0]), float(end))
+    for start, stop in gaps:
+        typer.echo(
+            f"warning: {recording} has no sample for {stop - start:.3f} s inside the fit window "
+            f"(t={start:g} to {stop:g} s): the fit sees a spline across it, not the hand's "
+            f"motion (the cell takes a hand as lost after {_MAX_DROPOUT_S:g} s without a pose)",
+            err=True,
+        )
     if round(duration / params.sample_time) < 1:
         fail(f"--duration {duration:g} s is shorter than one sample ({params.sample_time:g} s)")
     try:
@@ -101,6 +146,7 @@ def extrapolate(
             "samples": int(k.size),
             "source_rate_hz": source_rate,
             "resampled": bool(resampled),
+            "gaps_s": gaps,
         }
     )
     if plot is not None:
@@ -114,9 +160,7 @@ def extrapolate(
         return
     lines = [f"mode: {summary['mode']} (method {method}), activation at t={end:g} s"]
     if resampled:
-        lines.append(
-            f"recording resampled from {source_rate:.1f} Hz to {1 / params.sample_time:g} Hz"
-        )
+        lines.append(_resampled_words(source_rate, 1 / params.sample_time))
     for name, axis in summary["axes"].items():
         period = "-" if axis["period_s"] is None else f"{axis['period_s']:.3f} s"
         lines.append(

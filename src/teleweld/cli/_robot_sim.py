@@ -18,7 +18,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from teleweld.cli._app import app, check_duration, fail
+from teleweld.cli._app import app, check_duration, ensure_writable, fail
 from teleweld.recording import POSE_COLUMNS
 from teleweld.robot import (
     DEFAULT_KINEMATIC_START_POSE,
@@ -175,6 +175,7 @@ def robot_sim(
         fail(f"{rsi_config.source}: ONLYSEND is TRUE, so the robot would read no replies")
     if not kinematics and joints is not None:
         fail("--start-joints needs --kinematics")
+    ensure_writable(output)  # before the run, not after it
     try:
         simulator = RobotSimulator(
             rsi_config,
@@ -235,6 +236,14 @@ def tool_from_options(
 
 def _print_result(result: SimulationResult, simulator: RobotSimulator, output: Path | None) -> None:
     typer.echo(result.message)
+    if result.cycles and not (
+        result.on_time or result.stale or result.malformed or result.mismatched
+    ):
+        typer.echo(
+            f"no reply at all from {simulator.host}:{simulator.port}: is teleweld serve running "
+            "there (its [link] rsi_port), and not locked to another robot?",
+            err=True,
+        )
     typer.echo(
         f"replies on time {result.on_time}, late {result.late}, stale {result.stale}, "
         f"malformed {result.malformed}, mismatched {result.mismatched}, "

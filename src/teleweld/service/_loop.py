@@ -147,7 +147,9 @@ class ServiceSummary:
         records ``dropped`` (full queue or failed writer) and ``rejected``, the queue's
         ``high_water``; empty without a log.
     robot : dict
-        The robot link's session facts: the locked robot, the correction element, sessions,
+        The robot link's session facts: the locked robot (``robot``; None when none is
+        locked at the end, and then ``released``: the one its silence released, if any),
+        the correction element, sessions,
         IPOC step, measured cycle (ms), foreign packets per sender, refused ``<Delay>``s,
         handshake packets, packets before the controller's step was due (``early``).
     """
@@ -191,6 +193,10 @@ class ServiceSummary:
         """A human-readable summary, one fact per line."""
         robot = "not reported" if self.robot_late is None else str(self.robot_late)
         reasons = ", ".join(f"{k} {v}" for k, v in sorted(self.malformed_reasons.items()))
+        who = self.robot.get("robot")
+        if who is None:  # none locked at the end: say whom its silence released, if anyone
+            released = self.robot.get("released")
+            who = "none locked" if released is None else f"{released}, silent at the end,"
         return [
             f"stopped: {self.stop_reason} after {self.run_s:.1f} s; final state {self.state} "
             f"({self.phase})",
@@ -198,7 +204,7 @@ class ServiceSummary:
             f"(holds {self.held}), late {self.late} (robot's Delay: {robot}; own: "
             f"{self.own_late}, superseded {self.superseded}), IPOC gaps {self.ipoc_gaps}",
             f"malformed {self.malformed}" + (f" ({reasons})" if reasons else ""),
-            f"robot {self.robot.get('robot')} ({self.robot.get('correction')}): sessions "
+            f"robot {who} ({self.robot.get('correction')}): sessions "
             f"{self.robot.get('sessions')}, foreign packets {self.robot.get('foreign_total', 0)}, "
             f"refused Delay {self.robot.get('delay_refused', 0)}, measured cycle "
             f"{self.robot.get('cycle_ms')} ms",
@@ -231,7 +237,8 @@ def warm_up(settings: CellSettings) -> None:
     """Run every code path of a cycle once (imports, caches, a fit) before the loop.
 
     A :class:`~teleweld.cell.CellCycle` (its fit inline) on a synthetic weave filmed at
-    50 Hz, with one press; then one telemetry datagram is formatted.
+    50 Hz, with one press; then one telemetry datagram is formatted. Its events and alarms
+    are not announced on the service's logger: they are no session of the robot's.
     """
     controller = settings.controller
     if hasattr(controller, "fit_worker"):  # fit in this process: warm the fit's code too
@@ -242,7 +249,7 @@ def warm_up(settings: CellSettings) -> None:
     dt = settings.cycle_time
     n = controller.extrapolation.fit_window_samples + 60
     center = np.asarray(settings.box.center, dtype=float)
-    reporter = CycleReporter(settings.box, None)
+    reporter = CycleReporter(settings.box, None, announce=False)
     try:
         for k in range(n + getattr(controller, "fit_delay_cycles", 0) + 5):
             t = (k + 1) * dt
