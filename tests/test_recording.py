@@ -108,6 +108,26 @@ def test_columns_in_any_order_are_mapped_by_name(tmp_path):
     np.testing.assert_array_equal(rec.poses[1], [11, 12, 13, 14, 15, 16])
 
 
+def test_integer_and_flag_columns_are_written_as_integers(tmp_path):
+    # the robot's IPOC is a counter (KUKA: milliseconds, up to 2**32), a held flag 0/1
+    t = np.arange(4) * T
+    ipoc = np.array([4294967288, 4294967292, 0, 4], dtype=np.int64)
+    held = np.array([False, True, True, False])
+    path = tmp_path / "executed.csv"
+    write_recording(path, t, np.zeros((4, 6)), extra={"ipoc": ipoc, "held": held, "v": t * 2})
+    rows = [line.split(",") for line in path.read_text().splitlines()[1:]]
+    assert [r[7:9] for r in rows] == [
+        ["4294967288", "0"],
+        ["4294967292", "1"],
+        ["0", "1"],
+        ["4", "0"],
+    ]
+    assert rows[1][9] == "0.008000"  # a float column keeps its decimals
+    np.testing.assert_array_equal(read_recording(path).extra["ipoc"], ipoc)
+    with pytest.raises(ValueError, match="2\\*\\*53"):
+        write_recording(path, t[:1], np.zeros((1, 6)), extra={"n": np.array([2**60])})
+
+
 def test_non_numeric_extra_columns_are_ignored_without_error(tmp_path):
     text = (
         f"{HEADER},label,truth_y,note\n"

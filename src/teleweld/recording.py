@@ -218,7 +218,9 @@ def write_recording(
     poses : array_like, shape (N, 6)
         x, y, z, a, b, c per sample.
     extra : mapping of str to array_like, optional
-        Further columns, written after the seven mandatory ones.
+        Further columns, written after the seven mandatory ones: integer and boolean ones
+        (counters such as the robot's IPOC, flags) as integers, the rest with
+        ``precision``.
     comments : iterable of str
         Lines written at the top, each prefixed with ``# ``.
     precision : int
@@ -234,14 +236,19 @@ def write_recording(
             raise ValueError(f"extra column {column!r} clashes with a mandatory column")
         if np.shape(values) != t.shape:
             raise ValueError(f"extra column {column!r} must have shape {t.shape}")
-    table = np.column_stack([t, poses, *(np.asarray(v, dtype=float) for v in extra.values())])
+    columns = [np.asarray(v) for v in extra.values()]
+    whole = [c.dtype.kind in "biu" for c in columns]
+    if any(w and np.abs(c).max(initial=0) >= 2**53 for w, c in zip(whole, columns, strict=True)):
+        raise ValueError("an integer extra column holds values beyond 2**53 (not exact)")
+    table = np.column_stack([t, poses, *(c.astype(float) for c in columns)])
+    fmt = [f"%.{precision}f"] * len(COLUMNS) + ["%d" if w else f"%.{precision}f" for w in whole]
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     with out.open("w", encoding="utf-8", newline="\n") as handle:
         for comment in comments:
             handle.write(f"# {comment}\n")
         handle.write(",".join([*COLUMNS, *extra]) + "\n")
-        np.savetxt(handle, table, delimiter=",", fmt=f"%.{precision}f")
+        np.savetxt(handle, table, delimiter=",", fmt=fmt)
 
 
 def resample(
