@@ -73,3 +73,32 @@ def test_bad_config_file(tmp_path):
     result = runner.invoke(app, ["robot-sim", "--config", str(config)])
     assert result.exit_code == 2
     assert "DOCTYPE" in result.output
+
+
+def test_realtime_priority_out_of_range_is_refused_by_name():
+    result = runner.invoke(app, ["robot-sim", "--realtime-priority", "100"])
+    assert result.exit_code == 2
+    assert "--realtime-priority 100 must be in 0..99" in result.output
+
+
+def test_the_robots_cycle_runs_under_sched_fifo_where_permitted(monkeypatch):
+    import os
+
+    from teleweld.robot import RobotSimulator
+    from teleweld.service._realtime import realtime_refusal
+
+    if realtime_refusal(7) is not None:
+        pytest.skip("SCHED_FIFO is not permitted on this machine")
+    seen = []
+
+    def run(self, output=None):  # record the policy the cycle runs under, then stop
+        seen.append((os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK, os.sched_getparam(0)))
+        raise ValueError("stopped by the test")
+
+    monkeypatch.setattr(RobotSimulator, "run", run)
+    try:
+        result = runner.invoke(app, ["robot-sim", "--realtime-priority", "7", "--no-kinematics"])
+    finally:  # the test runner's own thread back to normal
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    assert "stopped by the test" in result.output
+    assert seen[0][0] == os.SCHED_FIFO and seen[0][1].sched_priority == 7

@@ -151,6 +151,16 @@ def robot_sim(
         "absolute"
     ),
     cycle_ms: Annotated[float, typer.Option(help="Cycle time in ms (KUKA: 4).")] = 4.0,
+    realtime_priority: Annotated[
+        int,
+        typer.Option(
+            help="SCHED_FIFO priority 1..99 of the robot's cycle, as a controller's clock "
+            "is hard real-time (root or CAP_SYS_NICE; a warning if refused); 0: none. On a "
+            "loaded machine a simulator at normal priority falls behind its own clock and "
+            "counts late replies the service did not cause (serve: [process] "
+            "realtime_priority)."
+        ),
+    ] = 0,
 ) -> None:
     """Run the simulated controller (see the help text above)."""
     if not 1 <= port <= 65535:
@@ -162,6 +172,8 @@ def robot_sim(
         fail(f"--mode {mode!r} must be 'absolute' or 'relative'")
     if not (math.isfinite(cycle_ms) and 0.5 <= cycle_ms <= 1000):
         fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
+    if not 0 <= realtime_priority <= 99:
+        fail(f"--realtime-priority {realtime_priority} must be in 0..99 (0: none)")
     pose = None if start_pose is None else _parse_pose(start_pose)
     joints = None if start_joints is None else _parse_pose(start_joints, "--start-joints", "a1..a6")
     tcp = tool_from_options(tool, cell_config)
@@ -192,6 +204,8 @@ def robot_sim(
         )
     except ValueError as exc:
         fail(str(exc))
+    if realtime_priority:
+        _realtime(realtime_priority)
     try:
         result = simulator.run(output)
     except OSError as exc:
@@ -201,6 +215,15 @@ def robot_sim(
     _print_result(result, simulator, output)
     if result.stop_reason == "late" or result.stop_reason in STOP_REASONS:
         raise typer.Exit(code=1)
+
+
+def _realtime(priority: int) -> None:
+    """Put the calling thread (the robot's cycle) under SCHED_FIFO, or warn in one line why not."""
+    from teleweld.service._realtime import set_realtime
+
+    refused = set_realtime(priority)
+    if refused is not None:
+        typer.echo(f"warning: robot-sim at normal priority: SCHED_FIFO {refused}", err=True)
 
 
 def tool_from_options(
