@@ -136,6 +136,9 @@ def test_wrong_type_names_key_and_section(section):
 def test_unknown_section_and_bad_toml():
     with pytest.raises(ConfigError, match=r"unknown section \[robots\]"):
         parse_config({"robots": {}})
+    # a key written above every section header is no section
+    with pytest.raises(ConfigError, match=r"unknown key 'method' outside any section"):
+        parse_config('method = "paper"\n[link]\n')
     with pytest.raises(ConfigError, match="not valid TOML"):
         parse_config("[link\nrsi_port = 1")
 

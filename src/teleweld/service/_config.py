@@ -746,7 +746,12 @@ def parse_config(
         table = text
     for name, value in table.items():
         if name not in _SECTIONS:
-            raise ConfigError(f"{source}: unknown section [{name}] (known: {', '.join(_SECTIONS)})")
+            what = (
+                f"section [{name}]"
+                if isinstance(value, dict)
+                else f"key {name!r} outside any section"
+            )
+            raise ConfigError(f"{source}: unknown {what} (sections: {', '.join(_SECTIONS)})")
         if not isinstance(value, dict):
             raise ConfigError(f"{source}: {name} must be a section [{name}], not a value")
 
