@@ -62,8 +62,8 @@ def test_forged_ipocs_keep_every_pair_within_the_step_per_robot_cycle(seed):
             sent, _changed = guard.clamp(ipoc, want)
             if repeated is not None:
                 assert sent == repeated  # exactly the value already sent for it
-            else:
-                kept = [*kept, (ipoc, sent)][-64:]
+            else:  # new, or kept ahead of the robot and forgotten (answered anew)
+                kept = [*[e for e in kept if e[0] != ipoc], (ipoc, sent)][-64:]
             last = list(sent)
     assert guard.conflicts == 0  # the intervals always had a common point (same unit)
     assert guard.clamped > 100  # the forger's IPOCs did need the rule
@@ -112,3 +112,84 @@ def test_the_limiter_goes_on_from_the_value_sent_instead():
     assert limiter.limit([3.0, 0, 0, 0, 0, 0]).offset[0] == 1.0  # one step from what was sent
     with pytest.raises(ValueError, match="total"):
         limiter.replace_last((51, 0, 0, 0, 0, 0))
+
+
+# -- late replies, by IPOC ------------------------------------------------------------------
+
+TEN = (10,) * 6  # one step per axis, in grid units
+
+
+def test_after_late_replies_it_keeps_within_one_step_of_what_the_robot_holds():
+    # KUKA absolute mode: a late reply is not applied, the robot keeps what it held and
+    # counts it in the <Delay> of its next packet; the robot applied 104's value (10)
+    guard = IpocStepGuard(TEN, unit=4)
+    for ipoc, value in ((100, 0), (104, 10), (108, 20)):
+        assert guard.clamp(ipoc, (value,) * 6, 0) == ((value,) * 6, False)
+    # 108's reply was late (D 0 -> 1): the robot holds 10, so at most 20, not 30
+    assert guard.clamp(112, (30,) * 6, 1) == ((20,) * 6, True)
+    # 112's too (D 2): it still holds 10
+    assert guard.clamp(116, (30,) * 6, 2) == ((20,) * 6, True)
+    assert guard.clamp(116, (0,) * 6, 2)[0] == (20,) * 6  # its IPOC again: the same
+
+
+def test_a_forged_report_can_withhold_a_confirmation_never_give_one():
+    guard = IpocStepGuard(TEN, unit=4)
+    guard.clamp(100, (0,) * 6, 0)
+    guard.clamp(104, (10,) * 6, 0)
+    guard.clamp(108, (20,) * 6, 1)  # the robot: 104's reply was late, it holds 0
+    guard.note(108, 0)  # a forger with the robot's address says it was not
+    # whatever the robot applied since 100 (0, 10 or 20), 30 would be two steps from one
+    sent, changed = guard.clamp(112, (30,) * 6, 1)
+    assert changed and sent == (10,) * 6
+
+
+def test_a_forger_suspected_the_packet_answered_is_not_believed():
+    guard = IpocStepGuard(TEN, unit=4, window=4)
+    guard.clamp(100, (0,) * 6, 0)
+    guard.note(100, 0)  # the same IPOC twice: not a genuine robot's stream
+    assert guard.suspected == 1
+    assert guard.clamp(104, (10,) * 6, 0) == ((10,) * 6, False)
+    # "no late reply" may be a forger's word: 104's may be late, the robot may hold 0
+    assert guard.clamp(108, (20,) * 6, 0) == ((10,) * 6, True)
+    value = 10
+    for ipoc in range(112, 112 + 4 * 8, 4):  # 2 x window packets in the robot's order
+        value += 10
+        sent, _changed = guard.clamp(ipoc, (value,) * 6, 0)
+        value = sent[0]
+    assert guard.clamp(ipoc + 4, (value + 10,) * 6, 0) == ((value + 10,) * 6, False)
+
+
+def test_the_first_forged_next_ipoc_is_answered_as_the_robots_own_would_be():
+    # why no rule can close this: until a packet shows a second sender, the forger's
+    # packet with the robot's next IPOC and its last <Delay> is what the robot itself
+    # would send, and a genuine robot must get the limiter's value (one step on). If the
+    # robot's own last reply was late, it applies that value two steps from what it held.
+    guard = IpocStepGuard(TEN, unit=4)
+    guard.clamp(100, (0,) * 6, 0)
+    guard.clamp(104, (10,) * 6, 0)  # the robot's reply to 104 will be late: it holds 0
+    assert guard.clamp(108, (20,) * 6, 0) == ((20,) * 6, False)  # forged, first
+    guard.note(108, 1)  # the robot's own 108: suspected from here, and 104 was late
+    sent, changed = guard.clamp(112, (30,) * 6, 1)
+    assert changed and sent == (10,) * 6  # within one step of 0, 10 and 20
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_genuine_stream_with_late_replies_is_never_changed(seed):
+    # the oracle: the limiter's own rule after late replies, on the robot's reports
+    rng = random.Random(seed)
+    limiter = CorrectionLimiter(CorrectionLimits(total=1e6, step=1.0), precision=1)
+    guard = IpocStepGuard(limiter.step_units, unit=4)
+    ipoc, delay, late = 5000, 0, False
+    for k in range(3000):
+        lost = rng.random() < 0.02  # a packet lost: no reply to it, counted late
+        ipoc += 8 if lost else 4
+        delay += late + lost
+        if late or lost:
+            limiter.keep_unconfirmed()
+        command = [50.0 * math.sin(k / 7.0 + i) for i in range(6)]
+        limited = limiter.limit(command)
+        sent, changed = guard.clamp(ipoc, limited.steps, delay)
+        assert not changed and sent == limited.steps, k
+        # now and then a run of late replies
+        late = rng.random() < (0.6 if late else 0.05)
+    assert guard.clamped == 0 and guard.conflicts == 0 and guard.suspected == 0

@@ -125,6 +125,7 @@ def forged_ipoc(mode: str, n: int) -> int:
         "dup": n,  # the robot's last IPOC again
         "future": n + 400,  # far ahead, under the session jump
         "back": n - 40,  # an IPOC the robot has passed
+        "soon": n + 24,  # six cycles ahead: the robot gets there while it is kept
     }[mode]
 
 
@@ -219,15 +220,18 @@ def test_the_robots_own_repeated_ipoc_gets_the_value_already_sent():
 def genuine(bench: Bench, oracle: CorrectionLimiter, cycles: int) -> tuple[list, list]:
     """A genuine robot's weave with holds, NaN axes, late replies and a lost packet.
 
+    Late replies come alone and in runs (each counted in the robot's next ``<Delay>``).
     Returns the reply bytes and the oracle's expected bytes, packet by packet.
     """
     builder = SenReplyBuilder(default_rsi_config(), precision=4)
     rng = random.Random(3)
     got, want = [], []
     delay = 0
+    late = False
     for c in range(cycles):
         n = START + 4 * c + (8 if c > 200 else 0)  # one packet lost at 200: IPOC +8
-        late = c > 10 and rng.random() < 0.05  # the robot counted a late reply
+        # the robot counted a late reply (alone, or the next of a run)
+        late = c > 10 and rng.random() < (0.6 if late else 0.05)
         delay += late
         hold = c > 3 and rng.random() < 0.1
         command = weave(c)
@@ -283,3 +287,88 @@ def test_in_joint_mode_the_robot_never_takes_two_joint_steps_in_one_cycle():
     assert max(w / s for w, s in zip(worst, joint_step, strict=True)) > 0.9  # it did bind
     for joint, move, step in zip(range(1, 7), worst, joint_step, strict=True):
         assert move <= step + 1e-4, f"A{joint}: the robot moved {move} deg in one cycle"
+
+
+# -- next to the robot's own late replies -----------------------------------------------------
+
+
+def attack_with_late_replies(
+    bench: Bench, modes: tuple[str, ...], cycles: int, seed: int, late: float = 0.15
+) -> tuple[dict[int, list], set[int]]:
+    """:func:`attack`, and now and then the robot's own reply comes too late for it.
+
+    The robot reports each late reply in its next packet's ``<Delay>`` (KUKA's count); the
+    forger copies the robot's count of its last packet, as ``spoof_ahead.py`` does. Returns
+    the replies per IPOC (as :func:`attack`) and the robot cycles whose reply was late.
+    """
+    rng = random.Random(seed)
+    link = bench.link
+    replies: dict[int, list[tuple[int, list[float]]]] = {}
+    lost: set[int] = set()
+    delay = k = 0
+
+    def answer(packet) -> None:
+        nonlocal k
+        if rng.random() < 0.25:
+            link.hold(packet)
+        else:
+            k += 1
+            link.reply(packet, weave(k))
+
+    for c in range(cycles):
+        n = START + 4 * c
+        _p, data = bench.send(rob(n, delay), 3_000_000, answer)
+        ipoc, value = parse(data)
+        replies.setdefault(ipoc, []).append((c, value))
+        if c > 10 and rng.random() < late:  # the reply came after the robot's deadline
+            lost.add(c)
+        if c >= 3:
+            mode = modes[c % len(modes)]
+            _p, data = bench.send(rob(forged_ipoc(mode, n), delay), 1_000_000, answer)
+            ipoc, value = parse(data)
+            replies.setdefault(ipoc, []).append((c, value))
+        delay += c in lost  # counted by the robot when it sends its next packet
+    return replies, lost
+
+
+def worst_move_with_late(replies: dict[int, list], late: set[int], cycles: int) -> list[float]:
+    """Per axis, the largest move between two replies the robot applies one after the other.
+
+    The robot applies the reply to its packet of cycle ``c`` (any reply carrying its IPOC
+    that came in its cycle or the one before, as :func:`worst_applied_move`) unless it was
+    late; then it keeps what it held, and its next applied reply may be several cycles on.
+    """
+    applied = [
+        [v for came, v in replies[START + 4 * c] if came in (c - 1, c)]
+        for c in range(cycles)
+        if c not in late
+    ]
+    assert all(applied)
+    worst = [0.0] * 6
+    for before, after in itertools.pairwise(applied):
+        for a in before:
+            for b in after:
+                for i in range(6):
+                    worst[i] = max(worst[i], abs(b[i] - a[i]))
+    return worst
+
+
+@pytest.mark.parametrize(
+    "modes",
+    [("future",), ("ahead",), ("dup",), ("before",), ("back",), ("soon",), (*MODES, "soon")],
+    ids=["future", "ahead", "dup", "before", "back", "soon", "mix"],
+)
+@pytest.mark.parametrize("ramp", [None, RAMP], ids=["steps", "ramp"])
+def test_forged_packets_next_to_the_robots_own_late_replies_never_make_two_steps(modes, ramp):
+    bench = Bench(ramp=ramp)
+    try:
+        cycles = 400
+        replies, late = attack_with_late_replies(bench, modes, cycles, seed=len(modes) + 5)
+    finally:
+        bench.close()
+    assert len(late) > 30  # the robot did miss replies, the forger sending all along
+    worst = worst_move_with_late(replies, late, cycles)
+    for axis, move, step in zip("XYZABC", worst, STEP, strict=True):
+        assert move <= step + 1e-9, f"{axis}: the robot moved {move} in one cycle (step {step})"
+    path = [replies[START + 4 * c][-1][1][0] for c in range(cycles)]
+    assert max(path) - min(path) > 5.0  # it still followed the weave

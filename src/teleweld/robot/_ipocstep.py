@@ -31,6 +31,34 @@ an IPOC at least one cycle above every kept one and within one step of the highe
 value obeys every kept rule (``d(n, i) >= d(top, i) + 1``): that is a genuine robot's
 every reply, checked in 6 comparisons; any other costs one pass over the kept entries
 (64 × 6 integer comparisons at most).
+
+**Late replies, by IPOC.** A robot whose reply to IPOC ``p`` was late keeps the correction
+it held before and applies the next one two cycles after the last: the rule above allows
+two steps there. So the guard also keeps, with each IPOC, the ``<Delay>`` (late count)
+the packets with that IPOC reported (their lowest and highest), and when the packet
+answered reports more late replies than the highest IPOC kept below it, ``p``, (or
+without a report of ``p``, or while a forger is suspected, below), the reply stays within
+one step of every reply kept from the last *confirmed* one up: the highest IPOC ``k`` of
+the robot's grid (the session's first IPOC plus multiples of ``u``) whose next kept IPOC
+of the grid below ``p`` reported no more late replies than ``k`` did -- by every packet
+seen with either IPOC, so a forged report can only withhold a confirmation, never make
+one. That is the limiter's own rule after a late reply
+(:meth:`~teleweld.robot.CorrectionLimiter.keep_unconfirmed`), keyed to IPOCs instead of
+to the order of the packets: a forger's packets in between (their replies, their own
+``<Delay>``) no longer stand for the robot's. A genuine robot's stream meets it already
+(its limiter's range since the last confirmed reply is this one), so it is still never
+clamped.
+
+**A suspected forger.** A genuine robot's IPOCs rise by multiples of ``u``; a packet whose
+IPOC does not (repeated, back, off the grid) shows another sender, and for the next
+``2 × window`` packets the report of the packet answered is not believed either (a forger
+sending the robot's next IPOC first reports whatever it likes): each reply then stays
+within one step of every reply since the last confirmed one, the one below it included,
+as after a late reply. What no rule can do: the first forged packet carrying the robot's
+next IPOC comes before anything a genuine robot could not send, so it is answered as the
+robot's own would be (one step from the last reply), and if the robot's own last reply
+was late it applies that one two steps from what it holds (once, until the forger is
+suspected).
 """
 
 from __future__ import annotations
@@ -82,6 +110,16 @@ class IpocStepGuard:
         self._window = window
         self._top: tuple[int, tuple[int, ...]] | None = None  # the highest IPOC kept
         self._unproven = 0  # kept entries that may break the rule (kept under a smaller unit)
+        self._reports: dict[int, tuple[int, int]] = {}  # IPOC: lowest, highest Delay reported
+        self._pending: dict[int, tuple[int, int]] = {}  # the same, of IPOCs not yet kept
+        self._order: dict[int, int] = {}  # IPOC: when its reply was kept (a count)
+        self._count = 0
+        self.renewed = 0
+        """Kept replies forgotten as ahead of the robot (forged far ahead), answered anew."""
+        self._anchor: int | None = None  # the session's first IPOC: the robot's grid
+        self._suspect = 0  # packets to go before a forger is no longer suspected
+        self.suspected = 0
+        """Packets whose IPOC a genuine robot does not send (repeated, back, off its grid)."""
         self.clamped = 0
         """Replies the guard changed (a forged or repeated IPOC; never a genuine stream's)."""
         self.conflicts = 0
@@ -92,6 +130,10 @@ class IpocStepGuard:
         self._kept.clear()
         self._by_ipoc.clear()
         self._top, self._unproven = None, 0
+        self._reports.clear()
+        self._pending.clear()
+        self._order.clear()
+        self._anchor, self._suspect = None, 0
         if unit is not None:
             self._unit = _unit(unit)
 
@@ -108,10 +150,66 @@ class IpocStepGuard:
         self._unit = unit
 
     def sent_for(self, ipoc: int) -> tuple[int, ...] | None:
-        """The value kept for IPOC ``ipoc`` (a repeated IPOC gets exactly it), or None."""
-        return self._by_ipoc.get(ipoc)
+        """The value kept for IPOC ``ipoc`` (a repeated IPOC gets exactly it), or None.
 
-    def clamp(self, ipoc: int, steps: Sequence[int]) -> tuple[tuple[int, ...], bool]:
+        None also for a value kept *ahead* of the robot: a reply kept before one to an
+        IPOC below it that the robot may still hold (forged far ahead, then the robot's
+        own packets came). The robot dropped that early reply (it reads only the reply to
+        its last packet), and it was never kept within a step of what the robot holds
+        when it gets there: it is forgotten, and the IPOC is answered anew
+        (:attr:`renewed`).
+        """
+        value = self._by_ipoc.get(ipoc)
+        if value is not None and self._ahead(ipoc):
+            self._drop(ipoc)
+            self.renewed += 1
+            return None
+        return value
+
+    def _ahead(self, ipoc: int) -> bool:
+        """Whether the reply to the robot's IPOC before ``ipoc`` was kept after ``ipoc``'s.
+
+        That one was then answered while ``ipoc``'s was already kept: ``ipoc``'s went out
+        before the robot had sent the packet before it (or a forger answered before kept
+        it after: forgotten in turn when the robot gets there). IPOCs before the session's
+        first kept one are not the session's (answered with zero during the handshake).
+        """
+        anchor, before = self._anchor, ipoc - self._unit
+        if anchor is None or before < anchor:
+            return False
+        when = self._order.get(before)
+        return when is not None and when > self._order[ipoc]
+
+    def _drop(self, ipoc: int) -> None:
+        kept = self._kept
+        for entry in kept:
+            if entry[0] == ipoc:
+                kept.remove(entry)
+                break
+        del self._by_ipoc[ipoc], self._order[ipoc]
+        top = self._top
+        if top is not None and top[0] == ipoc:
+            self._top = max(kept, key=lambda entry: entry[0]) if kept else None
+
+    def note(self, ipoc: int, delay: int | None = None) -> None:
+        """A packet with an IPOC already answered (it gets :meth:`sent_for`): its report.
+
+        A genuine robot never sends an IPOC twice: a forger is suspected from here on.
+
+        Parameters
+        ----------
+        ipoc : int
+            The packet's IPOC (one kept).
+        delay : int, optional
+            Its ``<Delay>`` (the robot's count of late replies), if it has one.
+        """
+        self._seen(False)
+        if ipoc in self._by_ipoc:
+            self._report(ipoc, delay)
+
+    def clamp(
+        self, ipoc: int, steps: Sequence[int], delay: int | None = None
+    ) -> tuple[tuple[int, ...], bool]:
         """The value to send for IPOC ``ipoc`` instead of ``steps``, and whether it differs.
 
         The result is kept as sent (call this only for a reply that goes out). A repeated
@@ -123,6 +221,9 @@ class IpocStepGuard:
             The IPOC of the packet answered.
         steps : sequence of 6 ints
             The offset the limiter let through (grid units).
+        delay : int, optional
+            The packet's ``<Delay>``: whether the robot reports the reply before as late
+            (None: no report; such a packet is taken as reporting none).
 
         Returns
         -------
@@ -131,7 +232,14 @@ class IpocStepGuard:
         """
         want = tuple(steps)
         kept, unit, top = self._kept, self._unit, self._top
-        if top is not None and ipoc - top[0] >= unit and not self._unproven:
+        again = self.sent_for(ipoc)
+        if again is not None:
+            self.note(ipoc, delay)
+            self.clamped += again != want
+            return again, again != want
+        self._seen(top is None or (ipoc > top[0] and (ipoc - top[0]) % unit == 0))
+        late = self._late_from(ipoc, delay)
+        if late is None and top is not None and ipoc - top[0] >= unit and not self._unproven:
             # the robot's next packet: at least a cycle above every kept IPOC i, so
             # d(n, i) >= d(top, i) + 1, and within one step of the top's value, x obeys
             # every kept rule by the triangle inequality (the kept values obey it)
@@ -145,7 +253,7 @@ class IpocStepGuard:
                 and -s[4] <= want[4] - v[4] <= s[4]
                 and -s[5] <= want[5] - v[5] <= s[5]
             ):
-                self._keep(ipoc, want)
+                self._keep(ipoc, want, delay)
                 return want, False
         s0, s1, s2, s3, s4, s5 = self.step
         big = 1 << 62
@@ -154,9 +262,6 @@ class IpocStepGuard:
         below, below_ipoc = None, None
         for i, v in kept:
             d = ipoc - i
-            if d == 0:
-                self.clamped += v != want
-                return v, v != want
             if d > 0:
                 if below_ipoc is None or i > below_ipoc:
                     below, below_ipoc = v, i
@@ -193,10 +298,15 @@ class IpocStepGuard:
                 lo5 = a - s5 * c
             if a + s5 * c < hi5:
                 hi5 = a + s5 * c
-        lows = (lo0, lo1, lo2, lo3, lo4, lo5)
-        highs = (hi0, hi1, hi2, hi3, hi4, hi5)
-        if any(lo > hi for lo, hi in zip(lows, highs, strict=True)):
+        lows = [lo0, lo1, lo2, lo3, lo4, lo5]
+        highs = [hi0, hi1, hi2, hi3, hi4, hi5]
+        if late is not None:  # one step from each reply the robot may hold: these win
+            conflict = self._held_bounds(ipoc, late, lows, highs)
+        else:
+            conflict = any(lo > hi for lo, hi in zip(lows, highs, strict=True))
+        if conflict:
             self.conflicts += 1
+        if conflict and late is None:
             sent = below if below is not None else kept[-1][1]
         else:
             sent = tuple(
@@ -205,18 +315,132 @@ class IpocStepGuard:
             )
         changed = sent != want
         self.clamped += changed
-        self._keep(ipoc, sent)
+        self._keep(ipoc, sent, delay)
         return sent, changed
 
-    def _keep(self, ipoc: int, sent: tuple[int, ...]) -> None:
+    def _seen(self, genuine: bool) -> None:
+        """One packet: whether its IPOC is one a genuine robot sends next (else: suspect)."""
+        if not genuine:
+            self._suspect = 2 * self._window
+            self.suspected += 1
+        elif self._suspect:
+            self._suspect -= 1
+
+    def _report(self, ipoc: int, delay: int | None) -> None:
+        if delay is None:
+            return
+        low, high = self._reports.get(ipoc, (delay, delay))
+        self._reports[ipoc] = (min(low, delay), max(high, delay))
+
+    def _late_from(self, ipoc: int, delay: int | None) -> int | None:
+        """The lowest IPOC of the replies the robot may hold, if its last may be late.
+
+        None: the reply below ``ipoc`` is taken as applied (no report of it late, and no
+        forger suspected), and the rule by cycles alone holds. Otherwise the highest
+        confirmed IPOC of the robot's grid below (see the module's notes), or the lowest
+        kept one if none is.
+        """
+        reports, anchor = self._reports, self._anchor
+        if not reports or anchor is None:  # no <Delay> in the session: nothing to go by
+            return None
+        if not self._suspect:
+            if delay is None:
+                return None
+            below = [i for i, _v in self._kept if i < ipoc]
+            last = reports.get(max(below)) if below else None
+            if last is not None and delay <= last[0]:
+                return None  # the robot reports no new late reply: it applied that one
+        return self._held_from(ipoc)
+
+    def _held_from(self, ipoc: int) -> int | None:
+        """The highest confirmed IPOC of the robot's grid below ``ipoc``'s last kept one.
+
+        Confirmed: the next kept IPOC of the grid above it reported no more late replies
+        (by every report of both). Without one, the lowest kept IPOC; None if none is
+        below ``ipoc``.
+        """
+        reports, anchor, unit = self._reports, self._anchor, self._unit
+        below = [i for i, _v in self._kept if i < ipoc]
+        if not below or anchor is None:
+            return None
+        grid = sorted(i for i in below if (i - anchor) % unit == 0)
+        for k in range(len(grid) - 2, -1, -1):
+            mine, next_ = reports.get(grid[k]), reports.get(grid[k + 1])
+            if mine is not None and next_ is not None and next_[1] <= mine[0]:
+                return grid[k]
+        return min(below)
+
+    def _held_bounds(self, ipoc: int, late: int, lows: list[int], highs: list[int]) -> bool:
+        """Narrow ``lows``/``highs`` to one step from each reply the robot may hold.
+
+        Those are the replies kept on the robot's grid from IPOC ``late`` up to below
+        ``ipoc`` (:meth:`_late_from`). Per axis, where the bounds by cycles leave no common
+        point with them, theirs alone are kept (the move from what the robot holds comes
+        first), and where even theirs have none (only after a confirmation was withdrawn),
+        their middle: the least move from the farthest. Returns whether either happened.
+        """
+        anchor, unit, step = self._anchor, self._unit, self.step
+        held = [
+            v
+            for i, v in self._kept
+            if late <= i < ipoc and (anchor is None or (i - anchor) % unit == 0)
+        ]
+        if not held:
+            return False
+        conflict = False
+        for axis in range(6):
+            s = step[axis]
+            low = max(v[axis] for v in held) - s
+            high = min(v[axis] for v in held) + s
+            if low > high:
+                low = high = (low + high) // 2
+                conflict = True
+            lo, hi = max(lows[axis], low), min(highs[axis], high)
+            if lo > hi:
+                lo, hi, conflict = low, high, True
+            lows[axis], highs[axis] = lo, hi
+        return conflict
+
+    def report(self, ipoc: int, delay: int | None) -> None:
+        """A packet with a kept IPOC that was not answered (read with a newer one): its report.
+
+        Parameters
+        ----------
+        ipoc : int
+            The packet's IPOC (a reply to it kept, or one about to be: the few last such
+            reports are held for it).
+        delay : int, optional
+            Its ``<Delay>``.
+        """
+        if ipoc in self._by_ipoc:
+            self._report(ipoc, delay)
+        elif delay is not None:  # perhaps the IPOC of the packet answered next
+            pending = self._pending
+            if len(pending) >= 8:
+                pending.clear()
+            low, high = pending.get(ipoc, (delay, delay))
+            pending[ipoc] = (min(low, delay), max(high, delay))
+
+    def _keep(self, ipoc: int, sent: tuple[int, ...], delay: int | None = None) -> None:
         kept, top = self._kept, self._top
+        if self._anchor is None:
+            self._anchor = ipoc
+        if self._pending:
+            early = self._pending.pop(ipoc, None)
+            if early is not None:
+                self._report(ipoc, early[0])
+                self._report(ipoc, early[1])
+        self._report(ipoc, delay)
         if len(kept) >= self._window:
             old = kept.popleft()
-            del self._by_ipoc[old[0]]
+            del self._by_ipoc[old[0]], self._order[old[0]]
+            self._reports.pop(old[0], None)
             if top is not None and old[0] == top[0]:  # the highest went: find the next
                 top = max(kept, key=lambda entry: entry[0]) if kept else None
         kept.append((ipoc, sent))
         self._by_ipoc[ipoc] = sent
+        self._count += 1
+        self._order[ipoc] = self._count
         if top is None or ipoc > top[0]:
             top = (ipoc, sent)
         self._top = top

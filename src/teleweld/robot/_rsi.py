@@ -722,12 +722,13 @@ class RsiResponder:
         if guard is not None:
             again = guard.sent_for(packet.ipoc)
             if again is not None:  # an IPOC answered before: the same reply, no new step
+                guard.note(packet.ipoc, packet.delay)
                 guard.clamped += 1
                 self.last = self._resent(again)
                 return self.builder.build(packet.ipoc_text, self.last.offset)
         limited = self.limiter.limit(command)
         if guard is not None:  # absolute mode: the step by the robot's clock, last
-            sent, changed = guard.clamp(packet.ipoc, limited.steps)
+            sent, changed = guard.clamp(packet.ipoc, limited.steps, packet.delay)
             if changed:
                 self.limiter.replace_last(sent)
                 scale = self._scale
@@ -760,7 +761,7 @@ class RsiResponder:
             held=False,
         )
 
-    def hold(self, ipoc_text: str, ipoc: int) -> bytes:
+    def hold(self, ipoc_text: str, ipoc: int, delay: int | None = None) -> bytes:
         """The reply without a new correction: the last one (absolute) or zero change.
 
         With a :attr:`guard` the held offset obeys it too: a repeated IPOC gets what was
@@ -773,6 +774,8 @@ class RsiResponder:
             The IPOC exactly as the robot sent it.
         ipoc : int
             The same IPOC as a number.
+        delay : int, optional
+            The packet's ``<Delay>``, for the guard's rule after late replies.
 
         Returns
         -------
@@ -786,10 +789,11 @@ class RsiResponder:
         if guard is not None:
             again = guard.sent_for(ipoc)
             if again is not None:  # an IPOC answered before: the same reply
+                guard.note(ipoc, delay)
                 guard.clamped += again != self.limiter.offset_steps
                 scale = self._scale
                 return self.builder.build(ipoc_text, tuple(n / scale for n in again))
-            sent, changed = guard.clamp(ipoc, self.limiter.offset_steps)
+            sent, changed = guard.clamp(ipoc, self.limiter.offset_steps, delay)
             if changed:
                 self.limiter.replace_last(sent)
                 scale = self._scale

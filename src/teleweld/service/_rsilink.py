@@ -189,6 +189,9 @@ class RsiLink:
                 self._kinematics = RobotKinematics(tool=tool)
             elif any(tool):
                 raise ValueError("give the tool frame in the kinematics or as tool, not both")
+        # the guard's IPOC advance per cycle until the session has measured it: the configured
+        # cycle in ms (KUKA's IPOC), the tighter guess (a smaller one learned later only widens)
+        default_unit = max(1, round(cycle_time * 1e3))
         self.responder = RsiResponder(
             config,
             limits=rsi_limits,
@@ -197,11 +200,9 @@ class RsiLink:
             precision=precision,
             values=values,  # type: ignore[arg-type]
             correction=self.correction,
-            # until the session has measured the IPOC's advance: the configured cycle in
-            # ms (KUKA's IPOC), the tighter guess (a smaller one learned later only widens)
-            ipoc_unit=max(1, round(cycle_time * 1e3)),
+            ipoc_unit=default_unit,
         )
-        self._default_unit = max(1, round(cycle_time * 1e3))
+        self._default_unit = default_unit
         self.session = RobotSession(
             cycle_time=cycle_time, robot=robot, handshake=handshake, timeout_s=session_timeout_s
         )
@@ -313,18 +314,22 @@ class RsiLink:
     def _skipped(self, mine: list[tuple[bytes, tuple, int, RobotPacket | None]], i: int) -> None:
         """The robot's packets older than the one answered: superseded, or refused.
 
-        The newest few are still parsed so a bad one is counted by its reason; beyond
-        that (a burst) they count as superseded unparsed, so a burst costs no parsing.
+        The newest few are still parsed so a bad one is counted by its reason (and its
+        ``<Delay>`` told to the reply guard: whether the robot applied a reply, when a
+        forger's packet with the same IPOC was answered instead); beyond that (a burst)
+        they count as superseded unparsed, so a burst costs no parsing.
         """
-        counters = self._counters
+        counters, guard = self._counters, self.responder.guard
         for j in range(i):
             data, sender, t_ns, parsed = mine[j]
             if parsed is None and j >= i - _CLASSIFY_SKIPPED:
                 try:
-                    parse_robot_packet(data, max_size=self._max_packet)
+                    parsed = parse_robot_packet(data, max_size=self._max_packet)
                 except RsiPacketError as exc:
                     self._refused(exc, sender, t_ns)
                     continue
+            if guard is not None and parsed is not None:  # what it says of late replies
+                guard.report(parsed.ipoc, parsed.delay)
             counters.superseded += 1
             counters.own_late += 1
 
@@ -624,7 +629,8 @@ class RsiLink:
     def hold(self, packet: LinkPacket) -> None:
         """Answer without a new correction: the last one (absolute) or zero change."""
         self._ipoc_unit()
-        self._send(self.responder.hold(packet.raw.ipoc_text, packet.raw.ipoc), packet.sender)
+        raw = packet.raw
+        self._send(self.responder.hold(raw.ipoc_text, raw.ipoc, raw.delay), packet.sender)
 
     def _ipoc_unit(self) -> None:
         """The reply guard counts robot cycles in the session's measured IPOC advance."""
@@ -663,6 +669,9 @@ class RsiLink:
             # robot's stream: 0), and those without a common point (a changed IPOC advance)
             "ipoc_clamped": 0 if guard is None else guard.clamped,
             "ipoc_conflicts": 0 if guard is None else guard.conflicts,
+            # packets with an IPOC a genuine robot does not send (repeated, back, off its
+            # grid): a forger suspected, whose packets' <Delay> is then not believed
+            "ipoc_suspected": 0 if guard is None else guard.suspected,
         }
 
 
