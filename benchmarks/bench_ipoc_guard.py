@@ -5,7 +5,9 @@ robot's stream (IPOC +4, a weave the step limit cuts) with the guard (``ipoc_uni
 as :class:`~teleweld.service.RsiLink` builds it) and without (``ipoc_unit=None``), in the
 same run, interleaved; and the guard's :meth:`~teleweld.robot.IpocStepGuard.clamp` alone
 with a full window of 64 replies, for the robot's next IPOC (its shortcut) and for forged
-IPOCs below it (the full pass). Prints median and p99 per call (µs) and the ratios.
+IPOCs below it (the full pass); and with the robot's ``<Delay>``, a forger suspected (every
+reply within one step of all since the last confirmed one). Prints median and p99 per call
+(µs) and the ratios.
 
     .venv/bin/python benchmarks/bench_ipoc_guard.py [N]
 """
@@ -83,12 +85,33 @@ def main() -> int:
         t0 = clock()
         guard.clamp(top - 1 - 2 * k, steps)
         d.append(clock() - t0)
+    # the rule after late replies: a robot reporting its late count (IPOC +4, every 20th
+    # reply late) with a forger's packet below each of its own (suspected: every reply
+    # is kept within one step of all since the last confirmed one)
+    late_guard = IpocStepGuard(with_guard.limiter.step_units, unit=4)
+    e: list[int] = []
+    f: list[int] = []
+    delay = 0
+    for k in range(n):
+        ipoc = 1000 + 4 * k
+        delay += k % 20 == 0
+        steps = (k % 7, 0, 0, 0, 0, 0)
+        t0 = clock()
+        late_guard.clamp(ipoc, steps, delay)
+        t1 = clock()
+        late_guard.clamp(ipoc - 1, steps, delay)
+        t2 = clock()
+        e.append(t1 - t0)
+        f.append(t2 - t1)
     (ma, pa), (mb, pb), (mc, pc), (md, pd) = stats(a), stats(b), stats(c), stats(d)
+    (me, pe), (mf, pf) = stats(e), stats(f)
     print(f"respond with the guard:    median {ma:7.1f} us  p99 {pa:7.1f} us")
     print(f"respond without the guard: median {mb:7.1f} us  p99 {pb:7.1f} us")
     print(f"ratio with/without:        median {ma / mb:5.2f}      p99 {pa / pb:5.2f}")
     print(f"guard.clamp, the robot's next IPOC: median {mc:5.1f} us  p99 {pc:6.1f} us")
     print(f"guard.clamp, a forged IPOC (64 kept): median {md:5.1f} us  p99 {pd:6.1f} us")
+    print(f"guard.clamp, suspected, the robot's packet:  median {me:5.1f} us  p99 {pe:6.1f} us")
+    print(f"guard.clamp, suspected, the forger's packet: median {mf:5.1f} us  p99 {pf:6.1f} us")
     print(f"replies identical: {n} of {n}; guard changed {with_guard.guard.clamped}")
     return 0
 

@@ -21,10 +21,11 @@ kept values are ``step``-Lipschitz in ``d`` and the intersection of the interval
 empty (McShane: ``min_i (v_i + step · d(n, i))`` lies in every interval). A genuine robot's
 stream (IPOC ``+u`` per packet, one reply each, each within one step of the one before:
 the limiter's own rule) satisfies the rule by the triangle inequality, so it is never
-clamped: it is answered exactly as without the guard. Only a change of ``u`` within a
+clamped: it is answered exactly as without the guard. A change of ``u`` within a
 session (unknown at the first packet, then learned) can leave the intervals without a
 common point; then the reply holds the value sent for the nearest IPOC below ``n`` (or,
-with none, the last one sent), counted in :attr:`IpocStepGuard.conflicts`.
+with none, the last one sent), counted in :attr:`IpocStepGuard.conflicts` (as are the
+cases of the rule after late replies below that have none).
 
 Everything is in integer units of the wire's grid (as the limiter's ``steps``). A reply to
 an IPOC at least one cycle above every kept one and within one step of the highest one's
@@ -59,6 +60,16 @@ next IPOC comes before anything a genuine robot could not send, so it is answere
 robot's own would be (one step from the last reply), and if the robot's own last reply
 was late it applies that one two steps from what it holds (once, until the forger is
 suspected).
+
+**Replies kept ahead of the robot.** A reply kept for an IPOC before the reply to the
+robot's IPOC just below it (a forger's, far ahead: the robot's own packets came later) was
+dropped by the robot, which reads only the reply to its last packet; and it was never
+kept within a step of what the robot holds when it gets there. So when a packet with that
+IPOC comes again it is forgotten and answered anew (:meth:`IpocStepGuard.sent_for`,
+counted in :attr:`IpocStepGuard.renewed`). The rule after late replies prefers the
+replies the robot may hold: where the rule by cycles leaves no common point with theirs,
+theirs alone bind, and where even theirs have none (only after a forged count withheld a
+confirmation given before) the reply goes to their middle.
 """
 
 from __future__ import annotations
@@ -123,7 +134,8 @@ class IpocStepGuard:
         self.clamped = 0
         """Replies the guard changed (a forged or repeated IPOC; never a genuine stream's)."""
         self.conflicts = 0
-        """Replies whose intervals had no common point (only after a change of ``unit``)."""
+        """Replies whose intervals had no common point (after a change of ``unit``, or
+        among forged IPOCs and withdrawn confirmations: never in a genuine stream)."""
 
     def reset(self, unit: int | None = None) -> None:
         """Forget the replies kept (a new robot session), optionally with a new ``unit``."""
@@ -167,18 +179,23 @@ class IpocStepGuard:
         return value
 
     def _ahead(self, ipoc: int) -> bool:
-        """Whether the reply to the robot's IPOC before ``ipoc`` was kept after ``ipoc``'s.
+        """Whether the reply to the robot's IPOC below ``ipoc`` was kept after ``ipoc``'s.
 
-        That one was then answered while ``ipoc``'s was already kept: ``ipoc``'s went out
-        before the robot had sent the packet before it (or a forger answered before kept
-        it after: forgotten in turn when the robot gets there). IPOCs before the session's
-        first kept one are not the session's (answered with zero during the handshake).
+        The nearest IPOC of the robot's grid kept below ``ipoc`` (its packets in between
+        may have been read together and not answered) was then answered while ``ipoc``'s
+        was already kept: ``ipoc``'s went out before the robot had sent its packet (or a
+        forger's, kept after, is forgotten in turn when the robot gets there). IPOCs
+        before the session's first kept one are not the session's (answered with zero
+        during the handshake).
         """
-        anchor, before = self._anchor, ipoc - self._unit
-        if anchor is None or before < anchor:
+        anchor, unit, order = self._anchor, self._unit, self._order
+        if anchor is None:
             return False
-        when = self._order.get(before)
-        return when is not None and when > self._order[ipoc]
+        nearest = max(
+            (i for i, _v in self._kept if anchor <= i < ipoc and (i - anchor) % unit == 0),
+            default=None,
+        )
+        return nearest is not None and order[nearest] > order[ipoc]
 
     def _drop(self, ipoc: int) -> None:
         kept = self._kept
@@ -346,8 +363,12 @@ class IpocStepGuard:
         if not self._suspect:
             if delay is None:
                 return None
-            below = [i for i, _v in self._kept if i < ipoc]
-            last = reports.get(max(below)) if below else None
+            top = self._top
+            if top is not None and ipoc > top[0]:  # the robot's next: the top is below it
+                last = reports.get(top[0])
+            else:
+                below = [i for i, _v in self._kept if i < ipoc]
+                last = reports.get(max(below)) if below else None
             if last is not None and delay <= last[0]:
                 return None  # the robot reports no new late reply: it applied that one
         return self._held_from(ipoc)

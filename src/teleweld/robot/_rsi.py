@@ -666,7 +666,8 @@ class RsiResponder:
         reply, held ones included, is also kept within one step per robot cycle of each
         recent reply by IPOC (:class:`~teleweld.robot.IpocStepGuard`, the last rule, in
         :attr:`guard`), so that packets forged with the robot's address cannot make it
-        take two steps in one cycle. A genuine robot's stream is answered exactly as
+        take two steps in one cycle, also next to its own late replies (the packets'
+        ``<Delay>``, by IPOC). A genuine robot's stream is answered exactly as
         without it. Default None: no such rule (and always none in relative mode, where
         each reply carries one change of at most a step).
     """

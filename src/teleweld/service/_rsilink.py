@@ -46,8 +46,12 @@ and every held one is also kept within one step per robot cycle, by IPOC, of eac
 reply of the session (:class:`~teleweld.robot.IpocStepGuard`, the responder's last rule; in
 joint mode on the AK joints at their rated step, reset with the session; the IPOC's advance
 per cycle is the session's measured one, until then the configured cycle in ms), and a
-repeated IPOC gets the reply already sent for it. A genuine robot's stream is answered
-exactly as without it.
+repeated IPOC gets the reply already sent for it. After late replies that rule is keyed to
+IPOCs too: the late counts of the packets with each IPOC (the answered one's and the
+superseded ones') decide which replies the robot may still hold, never the order in which
+a forger's packets came, and while a forger is suspected (an IPOC a genuine robot does not
+send) the packet answered is not believed (:class:`~teleweld.robot.IpocStepGuard` says
+how). A genuine robot's stream is answered exactly as without it.
 
 **Time.** :attr:`LinkPacket.t <teleweld.cell.LinkPacket.t>` is the robot's IPOC time,
 never ahead of the link's measured clock (``perf_counter_ns``) by more than two cycles
@@ -672,6 +676,8 @@ class RsiLink:
             # packets with an IPOC a genuine robot does not send (repeated, back, off its
             # grid): a forger suspected, whose packets' <Delay> is then not believed
             "ipoc_suspected": 0 if guard is None else guard.suspected,
+            # replies kept for IPOCs forged ahead of the robot, forgotten and answered anew
+            "ipoc_renewed": 0 if guard is None else guard.renewed,
         }
 
 
