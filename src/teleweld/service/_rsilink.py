@@ -96,6 +96,7 @@ __all__ = ["RsiLink"]
 _log = logging.getLogger("teleweld.service")
 
 _IPOC = re.compile(rb"<IPOC>\s*(\d{1,20})\s*</IPOC>", re.IGNORECASE)
+_DELAY = re.compile(rb"<Delay\s+D\s*=\s*[\"'](\d{1,18})[\"']", re.IGNORECASE)
 _RECV_BYTES = 65536
 _MAX_DRAIN = 256
 _CLASSIFY_SKIPPED = 4
@@ -318,10 +319,11 @@ class RsiLink:
     def _skipped(self, mine: list[tuple[bytes, tuple, int, RobotPacket | None]], i: int) -> None:
         """The robot's packets older than the one answered: superseded, or refused.
 
-        The newest few are still parsed so a bad one is counted by its reason (and its
-        ``<Delay>`` told to the reply guard: whether the robot applied a reply, when a
-        forger's packet with the same IPOC was answered instead); beyond that (a burst)
-        they count as superseded unparsed, so a burst costs no parsing.
+        The newest few are still parsed so a bad one is counted by its reason; beyond that
+        (a burst) they count as superseded unparsed, so a burst costs no parsing. Each
+        one's ``<Delay>`` is told to the reply guard (whether the robot applied a reply,
+        when a forger's packet with the same IPOC was answered instead; unparsed: read by
+        :func:`_report_unparsed`).
         """
         counters, guard = self._counters, self.responder.guard
         for j in range(i):
@@ -332,8 +334,11 @@ class RsiLink:
                 except RsiPacketError as exc:
                     self._refused(exc, sender, t_ns)
                     continue
-            if guard is not None and parsed is not None:  # what it says of late replies
-                guard.report(parsed.ipoc, parsed.delay)
+            if guard is not None:  # what it says of late replies
+                if parsed is not None:
+                    guard.report(parsed.ipoc, parsed.delay)
+                else:
+                    _report_unparsed(guard, data)
             counters.superseded += 1
             counters.own_late += 1
 
@@ -679,6 +684,17 @@ class RsiLink:
             # replies kept for IPOCs forged ahead of the robot, forgotten and answered anew
             "ipoc_renewed": 0 if guard is None else guard.renewed,
         }
+
+
+def _report_unparsed(guard: Any, data: bytes) -> None:
+    """A burst's older packet, not parsed: its IPOC and ``<Delay>`` if each is there once.
+
+    Only for the reply guard's late counts, where one more count can only withhold a
+    confirmation (never make one), so a forged or garbled one costs at most a tighter step.
+    """
+    ipocs, delays = _IPOC.findall(data), _DELAY.findall(data)
+    if len(ipocs) == 1 and len(delays) == 1:
+        guard.report(int(ipocs[0]), int(delays[0]))
 
 
 def _first_delay(
