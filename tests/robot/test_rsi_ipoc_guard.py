@@ -193,3 +193,18 @@ def test_a_genuine_stream_with_late_replies_is_never_changed(seed):
         # now and then a run of late replies
         late = rng.random() < (0.6 if late else 0.05)
     assert guard.clamped == 0 and guard.conflicts == 0 and guard.suspected == 0
+
+
+def test_a_reply_forged_ahead_is_answered_anew_when_the_robot_gets_there():
+    guard = IpocStepGuard(TEN, unit=4)
+    guard.clamp(100, (0,) * 6, 0)  # the robot
+    guard.clamp(108, (20,) * 6, 0)  # forged two and three cycles ahead
+    guard.clamp(112, (30,) * 6, 0)
+    assert guard.clamp(104, (10,) * 6, 0)[0] == (10,) * 6  # the robot: it applies 10
+    guard.report(108, 0)  # its 108, read with a newer packet, never answered: late
+    # its 112: the forged reply to 112 went out two cycles before the robot sent 112, so
+    # the robot dropped it; 30 now would be two steps from the 10 it holds
+    assert guard.sent_for(112) is None and guard.renewed == 1
+    sent, _changed = guard.clamp(112, (30,) * 6, 1)
+    assert all(abs(x - 10) <= 10 for x in sent)
+    assert guard.sent_for(112) == sent  # from now on its IPOC gets this one

@@ -61,9 +61,10 @@ robot's own would be (one step from the last reply), and if the robot's own last
 was late it applies that one two steps from what it holds (once, until the forger is
 suspected).
 
-**Replies kept ahead of the robot.** A reply kept for an IPOC before the reply to the
-robot's IPOC just below it (a forger's, far ahead: the robot's own packets came later) was
-dropped by the robot, which reads only the reply to its last packet; and it was never
+**Replies kept ahead of the robot.** A reply kept for an IPOC before a reply the robot may
+hold below it (kept on its grid since the last confirmed one: a forger's reply far ahead,
+the robot's own packets came later) was dropped by the robot, which reads only the reply
+to its last packet; and it was never
 kept within a step of what the robot holds when it gets there. So when a packet with that
 IPOC comes again it is forgotten and answered anew (:meth:`IpocStepGuard.sent_for`,
 counted in :attr:`IpocStepGuard.renewed`). The rule after late replies prefers the
@@ -179,23 +180,23 @@ class IpocStepGuard:
         return value
 
     def _ahead(self, ipoc: int) -> bool:
-        """Whether the reply to the robot's IPOC below ``ipoc`` was kept after ``ipoc``'s.
+        """Whether a reply the robot may hold below ``ipoc`` was kept after ``ipoc``'s.
 
-        The nearest IPOC of the robot's grid kept below ``ipoc`` (its packets in between
-        may have been read together and not answered) was then answered while ``ipoc``'s
-        was already kept: ``ipoc``'s went out before the robot had sent its packet (or a
-        forger's, kept after, is forgotten in turn when the robot gets there). IPOCs
-        before the session's first kept one are not the session's (answered with zero
-        during the handshake).
+        Those are the replies kept on the robot's grid from the last confirmed one up
+        (:meth:`_held_from`); one kept later was answered while ``ipoc``'s was already
+        kept, so ``ipoc``'s went out before the robot had sent its packet (and was never
+        kept within a step of it). IPOCs before the session's first kept one are not the
+        session's (answered with zero during the handshake).
         """
         anchor, unit, order = self._anchor, self._unit, self._order
-        if anchor is None:
+        first = self._held_from(ipoc)
+        if anchor is None or first is None:
             return False
-        nearest = max(
-            (i for i, _v in self._kept if anchor <= i < ipoc and (i - anchor) % unit == 0),
-            default=None,
+        first, mine = max(first, anchor), order[ipoc]
+        return any(
+            first <= i < ipoc and (i - anchor) % unit == 0 and order[i] > mine
+            for i, _v in self._kept
         )
-        return nearest is not None and order[nearest] > order[ipoc]
 
     def _drop(self, ipoc: int) -> None:
         kept = self._kept
