@@ -204,7 +204,7 @@ def test_a_reply_forged_ahead_is_answered_anew_when_the_robot_gets_there():
     guard.report(108, 0)  # its 108, read with a newer packet, never answered: late
     # its 112: the forged reply to 112 went out two cycles before the robot sent 112, so
     # the robot dropped it; 30 now would be two steps from the 10 it holds
-    assert guard.sent_for(112) is None and guard.renewed == 1
+    assert guard.sent_for(112) is None and guard.renewed == 2  # 108 went with its report
     sent, _changed = guard.clamp(112, (30,) * 6, 1)
     assert all(abs(x - 10) <= 10 for x in sent)
     assert guard.sent_for(112) == sent  # from now on its IPOC gets this one

@@ -426,6 +426,9 @@ class IpocStepGuard:
     def report(self, ipoc: int, delay: int | None) -> None:
         """A packet with a kept IPOC that was not answered (read with a newer one): its report.
 
+        A reply kept ahead of the robot (see :meth:`sent_for`) is forgotten here as well:
+        the robot has got there, and its own count is not read against a forger's.
+
         Parameters
         ----------
         ipoc : int
@@ -435,7 +438,11 @@ class IpocStepGuard:
             Its ``<Delay>``.
         """
         if ipoc in self._by_ipoc:
-            self._report(ipoc, delay)
+            if self._ahead(ipoc):  # the robot got there: that early reply was dropped
+                self._drop(ipoc)
+                self.renewed += 1
+            else:
+                self._report(ipoc, delay)
         elif delay is not None:  # perhaps the IPOC of the packet answered next
             pending = self._pending
             if len(pending) >= 8:
