@@ -67,7 +67,8 @@ the robot's own packets came later) was dropped by the robot, which reads only t
 to its last packet; and it was never
 kept within a step of what the robot holds when it gets there. So when a packet with that
 IPOC comes again it is forgotten and answered anew (:meth:`IpocStepGuard.sent_for`,
-counted in :attr:`IpocStepGuard.renewed`). The rule after late replies prefers the
+counted in :attr:`IpocStepGuard.renewed`), or forgotten when it comes in a packet read
+but not answered (:meth:`IpocStepGuard.report`). The rule after late replies prefers the
 replies the robot may hold: where the rule by cycles leaves no common point with theirs,
 theirs alone bind, and where even theirs have none (only after a forged count withheld a
 confirmation given before) the reply goes to their middle.
