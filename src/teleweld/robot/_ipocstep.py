@@ -206,6 +206,12 @@ class IpocStepGuard:
                 kept.remove(entry)
                 break
         del self._by_ipoc[ipoc], self._order[ipoc]
+        reports = self._reports.pop(ipoc, None)
+        if reports is not None:  # for the reply that may be kept for it next
+            pending = self._pending
+            if len(pending) >= 8:
+                pending.clear()
+            pending[ipoc] = reports
         top = self._top
         if top is not None and top[0] == ipoc:
             self._top = max(kept, key=lambda entry: entry[0]) if kept else None
