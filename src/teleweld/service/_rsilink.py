@@ -46,8 +46,12 @@ and every held one is also kept within one step per robot cycle, by IPOC, of eac
 reply of the session (:class:`~teleweld.robot.IpocStepGuard`, the responder's last rule; in
 joint mode on the AK joints at their rated step, reset with the session; the IPOC's advance
 per cycle is the session's measured one, until then the configured cycle in ms), and a
-repeated IPOC gets the reply already sent for it. A genuine robot's stream is answered
-exactly as without it.
+repeated IPOC gets the reply already sent for it. After late replies that rule is keyed to
+IPOCs too: the late counts of the packets with each IPOC (the answered one's and the
+superseded ones') decide which replies the robot may still hold, never the order in which
+a forger's packets came, and while a forger is suspected (an IPOC a genuine robot does not
+send) the packet answered is not believed (:class:`~teleweld.robot.IpocStepGuard` says
+how). A genuine robot's stream is answered exactly as without it.
 
 **Time.** :attr:`LinkPacket.t <teleweld.cell.LinkPacket.t>` is the robot's IPOC time,
 never ahead of the link's measured clock (``perf_counter_ns``) by more than two cycles
@@ -92,6 +96,7 @@ __all__ = ["RsiLink"]
 _log = logging.getLogger("teleweld.service")
 
 _IPOC = re.compile(rb"<IPOC>\s*(\d{1,20})\s*</IPOC>", re.IGNORECASE)
+_DELAY = re.compile(rb"<Delay\s+D\s*=\s*[\"'](\d{1,18})[\"']", re.IGNORECASE)
 _RECV_BYTES = 65536
 _MAX_DRAIN = 256
 _CLASSIFY_SKIPPED = 4
@@ -189,6 +194,9 @@ class RsiLink:
                 self._kinematics = RobotKinematics(tool=tool)
             elif any(tool):
                 raise ValueError("give the tool frame in the kinematics or as tool, not both")
+        # the guard's IPOC advance per cycle until the session has measured it: the configured
+        # cycle in ms (KUKA's IPOC), the tighter guess (a smaller one learned later only widens)
+        default_unit = max(1, round(cycle_time * 1e3))
         self.responder = RsiResponder(
             config,
             limits=rsi_limits,
@@ -197,11 +205,9 @@ class RsiLink:
             precision=precision,
             values=values,  # type: ignore[arg-type]
             correction=self.correction,
-            # until the session has measured the IPOC's advance: the configured cycle in
-            # ms (KUKA's IPOC), the tighter guess (a smaller one learned later only widens)
-            ipoc_unit=max(1, round(cycle_time * 1e3)),
+            ipoc_unit=default_unit,
         )
-        self._default_unit = max(1, round(cycle_time * 1e3))
+        self._default_unit = default_unit
         self.session = RobotSession(
             cycle_time=cycle_time, robot=robot, handshake=handshake, timeout_s=session_timeout_s
         )
@@ -314,18 +320,26 @@ class RsiLink:
     def _skipped(self, mine: list[tuple[bytes, tuple, int, RobotPacket | None]], i: int) -> None:
         """The robot's packets older than the one answered: superseded, or refused.
 
-        The newest few are still parsed so a bad one is counted by its reason; beyond
-        that (a burst) they count as superseded unparsed, so a burst costs no parsing.
+        The newest few are still parsed so a bad one is counted by its reason; beyond that
+        (a burst) they count as superseded unparsed, so a burst costs no parsing. Each
+        one's ``<Delay>`` is told to the reply guard (whether the robot applied a reply,
+        when a forger's packet with the same IPOC was answered instead; unparsed: read by
+        :func:`_report_unparsed`).
         """
-        counters = self._counters
+        counters, guard = self._counters, self.responder.guard
         for j in range(i):
             data, sender, t_ns, parsed = mine[j]
             if parsed is None and j >= i - _CLASSIFY_SKIPPED:
                 try:
-                    parse_robot_packet(data, max_size=self._max_packet)
+                    parsed = parse_robot_packet(data, max_size=self._max_packet)
                 except RsiPacketError as exc:
                     self._refused(exc, sender, t_ns)
                     continue
+            if guard is not None:  # what it says of late replies
+                if parsed is not None:
+                    guard.report(parsed.ipoc, parsed.delay)
+                else:
+                    _report_unparsed(guard, data)
             counters.superseded += 1
             counters.own_late += 1
 
@@ -625,7 +639,8 @@ class RsiLink:
     def hold(self, packet: LinkPacket) -> None:
         """Answer without a new correction: the last one (absolute) or zero change."""
         self._ipoc_unit()
-        self._send(self.responder.hold(packet.raw.ipoc_text, packet.raw.ipoc), packet.sender)
+        raw = packet.raw
+        self._send(self.responder.hold(raw.ipoc_text, raw.ipoc, raw.delay), packet.sender)
 
     def _ipoc_unit(self) -> None:
         """The reply guard counts robot cycles in the session's measured IPOC advance."""
@@ -665,7 +680,23 @@ class RsiLink:
             # robot's stream: 0), and those without a common point (a changed IPOC advance)
             "ipoc_clamped": 0 if guard is None else guard.clamped,
             "ipoc_conflicts": 0 if guard is None else guard.conflicts,
+            # packets with an IPOC a genuine robot does not send (repeated, back, off its
+            # grid): a forger suspected, whose packets' <Delay> is then not believed
+            "ipoc_suspected": 0 if guard is None else guard.suspected,
+            # replies kept for IPOCs forged ahead of the robot, forgotten and answered anew
+            "ipoc_renewed": 0 if guard is None else guard.renewed,
         }
+
+
+def _report_unparsed(guard: Any, data: bytes) -> None:
+    """A burst's older packet, not parsed: its IPOC and ``<Delay>`` if each is there once.
+
+    Only for the reply guard's late counts, where one more count can only withhold a
+    confirmation (never make one), so a forged or garbled one costs at most a tighter step.
+    """
+    ipocs, delays = _IPOC.findall(data), _DELAY.findall(data)
+    if len(ipocs) == 1 and len(delays) == 1:
+        guard.report(int(ipocs[0]), int(delays[0]))
 
 
 def _first_delay(
