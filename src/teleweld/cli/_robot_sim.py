@@ -163,17 +163,7 @@ def robot_sim(
     ] = 0,
 ) -> None:
     """Run the simulated controller (see the help text above)."""
-    if not 1 <= port <= 65535:
-        fail(f"--port {port} is outside 1..65535")
-    check_duration(duration, _MAX_DURATION_S)
-    if max_late < 1:
-        fail(f"--max-late {max_late} must be at least 1")
-    if mode not in ("absolute", "relative"):
-        fail(f"--mode {mode!r} must be 'absolute' or 'relative'")
-    if not (math.isfinite(cycle_ms) and 0.5 <= cycle_ms <= 1000):
-        fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
-    if not 0 <= realtime_priority <= 99:
-        fail(f"--realtime-priority {realtime_priority} must be in 0..99 (0: none)")
+    _check_numbers(port, duration, max_late, mode, cycle_ms, realtime_priority)
     pose = None if start_pose is None else _parse_pose(start_pose)
     joints = None if start_joints is None else _parse_pose(start_joints, "--start-joints", "a1..a6")
     tcp = tool_from_options(tool, cell_config)
@@ -215,6 +205,23 @@ def robot_sim(
     _print_result(result, simulator, output)
     if result.stop_reason == "late" or result.stop_reason in STOP_REASONS:
         raise typer.Exit(code=1)
+
+
+def _check_numbers(
+    port: int, duration: float, max_late: int, mode: str, cycle_ms: float, priority: int
+) -> None:
+    """Exit 2 naming the option if one of the plain numbers is out of its range."""
+    if not 1 <= port <= 65535:
+        fail(f"--port {port} is outside 1..65535")
+    check_duration(duration, _MAX_DURATION_S)
+    if max_late < 1:
+        fail(f"--max-late {max_late} must be at least 1")
+    if mode not in ("absolute", "relative"):
+        fail(f"--mode {mode!r} must be 'absolute' or 'relative'")
+    if not (math.isfinite(cycle_ms) and 0.5 <= cycle_ms <= 1000):
+        fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
+    if not 0 <= priority <= 99:
+        fail(f"--realtime-priority {priority} must be in 0..99 (0: none)")
 
 
 def _realtime(priority: int) -> None:
