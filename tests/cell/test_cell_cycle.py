@@ -66,6 +66,26 @@ def test_the_start_pose_is_said_as_the_robot_reported_it_without_minus_zero():
     assert phase.message == "waiting-for-camera: robot at 445, 0, 700, 180, 0, 180"
 
 
+def test_a_camera_that_stops_is_called_silent():
+    """The camera's last frame at 1.0 s, the robot's packets go on: the filter is stale after
+    100 ms, of which the frame's age when it arrived is nothing (it came at once)."""
+    cycle = CellCycle(settings())
+    cycle_input, out = CycleInput(), CycleOutput()
+    messages = []
+    for k in range(1, 400):
+        t = k * DT
+        if t <= 1.0 + 1e-9 and k % 5 == 0:
+            cycle_input.add_frame(t, t, HAND)
+        cycle_input.t, cycle_input.robot_pose = t, START
+        cycle.update(cycle_input, out)
+        messages += [a.message for a in out.alarms if a.active and a.kind is AlarmKind.WATCHDOG]
+    cycle.close()
+    (message,) = messages
+    silent = re.match(r"pose source silent for (\d+) ms", message)
+    assert silent is not None, message
+    assert 100 <= int(silent[1]) <= 110, message  # the filter's dropout limit, one cycle on
+
+
 def test_a_stall_of_the_robot_holds_the_hand_without_calling_the_camera_silent():
     """The robot's packets stop for 200 ms while the camera goes on at 50 Hz; at the next
     packet the queued frames arrive at once and the filter (stale after 100 ms on the

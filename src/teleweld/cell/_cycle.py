@@ -518,21 +518,28 @@ def _why_no_hand(last: float | None, t: float, filtered: FilterOutput) -> str:
     A frame may have arrived just now while the filter is stale: on the cell's clock the
     newest frame is older than its ``max_dropout_s`` (or stamped ahead of the clock), as
     after a stall of the robot's packets or frames that the camera PC delivers late. The
-    alarm said "pose source silent for 0 ms" then.
+    alarm said "pose source silent for 0 ms" then. The newest frame's age is the time since
+    it arrived plus its age when it arrived: the source is called silent when the first
+    accounts for more of it (a camera that stopped), late when the second does.
     """
     if last is None:
         return "no pose frame received"
     age = filtered.frame_age_s
-    if filtered.status is FilterStatus.STALE and math.isfinite(age) and (age < 0 or t - last < age):
+    since = t - last
+    if (
+        filtered.status is FilterStatus.STALE
+        and math.isfinite(age)
+        and (age < 0 or age > 2 * since)
+    ):
         if age < 0:
             newest = f"stamped {-1e3 * age:.0f} ms ahead of the cell's clock"
         else:
             newest = f"{1e3 * age:.0f} ms old on the cell's clock"
         return (
             f"no usable pose frame: the newest is {newest} (the last arrived "
-            f"{1e3 * (t - last):.0f} ms ago)"
+            f"{1e3 * since:.0f} ms ago)"
         )
-    return f"pose source silent for {1e3 * (t - last):.0f} ms"
+    return f"pose source silent for {1e3 * since:.0f} ms"
 
 
 def _text(pose: np.ndarray) -> str:
