@@ -215,10 +215,11 @@ def test_the_channel_refuses_a_directory_others_can_enter(tmp_path):
 
 
 def test_the_socket_is_private_and_a_stale_one_is_replaced(sockets):
-    _, _, _, path = sockets
+    _, _, page, path = sockets
     assert stat.S_IMODE(os.lstat(path).st_mode) == 0o600
     assert stat.S_IMODE(os.lstat(path.parent).st_mode) == 0o700
-    again = bind_page_socket(path)  # an earlier run's file: replaced, the new one answers
+    page.close()  # an earlier run ended without removing its file: nobody is bound there
+    again = bind_page_socket(path)  # the stale file is replaced, the new one answers
     sender = PageSender(path)
     assert sender.send(encode_footswitch(1, "gui"))
     time.sleep(0.05)  # loopback delivery
@@ -303,6 +304,35 @@ def test_the_service_refuses_to_start_on_a_channel_directory_others_can_enter(tm
     (tmp_path / "open").chmod(0o777)
     with pytest.raises(PageChannelError, match=r"open has mode 777; it must be 700"):
         Service(_config(str(tmp_path / "open" / "page.sock")))
+
+
+def test_a_second_service_cannot_take_a_running_ones_channel_nor_remove_it(tmp_path):
+    from teleweld.service import Service
+
+    path = tmp_path / "run" / "page.sock"
+    first = Service(_config(str(path)))
+    try:
+        with pytest.raises(PageChannelError, match=r"page.sock is in use by another running"):
+            Service(_config(str(path)))  # other ports, the same page_socket
+        sender = PageSender(path)  # the first service's page still reaches it
+        assert sender.send(encode_footswitch(1, "gui", "hold"))
+        time.sleep(0.05)  # loopback delivery
+        assert receive_page(first.page_sock) == (
+            encode_footswitch(1, "gui", "hold"),
+            os.geteuid(),
+        )
+        # a socket put at the path by someone else is not the first service's to remove
+        path.unlink()
+        other = bind_page_socket(path)
+        first.close()
+        assert stat.S_ISSOCK(os.lstat(path).st_mode)
+        assert sender.send(encode_footswitch(2, "gui", "hold"))
+        time.sleep(0.05)
+        assert receive_page(other) == (encode_footswitch(2, "gui", "hold"), os.geteuid())
+        sender.close()
+        other.close()
+    finally:
+        first.close()
 
 
 def test_a_bad_page_socket_setting_is_named():

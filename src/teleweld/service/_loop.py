@@ -17,7 +17,6 @@ answer, not before it).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import gc
 import logging
@@ -48,6 +47,7 @@ from teleweld.wire import (
     PageChannelError,
     bind_page_socket,
     page_socket_path,
+    remove_page_socket,
 )
 
 __all__ = ["LatencyStats", "Service", "ServiceSummary", "run_service", "warm_up"]
@@ -362,6 +362,8 @@ class Service:
             _log.warning("no page channel at %s (%s): the page uses the footswitch port", path, exc)
             return None, None
         self._sockets.append(sock)
+        info = os.lstat(path)
+        self._page_file = (info.st_dev, info.st_ino)
         return sock, path
 
     def stop(self, reason: str = "stopped") -> None:
@@ -370,9 +372,8 @@ class Service:
 
     def close(self) -> None:
         """Release the sockets (and remove the page channel's socket file)."""
-        if self.page_path is not None:
-            with contextlib.suppress(OSError):
-                self.page_path.unlink()
+        if self.page_path is not None:  # only our own file: never another service's
+            remove_page_socket(self.page_path, self._page_file)
             self.page_path = None
         for sock in self._sockets:
             sock.close()

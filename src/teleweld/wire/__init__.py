@@ -69,6 +69,7 @@ from teleweld.wire._pagechannel import (
     bind_page_socket,
     page_socket_path,
     receive_page,
+    remove_page_socket,
 )
 from teleweld.wire._sealed import (
     AUTH_REASONS,
@@ -132,6 +133,7 @@ __all__ = [
     "open_telemetry",
     "page_socket_path",
     "receive_page",
+    "remove_page_socket",
     "seal_footswitch",
     "seal_pose",
     "seal_telemetry",

@@ -33,6 +33,7 @@ __all__ = [
     "bind_page_socket",
     "page_socket_path",
     "receive_page",
+    "remove_page_socket",
 ]
 
 PAGE_CHANNEL_OFF = "off"
@@ -101,17 +102,48 @@ def _private_directory(directory: Path, *, create: bool) -> None:
         )
 
 
+def _answers(path: Path) -> bool:
+    """Whether a process is bound to the datagram socket at ``path`` (a stale one refuses)."""
+    with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect(str(path))  # sends nothing; ECONNREFUSED if no one is bound
+        except OSError:
+            return False
+    return True
+
+
+def remove_page_socket(path: Path, bound: tuple[int, int]) -> bool:
+    """Remove the socket file at ``path`` if it is still the one bound (its device, inode).
+
+    ``bound`` is ``(st_dev, st_ino)`` of the file right after :func:`bind_page_socket`.
+    A file replaced since -- another process's socket at the same path -- is left alone:
+    removing it would cut that process's page off its channel. Returns whether the file was removed.
+    """
+    try:
+        info = os.lstat(path)
+        if (info.st_dev, info.st_ino) != bound:
+            return False
+        os.unlink(path)
+    except OSError:
+        return False
+    return True
+
+
 def bind_page_socket(path: Path) -> socket.socket:
     """The service's end: bound at ``path`` (mode 0600), non-blocking, with credentials on.
 
     A stale socket left at ``path`` by an earlier run is removed first (only a socket;
-    anything else there is an error). Call after the footswitch port is bound, so that a
+    anything else there is an error). A socket a running service is still bound to is not
+    stale: removing it would leave that service's page without its channel (its HOLD
+    then falls back to the floodable UDP port, and the file is gone for both once either
+    service stops), so it is an error. Call after the footswitch port is bound, so that a
     second service on the same port has already failed.
 
     Raises
     ------
     PageChannelError
-        If the directory is not this user's with mode 0700, or ``path`` is not a socket.
+        If the directory is not this user's with mode 0700, ``path`` is not a socket, or
+        another process is bound to the socket there.
     OSError
         If the socket cannot be bound, or the system has no ``SO_PASSCRED``.
     """
@@ -123,6 +155,11 @@ def bind_page_socket(path: Path) -> socket.socket:
     else:
         if not stat.S_ISSOCK(info.st_mode):
             raise PageChannelError(f"page channel: {path} exists and is not a socket")
+        if _answers(path):
+            raise PageChannelError(
+                f"page channel: {path} is in use by another running process (another "
+                "teleweld serve?); stop it or set another page_socket"
+            )
         os.unlink(path)
     passcred = getattr(socket, "SO_PASSCRED", None)
     if passcred is None:
