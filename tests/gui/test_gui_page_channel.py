@@ -123,6 +123,80 @@ def test_another_users_requests_go_to_the_footswitch_port_not_the_page_channel(c
     assert sorted(_udp_messages(foot)) == ["hold"] * 3 + ["press"] * 3  # repeats interleave
 
 
+_NOBODY_FORWARDED = """
+import encodings.idna, os, re, socket, sys
+port, named = int(sys.argv[1]), sys.argv[2:]
+os.setgid(65534); os.setuid(65534)
+
+
+def http(request):
+    with socket.create_connection(("127.0.0.1", port)) as s:
+        s.sendall(request.encode())
+        data = b""
+        while chunk := s.recv(65536):
+            data += chunk
+    return data.decode()
+
+
+page = http(f"GET / HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n\\r\\n")
+token = re.search(r'name="teleweld-token" content="([^"]+)"', page).group(1)
+for header in named:
+    reply = http(
+        f"POST /api/footswitch HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n"
+        f"Content-Type: application/json\\r\\nX-Teleweld-Token: {token}\\r\\n"
+        f"{header}\\r\\nContent-Length: 2\\r\\n\\r\\n{{}}"
+    )
+    print(reply.split()[1])
+"""
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to run a client as another user")
+@pytest.mark.parametrize("believed", [False, True], ids=["own-server", "proxy-headers-believed"])
+def test_another_user_naming_this_users_sockets_in_forwarded_headers_is_not_the_operator(
+    believed,
+):
+    """User 65534 names, in X-Forwarded-For / Forwarded, sockets of this user's: the GUI
+    server's own end of its connection (local address = the GUI's port) and the client end
+    of a connection this user keeps open to the GUI. Both are this user's in the kernel's
+    table; neither request is this user's, also where the server believes the headers
+    (uvicorn's default from 127.0.0.1, as ``uvicorn.run`` without ``proxy_headers=False``)."""
+    base = Path(tempfile.mkdtemp(prefix="teleweld-gui-fwd-"))
+    path = base / "run" / "page.sock"
+    page = bind_page_socket(path)
+    foot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    foot.bind(("127.0.0.1", 0))
+    foot.settimeout(0.5)
+    config = GuiConfig(
+        http_port=0,
+        telemetry_port=0,
+        footswitch_port=foot.getsockname()[1],
+        pose_port=9,
+        page_socket=str(path),
+    )
+    server = GuiServer(config)
+    server._server.config.proxy_headers = believed  # read when the server starts
+    try:
+        with server:
+            port = int(server.url.rstrip("/").rsplit(":", 1)[1])
+            held = socket.create_connection(("127.0.0.1", port))  # this user's, kept open
+            named = [
+                f"X-Forwarded-For: 127.0.0.1:{port}",
+                f"X-Forwarded-For: 127.0.0.1:{held.getsockname()[1]}",
+                f'Forwarded: for="127.0.0.1:{held.getsockname()[1]}"',
+            ]
+            run = [sys.executable, "-c", _NOBODY_FORWARDED, str(port), *named]
+            done = subprocess.run(run, capture_output=True, text=True, timeout=60)
+            held.close()
+            assert done.returncode == 0, done.stderr
+            assert done.stdout.split() == ["200"] * 3
+            assert _page_messages(page) == []  # none of them as the operator
+            assert _udp_messages(foot) == ["press"] * 9  # all as a plain sender's
+    finally:
+        page.close()
+        foot.close()
+        shutil.rmtree(base)
+
+
 def test_the_peer_of_a_loopback_connection_is_this_user_and_a_remote_one_is_unknown():
     server = socket.create_server(("127.0.0.1", 0))
     client = socket.create_connection(server.getsockname())

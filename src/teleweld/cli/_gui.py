@@ -91,6 +91,12 @@ def gui(
     page = f"http://{host}:{port}/" + ("?token=<your token>" if token else "")
     typer.echo(f"operator page: {page}  (telemetry on udp {telemetry_port})")
     try:
-        uvicorn.run(page_app, host=host, port=port, log_level="warning")
+        uvicorn.run(
+            page_app,
+            host=host,
+            port=port,
+            log_level="warning",
+            proxy_headers=False,  # the client is the connection's peer (teleweld.gui._peer)
+        )
     except OSError as exc:
         fail(str(exc))

@@ -55,6 +55,9 @@ from teleweld.wire import AlarmKind
 
 __all__ = ["STATIC_DIR", "GuiServer", "create_app"]
 
+_FORWARDED_HEADERS = ("x-forwarded-for", "forwarded")
+"""Headers that name another client than the connection's peer (never the operator's)."""
+
 log = logging.getLogger(__name__)
 
 STATIC_DIR = Path(__file__).parent / "static"
@@ -308,24 +311,31 @@ def _add_routes(
     async def api_snapshot() -> dict[str, Any]:
         return {**hub.snapshot(), **_page_config(config, poses)}
 
-    def operator(client: Any) -> bool:
+    def operator(request: Request) -> bool:
         """Whether a request is the operator's (page channel) or anyone's (footswitch port).
 
         With an access token every request that got here gave it; without one (a keyless
         loopback page, whose page token ``GET /`` hands to anyone) only a client running as
-        this user is (``teleweld.gui._peer``).
+        this user is (``teleweld.gui._peer``), and never one that names another client
+        (``X-Forwarded-For``, ``Forwarded``): a server that believes those headers (uvicorn
+        does by default from 127.0.0.1) puts the named address in ``request.client``, and
+        another user could name the GUI server's own end of its connection, or the
+        operator's browser's, and pass as this user.
         """
-        return config.access_token is not None or same_user(
-            None if client is None else (client.host, client.port)
-        )
+        if config.access_token is not None:
+            return True
+        if any(name in request.headers for name in _FORWARDED_HEADERS):
+            return False
+        client = request.client
+        return same_user(None if client is None else (client.host, client.port))
 
     @app.post("/api/footswitch")
     async def api_footswitch(request: Request) -> dict[str, Any]:
-        return {"seq": press("gui", own=operator(request.client))}
+        return {"seq": press("gui", own=operator(request))}
 
     @app.post("/api/hold")
     async def api_hold(request: Request) -> dict[str, Any]:
-        return {"seq": press("gui", "hold", own=operator(request.client))}
+        return {"seq": press("gui", "hold", own=operator(request))}
 
     @app.post("/api/alarms/ack")
     async def api_ack(kind: str | None = Body(None, embed=True)) -> dict[str, Any]:
@@ -452,6 +462,7 @@ class GuiServer:
                 host=self.config.host,
                 port=self.config.http_port,
                 log_level="warning",
+                proxy_headers=False,  # request.client is the connection's peer (_peer)
                 lifespan="on",
                 ws="websockets-sansio" if "websockets-sansio" in WS_PROTOCOLS else "auto",
             )
