@@ -208,6 +208,17 @@ def test_the_peer_of_a_loopback_connection_is_this_user_and_a_remote_one_is_unkn
         s.close()
 
 
+def test_the_peer_is_the_client_end_of_a_connection_to_the_server_named():
+    here, elsewhere = socket.create_server(("127.0.0.1", 0)), socket.create_server(("127.0.0.1", 0))
+    client = socket.create_connection(here.getsockname())
+    accepted, address = here.accept()
+    assert peer_uid(address, server=here.getsockname()) == os.geteuid()
+    assert peer_uid(address, server=("::ffff:127.0.0.1", here.getsockname()[1])) == os.geteuid()
+    assert peer_uid(address, server=elsewhere.getsockname()) is None  # not connected there
+    for s in (accepted, client, here, elsewhere):
+        s.close()
+
+
 @pytest.mark.browser
 def test_the_pages_hold_button_and_space_bar_go_over_the_page_channel(cell, page):
     """Chromium (this user's browser) on the real page: its HOLD and its press both arrive

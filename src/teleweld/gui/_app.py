@@ -37,6 +37,7 @@ from typing import Any
 from fastapi import Body, FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.requests import HTTPConnection
 
 from teleweld.gui._camera import CameraFeed, add_camera_routes
 from teleweld.gui._guard import PageGuard
@@ -311,7 +312,7 @@ def _add_routes(
     async def api_snapshot() -> dict[str, Any]:
         return {**hub.snapshot(), **_page_config(config, poses)}
 
-    def operator(request: Request) -> bool:
+    def operator(request: HTTPConnection) -> bool:
         """Whether a request is the operator's (page channel) or anyone's (footswitch port).
 
         With an access token every request that got here gave it; without one (a keyless
@@ -326,8 +327,11 @@ def _add_routes(
             return True
         if any(name in request.headers for name in _FORWARDED_HEADERS):
             return False
-        client = request.client
-        return same_user(None if client is None else (client.host, client.port))
+        client, server = request.client, request.scope.get("server")
+        return same_user(
+            None if client is None else (client.host, client.port),
+            None if server is None else (str(server[0]), int(server[1])),
+        )
 
     @app.post("/api/footswitch")
     async def api_footswitch(request: Request) -> dict[str, Any]:
@@ -354,7 +358,7 @@ def _add_routes(
     @app.websocket("/ws")
     async def websocket(ws: WebSocket) -> None:
         await ws.accept()
-        own = operator(ws.client)
+        own = operator(ws)
         channel = hub.subscribe()
         try:
             await ws.send_json({**hub.snapshot(), **_page_config(config, poses)})
