@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -166,14 +166,7 @@ def robot_sim(
     if not 1 <= port <= 65535:
         fail(f"--port {port} is outside 1..65535")
     check_duration(duration, _MAX_DURATION_S)
-    if max_late < 1:
-        fail(f"--max-late {max_late} must be at least 1")
-    if mode not in ("absolute", "relative"):
-        fail(f"--mode {mode!r} must be 'absolute' or 'relative'")
-    if not (math.isfinite(cycle_ms) and 0.5 <= cycle_ms <= 1000):
-        fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
-    if not 0 <= realtime_priority <= 99:
-        fail(f"--realtime-priority {realtime_priority} must be in 0..99 (0: none)")
+    _check_numbers(max_late, mode, cycle_ms, realtime_priority)
     pose = None if start_pose is None else _parse_pose(start_pose)
     joints = None if start_joints is None else _parse_pose(start_joints, "--start-joints", "a1..a6")
     tcp = tool_from_options(tool, cell_config)
@@ -183,10 +176,7 @@ def robot_sim(
         find_correction(rsi_config)
     except RsiConfigError as exc:
         fail(str(exc))
-    if rsi_config.onlysend:
-        fail(f"{rsi_config.source}: ONLYSEND is TRUE, so the robot would read no replies")
-    if not kinematics and joints is not None:
-        fail("--start-joints needs --kinematics")
+    _check_combination(rsi_config, kinematics, joints)
     ensure_writable(output)  # before the run, not after it
     try:
         simulator = RobotSimulator(
@@ -215,6 +205,26 @@ def robot_sim(
     _print_result(result, simulator, output)
     if result.stop_reason == "late" or result.stop_reason in STOP_REASONS:
         raise typer.Exit(code=1)
+
+
+def _check_numbers(max_late: int, mode: str, cycle_ms: float, realtime_priority: int) -> None:
+    """Fail with the option's name on a value out of its range."""
+    if max_late < 1:
+        fail(f"--max-late {max_late} must be at least 1")
+    if mode not in ("absolute", "relative"):
+        fail(f"--mode {mode!r} must be 'absolute' or 'relative'")
+    if not (math.isfinite(cycle_ms) and 0.5 <= cycle_ms <= 1000):
+        fail(f"--cycle-ms {cycle_ms:g} must be in [0.5, 1000]")
+    if not 0 <= realtime_priority <= 99:
+        fail(f"--realtime-priority {realtime_priority} must be in 0..99 (0: none)")
+
+
+def _check_combination(rsi_config: Any, kinematics: bool, joints: object) -> None:
+    """Fail on a robot configuration that reads no replies, or joints without kinematics."""
+    if rsi_config.onlysend:
+        fail(f"{rsi_config.source}: ONLYSEND is TRUE, so the robot would read no replies")
+    if not kinematics and joints is not None:
+        fail("--start-joints needs --kinematics")
 
 
 def _realtime(priority: int) -> None:
