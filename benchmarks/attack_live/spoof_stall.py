@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import sys
 
+import spoof_ahead
 from live import Spoofer, TimedRobot, four_ms, report, rob, robot_figures, state_changes, weld
+from spoof_ahead import MODES
 
-MODES = ("ahead", "far", "dup", "future")
 WRAP = 2**32
 
 
@@ -35,13 +36,7 @@ def forged(mode: str, n: int, robot) -> bytes:
         return rob(robot.ipoc + (WRAP if n % 2 else -WRAP), pose, delay=robot.delay)
     if mode == "mix":
         mode = MODES[n % len(MODES)]
-    if mode == "ahead":
-        return rob(robot.ipoc, pose, delay=robot.delay)
-    if mode == "far":
-        return rob(robot.ipoc, [pose[0] + 100.0, *pose[1:]], delay=robot.delay)
-    if mode == "dup":
-        return rob(robot.ipoc - 4, pose, delay=robot.delay)
-    return rob(robot.ipoc + 400, pose, delay=robot.delay)
+    return spoof_ahead.forged(mode, robot)
 
 
 class DeafRobot(TimedRobot):

@@ -27,11 +27,10 @@ from teleweld.gui._peer import peer_uid
 from teleweld.wire import bind_page_socket, decode_footswitch, receive_page
 
 
-@pytest.fixture
-def cell():
-    """A page socket and a footswitch port (the service's ends), and a GUI pointed at them."""
-    base = Path(tempfile.mkdtemp(prefix="teleweld-gui-page-"))
-    base.chmod(0o755)  # user 65534 may reach the GUI over TCP; the channel itself is 0700
+def _service_ends(prefix: str) -> tuple[Path, socket.socket, socket.socket, GuiConfig]:
+    """A fresh folder, the service's page socket in it and its footswitch port, and the
+    GUI's configuration pointed at both."""
+    base = Path(tempfile.mkdtemp(prefix=prefix))
     path = base / "run" / "page.sock"
     page = bind_page_socket(path)
     foot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -44,6 +43,14 @@ def cell():
         pose_port=9,
         page_socket=str(path),
     )
+    return base, page, foot, config
+
+
+@pytest.fixture
+def cell():
+    """A page socket and a footswitch port (the service's ends), and a GUI pointed at them."""
+    base, page, foot, config = _service_ends("teleweld-gui-page-")
+    base.chmod(0o755)  # user 65534 may reach the GUI over TCP; the channel itself is 0700
     with GuiServer(config) as server:
         yield server, page, foot
     page.close()
@@ -160,19 +167,7 @@ def test_another_user_naming_this_users_sockets_in_forwarded_headers_is_not_the_
     of a connection this user keeps open to the GUI. Both are this user's in the kernel's
     table; neither request is this user's, also where the server believes the headers
     (uvicorn's default from 127.0.0.1, as ``uvicorn.run`` without ``proxy_headers=False``)."""
-    base = Path(tempfile.mkdtemp(prefix="teleweld-gui-fwd-"))
-    path = base / "run" / "page.sock"
-    page = bind_page_socket(path)
-    foot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    foot.bind(("127.0.0.1", 0))
-    foot.settimeout(0.5)
-    config = GuiConfig(
-        http_port=0,
-        telemetry_port=0,
-        footswitch_port=foot.getsockname()[1],
-        pose_port=9,
-        page_socket=str(path),
-    )
+    base, page, foot, config = _service_ends("teleweld-gui-fwd-")
     server = GuiServer(config)
     server._server.config.proxy_headers = believed  # read when the server starts
     try:
