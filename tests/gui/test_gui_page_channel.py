@@ -92,11 +92,7 @@ def test_this_users_hold_and_press_go_over_the_page_channel(cell):
     assert _udp_messages(foot) == []
 
 
-_AS_NOBODY = """
-import encodings.idna, os, re, socket, sys  # the codec loaded while its file is readable
-port = int(sys.argv[1])
-os.setgid(65534); os.setuid(65534)  # from here on no file of root's is read (plain HTTP/1.0)
-
+_HTTP_AND_TOKEN = """
 
 def http(request):
     with socket.create_connection(("127.0.0.1", port)) as s:
@@ -109,7 +105,18 @@ def http(request):
 
 page = http(f"GET / HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n\\r\\n")
 token = re.search(r'name="teleweld-token" content="([^"]+)"', page).group(1)
-for what in ("hold", "footswitch"):
+"""
+"""A plain HTTP/1.0 client of ``port`` and the page token it reads from ``/``."""
+
+_AS_NOBODY = (
+    """
+import encodings.idna, os, re, socket, sys  # the codec loaded while its file is readable
+port = int(sys.argv[1])
+os.setgid(65534); os.setuid(65534)  # from here on no file of root's is read (plain HTTP/1.0)
+
+"""
+    + _HTTP_AND_TOKEN
+    + """for what in ("hold", "footswitch"):
     reply = http(
         f"POST /api/{what} HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n"
         f"Content-Type: application/json\\r\\nX-Teleweld-Token: {token}\\r\\n"
@@ -117,6 +124,7 @@ for what in ("hold", "footswitch"):
     )
     print(reply.split()[1])
 """
+)
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="needs root to run a client as another user")
@@ -130,24 +138,15 @@ def test_another_users_requests_go_to_the_footswitch_port_not_the_page_channel(c
     assert sorted(_udp_messages(foot)) == ["hold"] * 3 + ["press"] * 3  # repeats interleave
 
 
-_NOBODY_FORWARDED = """
+_NOBODY_FORWARDED = (
+    """
 import encodings.idna, os, re, socket, sys
 port, named = int(sys.argv[1]), sys.argv[2:]
 os.setgid(65534); os.setuid(65534)
 
-
-def http(request):
-    with socket.create_connection(("127.0.0.1", port)) as s:
-        s.sendall(request.encode())
-        data = b""
-        while chunk := s.recv(65536):
-            data += chunk
-    return data.decode()
-
-
-page = http(f"GET / HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n\\r\\n")
-token = re.search(r'name="teleweld-token" content="([^"]+)"', page).group(1)
-for header in named:
+"""
+    + _HTTP_AND_TOKEN
+    + """for header in named:
     reply = http(
         f"POST /api/footswitch HTTP/1.0\\r\\nHost: 127.0.0.1:{port}\\r\\n"
         f"Content-Type: application/json\\r\\nX-Teleweld-Token: {token}\\r\\n"
@@ -155,6 +154,7 @@ for header in named:
     )
     print(reply.split()[1])
 """
+)
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="needs root to run a client as another user")

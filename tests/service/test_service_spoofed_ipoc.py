@@ -161,6 +161,18 @@ def attack(bench: Bench, modes: tuple[str, ...], cycles: int, seed: int) -> dict
     return replies
 
 
+def _worst_move(cycles):
+    """Per axis, the largest change between any reply the robot may apply in one cycle and
+    any it may apply in the next (``cycles``: the sets of candidate replies, in order)."""
+    worst = [0.0] * 6
+    for before, after in itertools.pairwise(cycles):
+        for a in before:
+            for b in after:
+                for i in range(6):
+                    worst[i] = max(worst[i], abs(b[i] - a[i]))
+    return worst
+
+
 def worst_applied_move(replies: dict[int, list], cycles: int) -> list[float]:
     """Per axis, the largest move between any two replies the robot may apply in a row.
 
@@ -169,15 +181,9 @@ def worst_applied_move(replies: dict[int, list], cycles: int) -> list[float]:
     packet's reply may carry the same IPOC); it reads its socket every cycle, so a reply
     that came earlier was dropped long before (its IPOC was not the robot's then).
     """
-    worst = [0.0] * 6
     own = [[v for came, v in replies[START + 4 * c] if came in (c - 1, c)] for c in range(cycles)]
     assert all(own)  # the robot's every packet was answered in time
-    for before, after in itertools.pairwise(own):
-        for a in before:
-            for b in after:
-                for i in range(6):
-                    worst[i] = max(worst[i], abs(b[i] - a[i]))
-    return worst
+    return _worst_move(own)
 
 
 @pytest.mark.parametrize(
@@ -344,13 +350,7 @@ def worst_move_with_late(replies: dict[int, list], late: set[int], cycles: int) 
         if c not in late
     ]
     assert all(applied)
-    worst = [0.0] * 6
-    for before, after in itertools.pairwise(applied):
-        for a in before:
-            for b in after:
-                for i in range(6):
-                    worst[i] = max(worst[i], abs(b[i] - a[i]))
-    return worst
+    return _worst_move(applied)
 
 
 @pytest.mark.parametrize(
