@@ -129,14 +129,9 @@ def forged_ipoc(mode: str, n: int) -> int:
     }[mode]
 
 
-def attack(bench: Bench, modes: tuple[str, ...], cycles: int, seed: int) -> dict[int, list]:
-    """Run the robot and the forger: per IPOC, each reply's (robot cycle it came in, value).
-
-    The robot cycle ``c`` runs from the robot's packet ``START + 4c`` to its next one.
-    """
-    rng = random.Random(seed)
-    link = bench.link
-    replies: dict[int, list[tuple[int, list[float]]]] = {}
+def _cell_answers(link, rng):
+    """How the service's loop answers a packet: held when the cell has not stepped since
+    (a quarter of them, at random), else the weave's next correction."""
     k = 0
 
     def answer(packet) -> None:
@@ -146,6 +141,18 @@ def attack(bench: Bench, modes: tuple[str, ...], cycles: int, seed: int) -> dict
         else:
             k += 1
             link.reply(packet, weave(k))
+
+    return answer
+
+
+def attack(bench: Bench, modes: tuple[str, ...], cycles: int, seed: int) -> dict[int, list]:
+    """Run the robot and the forger: per IPOC, each reply's (robot cycle it came in, value).
+
+    The robot cycle ``c`` runs from the robot's packet ``START + 4c`` to its next one.
+    """
+    rng = random.Random(seed)
+    answer = _cell_answers(bench.link, rng)
+    replies: dict[int, list[tuple[int, list[float]]]] = {}
 
     for c in range(cycles):
         n = START + 4 * c
@@ -308,18 +315,10 @@ def attack_with_late_replies(
     the replies per IPOC (as :func:`attack`) and the robot cycles whose reply was late.
     """
     rng = random.Random(seed)
-    link = bench.link
+    answer = _cell_answers(bench.link, rng)
     replies: dict[int, list[tuple[int, list[float]]]] = {}
     lost: set[int] = set()
-    delay = k = 0
-
-    def answer(packet) -> None:
-        nonlocal k
-        if rng.random() < 0.25:
-            link.hold(packet)
-        else:
-            k += 1
-            link.reply(packet, weave(k))
+    delay = 0
 
     for c in range(cycles):
         n = START + 4 * c
