@@ -232,3 +232,23 @@ def test_the_pages_hold_button_and_space_bar_go_over_the_page_channel(cell, page
         got += _page_messages(channel)
     assert got == [("press", os.geteuid())] * 3
     assert _udp_messages(foot) == []
+
+
+def test_every_copy_of_a_press_goes_out_in_a_thread_whose_loop_never_runs(playwright):
+    """Playwright's sync API (the ``playwright`` fixture: the browser tests' own) marks an
+    event loop running in this thread that nothing here returns to: repeats scheduled on it
+    were never sent, so a press made only one of its three copies (no test of the service
+    after the browser tests saw the other two)."""
+    from teleweld.gui._hub import FootswitchSender
+
+    foot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    foot.bind(("127.0.0.1", 0))
+    foot.settimeout(2.0)
+    sender = FootswitchSender("127.0.0.1", foot.getsockname()[1])
+    try:
+        seq = sender.press("gui", "hold")
+        copies = [decode_footswitch(foot.recv(4096)) for _ in range(3)]
+    finally:
+        sender.close()
+        foot.close()
+    assert [(c.seq, c.action) for c in copies] == [(seq, "hold")] * 3

@@ -359,7 +359,7 @@ class FootswitchSender:
             log.warning("footswitch datagram to %s:%d not sent: %s", *self.address, exc)
 
     def press(self, source: str = "gui", action: str = "press", *, own: bool = True) -> int | None:
-        """Send a press now (and its repeats later, if an event loop runs); return its seq.
+        """Send a press now (and its repeats later, from a task of a running loop); return its seq.
 
         ``action="hold"`` asks the service to bring the robot to a standstill instead. A
         press above the footswitch's limit is dropped and counted: None (a hold never is).
@@ -375,10 +375,7 @@ class FootswitchSender:
         data = seal_footswitch(self.key, self.seq, source, action)
         page_data = encode_footswitch(self.seq, source, action) if own else b""
         self._send_own(page_data, data)
-        try:
-            loop = asyncio.get_running_loop()
-        except RuntimeError:
-            loop = None
+        loop = _serving_loop()
         for k in range(1, self.repeats):
             if loop is not None:
                 loop.call_later(0.02 * k, self._send_own, page_data, data)
@@ -755,3 +752,16 @@ class TelemetryHub:
             "latest": self.latest,
             "seam": self.seam.view(),
         }
+
+
+def _serving_loop() -> asyncio.AbstractEventLoop | None:
+    """The running event loop if the caller is one of its tasks (a request handler), else None.
+
+    A loop can be marked running in a thread that never returns to it: Playwright's sync API
+    keeps one so in the thread that started it. Repeats scheduled there are never sent.
+    """
+    try:
+        loop = asyncio.get_running_loop()
+    except RuntimeError:
+        return None
+    return loop if asyncio.current_task(loop) is not None else None
