@@ -146,6 +146,12 @@ class Robot(threading.Thread):
             self.sent_at.append(time.perf_counter())
             waiting = ipoc
             ipoc += self.ipoc_step
+        # a controller reads its socket on: the replies to its last packets, sent back to
+        # back when it ran behind its clock, still count as answered
+        end = time.perf_counter() + 10 * self.period
+        while time.perf_counter() < end:
+            self._collect(waiting)
+            time.sleep(self.period / 4)
         self.sock.close()
         if self.junk is not None:
             self.junk.close()
